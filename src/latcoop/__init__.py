@@ -1,0 +1,3 @@
+"""latcoop: latency-aware collaborative perception."""
+
+__version__ = "0.1.0"

@@ -1,0 +1,1 @@
+"""Built-in components; every module below registers itself on import."""

@@ -1,0 +1,1 @@
+"""Built-in compensators (one class per file)."""

@@ -1,0 +1,1 @@
+"""Built-in fusers (one class per file)."""

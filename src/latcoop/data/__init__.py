@@ -1,0 +1,1 @@
+"""Data: the synthetic world, the latency channel, datasets and data modules."""

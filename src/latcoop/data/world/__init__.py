@@ -1,0 +1,1 @@
+"""The embedded synthetic V2X world."""

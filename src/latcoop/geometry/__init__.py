@@ -1,0 +1,1 @@
+"""Geometry: SE(2) poses, BEV warping, rotated boxes."""

@@ -1,0 +1,117 @@
+"""The data contracts that flow between latcoop's components.
+
+Shapes use: B batch (egos), J neighbour slots per ego, E = number of present links (mask.sum()),
+k history length, Z/H/W the BEV grid, C/h/w the collaboration-layer feature map, M boxes.
+Poses are SE(2) ``(x, y, yaw)`` in metres/radians.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+from typing import Callable, Optional
+
+import torch
+from torch import Tensor
+
+
+@dataclass
+class CollabBatch:
+    """A collated batch of collaborative samples (one ego per sample).
+
+    Attributes:
+        ego_bev: [B, Z, H, W] the ego's occupancy grid at time t.
+        history_bev: [B, J, k, Z, H, W] each neighbour's last k received grids, oldest first:
+            q = k-1 .. 0 gives frames t - tau_j - q; each grid is in that neighbour's own frame at
+            its capture time.
+        history_pose: [B, J, k, 3] pose of the neighbour's sensor frame at each capture time,
+            expressed in the ego's frame at time t (so warping with it lands in the ego's *now*).
+        tau: [B, J] integer latency of each link in frames (0 for absent slots).
+        neighbour_mask: [B, J] bool, True where the neighbour slot holds a real agent whose message
+            arrived. Absent slots carry zeros and must be masked, never averaged in.
+        current_bev: [B, J, Z, H, W] each neighbour's true grid at time t (supervision for
+            compensators); zeros where unknown.
+        current_pose: [B, J, 3] neighbour pose at t in the ego's frame at t.
+        gt_boxes: [B, M, 5] ground-truth boxes (x, y, length, width, yaw) in the ego frame at t.
+        gt_mask: [B, M] bool, True for real boxes (padding is False).
+        history_gt_boxes: optional [B, J, k, M2, 5] each neighbour's own ground truth per history
+            frame, in its own frame (for training a late-fusion/Kalman detector); may be None.
+        history_gt_mask: optional [B, J, k, M2] bool.
+        meta: free-form per-sample info (scene id, t, ego index), not used by the model.
+    """
+
+    ego_bev: Tensor
+    history_bev: Tensor
+    history_pose: Tensor
+    tau: Tensor
+    neighbour_mask: Tensor
+    current_bev: Tensor
+    current_pose: Tensor
+    gt_boxes: Tensor
+    gt_mask: Tensor
+    history_gt_boxes: Optional[Tensor] = None
+    history_gt_mask: Optional[Tensor] = None
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def batch_size(self) -> int:
+        return self.ego_bev.shape[0]
+
+    @property
+    def history(self) -> int:
+        return self.history_bev.shape[2]
+
+    def to(self, device: torch.device | str) -> "CollabBatch":
+        """Move every tensor to ``device`` (Lightning calls this through transfer_batch_to_device)."""
+        moved = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            moved[f.name] = value.to(device) if isinstance(value, Tensor) else value
+        return CollabBatch(**moved)
+
+
+@dataclass
+class EncoderOutput:
+    """What an encoder returns.
+
+    Attributes:
+        feature: [N, C, h, w] the collaboration-layer feature (what is sent to other agents).
+        skips: higher-resolution maps the head's decoder may use (the ego's own, never fused).
+    """
+
+    feature: Tensor
+    skips: list[Tensor] = field(default_factory=list)
+
+
+# attention_fn(ego [E, C, h, w], candidate [E, C, h, w]) -> unnormalised attention logits [E, 1, h, w]
+AttentionFn = Callable[[Tensor, Tensor], Tensor]
+
+
+@dataclass
+class Compensated:
+    """What a feature-level compensator returns for every present link.
+
+    Attributes:
+        feature: [E, C, h, w] estimated neighbour feature at the ego's current time, F~_j(t).
+        attention: optional [E, 1, h, w] estimated attention logits W~_{j->i}(t); None means the
+            fuser recomputes attention from ``feature``.
+        losses: auxiliary losses the compensator adds itself (already weighted), by name.
+    """
+
+    feature: Tensor
+    attention: Optional[Tensor] = None
+    losses: dict[str, Tensor] = field(default_factory=dict)
+
+
+@dataclass
+class Detections:
+    """Decoded detections of one batch, padded.
+
+    Attributes:
+        boxes: [B, D, 5] (x, y, length, width, yaw) in the ego frame.
+        scores: [B, D] confidence in [0, 1].
+        mask: [B, D] bool, True for real detections.
+    """
+
+    boxes: Tensor
+    scores: Tensor
+    mask: Tensor
