@@ -21,6 +21,8 @@ from typing import Any, Callable, Mapping, Optional, Union
 from latcoop.errors import ConfigError
 
 GROUPS = ("encoder", "compensator", "fuser", "head", "dataset", "channel")
+# Modules (and packages, walked) whose import registers the built-in components.
+BUILTIN_MODULES = ("latcoop.components", "latcoop.data.channel", "latcoop.data.datamodule", "latcoop.data.random")
 
 
 @dataclass
@@ -56,6 +58,8 @@ class Registry:
         self._entries: dict[str, dict[str, Entry]] = {g: {} for g in groups}
         self._builtins_loaded = False
         self._loaders: list[Callable[["Registry"], None]] = []
+        # Names claimed by two packages: unusable until one is renamed (no silent override).
+        self._conflicts: dict[tuple[str, str], str] = {}
 
     # -- registration -------------------------------------------------------------------------
     def add(self, entry: Entry) -> None:
@@ -82,6 +86,10 @@ class Registry:
         """Register ``"module:attr"`` without importing it (used for plugin packages)."""
         self.add(Entry(group, name, package, target, version))
 
+    def mark_conflict(self, group: str, name: str, message: str) -> None:
+        """Make ``group/name`` fail with ``message`` (two packages claim it)."""
+        self._conflicts[(group, name)] = message
+
     def add_loader(self, loader: Callable[["Registry"], None]) -> None:
         """A function run once before the first look-up (e.g. reading entry points)."""
         self._loaders.append(loader)
@@ -98,6 +106,8 @@ class Registry:
     def get(self, group: str, name: str) -> Callable[..., Any]:
         """The factory for ``name`` in ``group``; an unknown name lists the available ones."""
         entries = self.entries(group)
+        if (group, name) in self._conflicts:
+            raise ConfigError(self._conflicts[(group, name)])
         if name not in entries:
             raise ConfigError(unknown_choice_message(group, name, sorted(entries)))
         return entries[name].load()
@@ -121,12 +131,13 @@ class Registry:
     def _ensure_loaded(self) -> None:
         if self._builtins_loaded:
             return
+        # Import every built-in component file once; each registers itself on import (a module
+        # already imported is not run again, so a retry after a failed import registers nothing twice).
+        for module_name in BUILTIN_MODULES:
+            module = importlib.import_module(module_name)
+            for info in pkgutil.walk_packages(getattr(module, "__path__", []), module_name + "."):
+                importlib.import_module(info.name)
         self._builtins_loaded = True
-        import latcoop.components as components
-
-        # Import every built-in component file once; each registers itself on import.
-        for info in pkgutil.walk_packages(components.__path__, components.__name__ + "."):
-            importlib.import_module(info.name)
         for loader in self._loaders:
             loader(self)
 
@@ -202,3 +213,12 @@ register = REGISTRY.register
 build = REGISTRY.build
 get = REGISTRY.get
 names = REGISTRY.names
+
+
+def _plugin_loader(registry: Registry) -> None:
+    from latcoop.plugins import load_entry_points
+
+    load_entry_points(registry)
+
+
+REGISTRY.add_loader(_plugin_loader)

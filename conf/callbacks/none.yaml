@@ -1,0 +1,2 @@
+# No callbacks (the progress display is still added by latcoop).
+{}

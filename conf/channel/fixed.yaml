@@ -1,0 +1,4 @@
+name: fixed
+tau: 5
+drop: 0.0
+seed: 0

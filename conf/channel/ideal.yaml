@@ -1,0 +1,3 @@
+name: ideal
+drop: 0.0
+seed: 0

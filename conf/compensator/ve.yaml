@@ -1,0 +1,10 @@
+# Vanilla estimation (paper Table 1 rows A-C): one pyramid conv-LSTM branch, features only.
+name: ve
+channels: ${encoder.channels}
+history: ${data.history}
+hidden: 64              # hidden/cell channels of each conv-LSTM branch
+scales: 3               # pyramid levels of the gate convs (1 = plain conv-LSTM, "single-scale")
+kernel_size: 3          # odd kernel of the gate convs
+time_modulation: false  # blend with the newest received map by a learnt, latency-aware confidence
+max_tau: 10             # latency (frames) that maps to 1.0 in the time-modulation latency map
+modulation_hidden: 32   # channels of the time-modulation CNNs m_F / m_W

@@ -1,0 +1,43 @@
+# latcoop's root config. Swap any component on the command line, e.g.
+#   latcoop fit compensator=syncnet fuser=disconet
+# and sweep with Hydra multirun:  latcoop fit -m compensator=none,ve,syncnet
+defaults:
+  - _self_
+  - data: default
+  - channel: ideal
+  - encoder: bev_unet
+  - compensator: none
+  - fuser: disconet
+  - head: anchor
+  - model: default
+  - trainer: default
+  - callbacks: default
+  - logger: default
+  - experiment: null
+  - optional local: null
+
+# Which job the CLI runs (set by `latcoop fit|validate|test|predict`).
+task: fit
+# Global seed (Python, numpy, torch, dataloader workers).
+seed: 42
+# Deterministic algorithms (slower; bit-for-bit repeatable runs on the same machine).
+deterministic: false
+# A checkpoint: fit resumes from it; validate/test/predict evaluate it and rebuild the model from the
+# config stored inside (only the groups/keys named on the command line override the stored ones).
+ckpt_path: null
+# Where run folders go (env LATCOOP_RUNS overrides).
+runs_dir: ${oc.env:LATCOOP_RUNS,runs}
+
+hydra:
+  run:
+    dir: ${runs_dir}/${task}/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: ${runs_dir}/multirun/${task}/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}_${hydra.job.override_dirname}
+  job:
+    chdir: false
+    config:
+      override_dirname:
+        exclude_keys: [ckpt_path, task, hydra.run.dir, hydra.sweep.dir, runs_dir, trainer.fast_dev_run]
+        kv_sep: "="
+        item_sep: ","

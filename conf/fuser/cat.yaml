@@ -1,0 +1,2 @@
+name: cat
+channels: ${encoder.channels}

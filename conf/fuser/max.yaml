@@ -1,0 +1,2 @@
+name: max
+channels: ${encoder.channels}

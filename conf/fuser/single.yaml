@@ -1,0 +1,2 @@
+name: single
+channels: ${encoder.channels}

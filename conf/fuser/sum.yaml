@@ -1,0 +1,2 @@
+name: sum
+channels: ${encoder.channels}

@@ -1,0 +1,15 @@
+# CollaborativeDetector arguments (the four components are built from their own groups).
+lr: 1.0e-3
+weight_decay: 0.0
+# Step the learning rate down by lr_gamma at these epochs (empty: constant).
+lr_milestones: []
+lr_gamma: 0.1
+range_m: ${data.grid.range}
+# Loss weights (paper Sec. 3.4): detection, fused-feature, neighbour feature, attention.
+detection_weight: 1.0
+fused_weight: 1.0
+feature_weight: 0.1
+attention_weight: 0.1
+# Two-stage recipe: load weights from a trained detector (non-strict) and freeze these parts.
+init_from: null
+freeze: []

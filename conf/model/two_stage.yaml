@@ -1,0 +1,7 @@
+# The release's two-stage recipe: start from a trained collaborative detector, freeze it and train
+# only the compensator. Set init_from to the detector's checkpoint.
+defaults:
+  - default
+  - _self_
+init_from: ???
+freeze: [encoder, fuser, head]

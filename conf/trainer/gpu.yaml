@@ -1,0 +1,5 @@
+defaults:
+  - default
+  - _self_
+accelerator: gpu
+precision: 16-mixed

@@ -1,0 +1,1 @@
+"""Config files of the plugin: compensator/linear.yaml, fuser/gated.yaml."""

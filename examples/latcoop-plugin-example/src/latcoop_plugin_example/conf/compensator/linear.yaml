@@ -1,0 +1,3 @@
+name: linear
+channels: ${encoder.channels}
+gain: 0.5

@@ -1,0 +1,2 @@
+name: gated
+channels: ${encoder.channels}

@@ -1,0 +1,75 @@
+"""Assembly: turn a composed config into components, the detector, the data module and the trainer."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import lightning as L
+from hydra.utils import instantiate
+from omegaconf import DictConfig, OmegaConf
+
+from latcoop import registry
+from latcoop.callbacks.progress import progress_callbacks
+from latcoop.detector import CollaborativeDetector
+from latcoop.errors import ConfigError
+
+COMPONENT_GROUPS = ("encoder", "compensator", "fuser", "head")
+
+
+def plain(cfg: Any) -> Any:
+    """A resolved plain-Python copy of a config node (dicts/lists), for constructors."""
+    return OmegaConf.to_container(cfg, resolve=True) if OmegaConf.is_config(cfg) else cfg
+
+
+def build_model(cfg: DictConfig) -> CollaborativeDetector:
+    """The four components from their groups, wired into a CollaborativeDetector."""
+    parts = {group: registry.build(group, plain(cfg[group])) for group in COMPONENT_GROUPS}
+    model_args = plain(cfg.model)
+    registry.check_arguments(CollaborativeDetector, {**parts, **model_args}, where="model", prefix="model")
+    return CollaborativeDetector(**parts, **model_args, config=stored_part(cfg))
+
+
+def stored_part(cfg: DictConfig) -> dict:
+    """What a checkpoint keeps of the run config (everything but the run-folder-bound groups)."""
+    keep = {k: cfg[k] for k in cfg if k not in ("callbacks", "logger", "hydra")}
+    return plain(OmegaConf.create(keep)) if keep else {}
+
+
+def build_datamodule(cfg: DictConfig) -> L.LightningDataModule:
+    """The data module of ``cfg.data`` fed by the latency channel of ``cfg.channel``."""
+    channel = registry.build("channel", plain(cfg.channel))
+    return registry.build("dataset", plain(cfg.data), channel=channel)
+
+
+def _instantiate_all(group: str, node: Any) -> list:
+    """Instantiate each named entry of a callbacks/logger group; null entries are dropped."""
+    objects = []
+    for name, sub in (node or {}).items():
+        if sub is None:
+            continue
+        try:
+            objects.append(instantiate(sub))
+        except Exception as err:
+            raise ConfigError(f"{group}.{name} could not be built: {_cause(err)}. Check its keys in conf/{group}/.") from err
+    return objects
+
+
+def _cause(err: BaseException) -> str:
+    while err.__cause__ is not None:
+        err = err.__cause__
+    return f"{type(err).__name__}: {err}"
+
+
+def build_trainer(cfg: DictConfig) -> L.Trainer:
+    """A Lightning Trainer with the configured callbacks and loggers plus the progress display."""
+    args = plain(cfg.trainer)
+    target = args.pop("_target_", "lightning.Trainer")
+    if target not in ("lightning.Trainer", "lightning.pytorch.Trainer"):
+        raise ConfigError(f"trainer._target_ must be lightning.Trainer, not {target}.")
+    progress, bar = progress_callbacks()
+    callbacks = _instantiate_all("callbacks", cfg.get("callbacks")) + progress
+    loggers = _instantiate_all("logger", cfg.get("logger"))
+    registry.check_arguments(L.Trainer, args, where="trainer", prefix="trainer")
+    if not any(hasattr(c, "monitor") for c in callbacks):
+        args.setdefault("enable_checkpointing", False)
+    return L.Trainer(**args, callbacks=callbacks, logger=loggers or False, enable_progress_bar=bar)

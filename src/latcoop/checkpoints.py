@@ -1,0 +1,32 @@
+"""Reading checkpoints with clear errors, and the config stored inside them."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from latcoop.errors import DataError
+
+
+def load_checkpoint(path: str | Path) -> dict[str, Any]:
+    """Load a Lightning checkpoint on the CPU; a missing or unreadable file is a DataError."""
+    path = Path(path).expanduser()
+    if not path.is_file():
+        raise DataError(f"Checkpoint not found: {path}. Pass ckpt_path=<run folder>/checkpoints/last.ckpt of a finished run.")
+    try:
+        checkpoint = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as err:
+        raise DataError(f"Checkpoint {path} cannot be read ({type(err).__name__}: {err}); it is corrupt or not a checkpoint.") from err
+    if not isinstance(checkpoint, dict) or "state_dict" not in checkpoint:
+        raise DataError(f"{path} is not a Lightning checkpoint (no 'state_dict'); was it written by `latcoop fit`?")
+    return checkpoint
+
+
+def stored_config(checkpoint: dict[str, Any], path: str | Path) -> dict[str, Any]:
+    """The run config saved by CollaborativeDetector inside a checkpoint."""
+    config = checkpoint.get("hyper_parameters", {}).get("config")
+    if not config:
+        raise DataError(f"Checkpoint {path} holds no latcoop config; it was not written by `latcoop fit`.")
+    return config

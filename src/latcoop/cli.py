@@ -1,0 +1,170 @@
+"""The `latcoop` command line: plain Hydra underneath, so overrides and `-m` multiruns just work.
+
+    latcoop fit compensator=syncnet fuser=disconet
+    latcoop fit -m compensator=none,ve,syncnet          (-m may stand anywhere on the line)
+    latcoop test ckpt_path=runs/fit/.../checkpoints/last.ckpt channel=fixed channel.tau=5
+    latcoop config fuser=v2vnet                         (print the composed config)
+    latcoop plugins                                      (every registered component)
+    latcoop data generate data=default                  (fill the scene cache)
+    latcoop data show data=tiny                         (a PNG of a scene)
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+from importlib import resources
+from pathlib import Path
+from typing import Optional, Sequence
+
+from latcoop.errors import LatcoopError
+from latcoop.registry import unknown_choice_message
+
+TASKS = ("fit", "validate", "test", "predict")
+COMMANDS = (*TASKS, "config", "plugins", "data", "report")
+MULTIRUN_FLAGS = ("-m", "--multirun")
+
+log = logging.getLogger("latcoop")
+# Errors raised inside Hydra's job function; Hydra itself would print a traceback hint and move on.
+_failures: list[str] = []
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Entry point of the console script; returns the exit status (0 ok, 1 Hydra error, 2 user error)."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    if not args or args[0] in ("-h", "--help", "help"):
+        print(__doc__)
+        return 0
+    command, rest = args[0], args[1:]
+    try:
+        if command in TASKS:
+            return run_hydra(command, rest)
+        if command == "config":
+            return run_hydra("fit", ["--cfg", "job", *rest])
+        if command == "plugins":
+            from latcoop.plugins_table import print_plugins
+
+            print_plugins()
+            return 0
+        if command == "data":
+            return data_command(rest)
+        if command == "report":
+            from latcoop.report import report_main
+
+            return report_main(rest)
+        raise LatcoopError(unknown_choice_message("command", command, list(COMMANDS)))
+    except LatcoopError as err:
+        print_error(str(err))
+        return 2
+
+
+def print_error(message: str) -> None:
+    """One clear paragraph on stderr."""
+    print(f"latcoop: error: {message}", file=sys.stderr)
+
+
+def config_groups() -> dict[str, list[str]]:
+    """Every config group and its options, from latcoop's conf/ (and plugin config folders)."""
+    from latcoop.searchpath import config_roots
+
+    groups: dict[str, set[str]] = {}
+    for root in config_roots():
+        for folder in root.iterdir():
+            if folder.is_dir() and not folder.name.startswith(("_", ".")):
+                names = {Path(f.name).stem for f in folder.iterdir() if f.name.endswith(".yaml")}
+                groups.setdefault(folder.name, set()).update(names)
+    return {g: sorted(n) for g, n in groups.items()}
+
+
+def check_choices(overrides: list[str]) -> None:
+    """An unknown group option fails before Hydra starts, listing the options and the closest one."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+
+    try:
+        parsed = OverridesParser.create().parse_overrides([o for o in overrides if not o.startswith("-")])
+    except HydraException:
+        return  # malformed overrides: Hydra reports them itself, clearly
+    groups = config_groups()
+    for override in parsed:
+        group = override.key_or_group
+        if group not in groups or override.is_delete():
+            continue
+        value = override.value()
+        choices = list(getattr(value, "list", [value]))
+        for choice in choices:
+            if isinstance(choice, str) and choice not in groups[group] and choice != "null":
+                raise LatcoopError(unknown_choice_message(f"{group} option", choice, groups[group]))
+
+
+def run_hydra(task: str, rest: list[str]) -> int:
+    """Run a Hydra job (or multirun) of ``task`` with the given overrides."""
+    import hydra
+
+    from latcoop.searchpath import register_search_path
+
+    multirun = any(a in MULTIRUN_FLAGS for a in rest)
+    overrides = [a for a in rest if a not in MULTIRUN_FLAGS]
+    check_choices(overrides)
+    register_search_path()
+    # Hydra 1.3 rejects overrides after -m: it always goes first.
+    hydra_args = (["--multirun"] if multirun else []) + overrides + [f"task={task}"]
+
+    @hydra.main(version_base="1.3", config_path="pkg://latcoop.conf", config_name="config")
+    def job(cfg) -> None:
+        from latcoop.tasks import run
+
+        try:
+            run(cfg)
+        except LatcoopError as err:
+            _failures.append(str(err))
+            print_error(str(err))
+
+    _failures.clear()
+    saved = sys.argv
+    sys.argv = ["latcoop", *hydra_args]
+    try:
+        job()
+    except SystemExit as exit_:
+        return exit_.code if isinstance(exit_.code, int) else 1
+    finally:
+        sys.argv = saved
+    return 2 if _failures else 0
+
+
+def data_command(rest: list[str]) -> int:
+    """`latcoop data generate|show [overrides]` on the composed data config."""
+    if not rest or rest[0] not in ("generate", "show", "stats"):
+        raise LatcoopError("Usage: latcoop data generate|show|stats [overrides...] (e.g. latcoop data generate data=default).")
+    from hydra import compose, initialize_config_module
+
+    from latcoop.data import commands
+    from latcoop.searchpath import register_search_path
+
+    action, overrides = rest[0], rest[1:]
+    options = [o for o in overrides if o.startswith("out=")]
+    overrides = [o for o in overrides if not o.startswith("out=")]
+    check_choices(overrides)
+    register_search_path()
+    with initialize_config_module("latcoop.conf", version_base="1.3"):
+        cfg = compose("config", overrides=overrides)
+    if action == "generate":
+        files = commands.generate(cfg.data)
+        print(f"{len(files)} scene files ready in the cache.")
+    elif action == "show":
+        out = Path(options[0].split("=", 1)[1]) if options else Path("scene.png")
+        print(f"wrote {commands.show(cfg.data, out)}")
+    else:
+        from latcoop.data.stats import print_stats
+
+        print_stats(cfg.data)
+    return 0
+
+
+def conf_root() -> Path:
+    """latcoop's own config folder (inside the installed package)."""
+    return Path(str(resources.files("latcoop.conf")))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

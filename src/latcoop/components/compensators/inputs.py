@@ -1,0 +1,43 @@
+"""Input checks shared by the feature-level compensators (bad shapes fail with one clear paragraph)."""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor
+
+from latcoop.errors import DataError
+
+
+def check_feature_inputs(name: str, history: Tensor, tau: Tensor, ego: Tensor, channels: int, k: int) -> None:
+    """Raise DataError unless history [E,k,C,h,w], tau [E] integer >= 0 and ego [E,C,h,w] agree."""
+    if history.dim() != 5:
+        raise DataError(
+            f"compensator '{name}': history must be [E, k, C, h, w] (links, history frames, channels, "
+            f"rows, columns), got shape {tuple(history.shape)}. Flatten the present links before calling it."
+        )
+    E, hk, C, h, w = history.shape
+    if hk != k or C != channels:
+        raise DataError(
+            f"compensator '{name}': history has k={hk} frames of C={C} channels (shape {tuple(history.shape)}) "
+            f"but the compensator was built for history={k} and channels={channels}. Set "
+            "compensator.history to ${data.history} and compensator.channels to ${encoder.channels}."
+        )
+    if tuple(ego.shape) != (E, C, h, w):
+        raise DataError(
+            f"compensator '{name}': ego must be the ego's current feature replicated per link, shape "
+            f"{(E, C, h, w)} to match history {tuple(history.shape)}, got {tuple(ego.shape)}."
+        )
+    if tuple(tau.shape) != (E,):
+        raise DataError(
+            f"compensator '{name}': tau must hold one latency per link, shape {(E,)} to match history "
+            f"{tuple(history.shape)}, got {tuple(tau.shape)}."
+        )
+    if tau.dtype.is_floating_point or tau.dtype == torch.bool:
+        raise DataError(
+            f"compensator '{name}': tau must be an integer tensor of frames (torch.long), got dtype "
+            f"{tau.dtype}. Round latencies to whole frames before compensation."
+        )
+    if E and int(tau.min()) < 0:
+        raise DataError(
+            f"compensator '{name}': latencies must be >= 0 frames, got a minimum of {int(tau.min())}."
+        )

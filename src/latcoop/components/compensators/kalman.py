@@ -1,0 +1,205 @@
+"""``kalman``: late-collaboration compensation of neighbour detections by a constant-velocity Kalman filter.
+
+For each link, the neighbour's boxes over its k received frames (already in the ego's current
+frame) are associated into tracks, filtered on (x, y, vx, vy) and predicted tau frames past the
+newest received frame, i.e. to the ego's present. Length, width and yaw are carried from the
+last matched detection. Everything is batched over links and tracks; no trainable parameters.
+
+Track slots: a detection d of frame q that matches no track starts the track in slot
+``q * D + d``, so every link has ``k * D`` pre-allocated slots and no list grows.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor, nn
+
+from latcoop.errors import ConfigError, DataError
+from latcoop.registry import register
+
+
+def constant_velocity_model(dt: float, process_noise: float, dtype: torch.dtype = torch.float64):
+    """Transition F [4,4] and process noise Q [4,4] on state (x, y, vx, vy).
+
+    Q is the discrete white-noise-acceleration model with variance ``process_noise`` per axis:
+    ``q * [[dt^4/4, dt^3/2], [dt^3/2, dt^2]]`` on (position, velocity) of each axis.
+    """
+    transition = torch.eye(4, dtype=dtype)
+    transition[0, 2] = transition[1, 3] = dt
+    noise = torch.zeros(4, 4, dtype=dtype)
+    for pos, vel in ((0, 2), (1, 3)):
+        noise[pos, pos] = dt**4 / 4
+        noise[pos, vel] = noise[vel, pos] = dt**3 / 2
+        noise[vel, vel] = dt**2
+    return transition, noise * process_noise
+
+
+def greedy_match(cost: Tensor) -> Tensor:
+    """Greedy lowest-cost matching per link: ``cost`` [E, T, D] (inf = forbidden) -> track per detection [E, D] (-1 none)."""
+    E, T, D = cost.shape
+    match = torch.full((E, D), -1, dtype=torch.long, device=cost.device)
+    tracks = torch.arange(T, device=cost.device)
+    detections = torch.arange(D, device=cost.device)
+    for _ in range(min(T, D)):  # at most D pairs; each pass takes every link's cheapest pair at once
+        value, flat = cost.reshape(E, T * D).min(dim=1)
+        ok = torch.isfinite(value)
+        if not bool(ok.any()):
+            break
+        t, d = flat // D, flat % D
+        det_hit = ok[:, None] & (detections[None, :] == d[:, None])
+        match = torch.where(det_hit, t[:, None], match)
+        track_hit = ok[:, None] & (tracks[None, :] == t[:, None])
+        cost = cost.masked_fill(track_hit[:, :, None] | det_hit[:, None, :], float("inf"))
+    return match
+
+
+@register("compensator", "kalman")
+class KalmanCompensator(nn.Module):
+    """Track, filter and predict the neighbours' detections to the ego's present.
+
+    Args:
+        process_noise: white-noise acceleration variance q (m^2/s^4) of the constant-velocity model.
+        measurement_noise: variance r (m^2) of a detected box centre.
+        velocity_variance: initial variance (m^2/s^2) of a new track's velocity (which starts at 0).
+        gate: largest centre distance (m) between a predicted track and a detection to associate them.
+        max_coast: output tracks last detected at most this many frames before the newest received
+            frame (0 = only tracks seen in the newest frame).
+    """
+
+    level = "detection"
+    uses_attention = False
+    compatible_fusers: tuple[str, ...] = ("late",)
+
+    def __init__(
+        self,
+        process_noise: float = 4.0,
+        measurement_noise: float = 0.25,
+        velocity_variance: float = 100.0,
+        gate: float = 4.0,
+        max_coast: int = 0,
+    ) -> None:
+        super().__init__()
+        for key, value in (
+            ("process_noise", process_noise),
+            ("measurement_noise", measurement_noise),
+            ("velocity_variance", velocity_variance),
+            ("gate", gate),
+        ):
+            if not value > 0:
+                raise ConfigError(f"compensator.{key}={value}: it must be a positive number.")
+        if max_coast < 0:
+            raise ConfigError(f"compensator.max_coast={max_coast}: it must be >= 0 frames.")
+        self.process_noise, self.measurement_noise = float(process_noise), float(measurement_noise)
+        self.velocity_variance, self.gate, self.max_coast = (
+            float(velocity_variance),
+            float(gate),
+            int(max_coast),
+        )
+
+    def forward(self, boxes: Tensor, scores: Tensor, mask: Tensor, tau: Tensor, dt: float):
+        """boxes [E,k,D,5], scores [E,k,D], mask [E,k,D] bool, tau [E] frames, dt seconds per frame
+        -> (boxes [E,k*D,5], scores [E,k*D], mask [E,k*D]) predicted to the present."""
+        self._check(boxes, scores, mask, tau, dt)
+        E, k, D, _ = boxes.shape
+        T = k * D
+        out_dtype, device, f64 = boxes.dtype, boxes.device, torch.float64
+        boxes, scores = boxes.to(f64), scores.to(f64)
+        transition, noise = (m.to(device) for m in constant_velocity_model(dt, self.process_noise))
+        r = self.measurement_noise
+        R = torch.eye(2, dtype=f64, device=device) * r
+        new_cov = torch.diag(
+            torch.tensor([r, r, self.velocity_variance, self.velocity_variance], dtype=f64, device=device)
+        )
+
+        state = boxes.new_zeros(E, T, 4)
+        cov = boxes.new_zeros(E, T, 4, 4)
+        carried = boxes.new_zeros(E, T, 4)  # length, width, yaw, score of the last matched detection
+        alive = torch.zeros(E, T, dtype=torch.bool, device=device)
+        last_seen = torch.zeros(E, T, dtype=torch.long, device=device)
+        slots = torch.arange(T, device=device)
+
+        for q in range(k):  # frames oldest -> newest (a fixed, small number of steps)
+            centre, present = boxes[:, q, :, :2], mask[:, q]
+            if q > 0:
+                state = state @ transition.T
+                cov = transition @ cov @ transition.T + noise
+                distance = torch.cdist(state[..., :2], centre)  # [E, T, D]
+                allowed = alive[:, :, None] & present[:, None, :] & (distance <= self.gate)
+                match = greedy_match(distance.masked_fill(~allowed, float("inf")))
+            else:
+                match = torch.full((E, D), -1, dtype=torch.long, device=device)
+            matched = match >= 0
+            # Scatter each matched detection to its track: measurement z and attributes per slot.
+            hit = matched[:, None, :] & (match[:, None, :] == slots[None, :, None])  # [E, T, D]
+            updated = hit.any(dim=2)
+            z = torch.einsum("etd,edc->etc", hit.to(f64), centre)
+            state, cov = self._update(state, cov, z, R, updated)
+            # Unmatched detections open new tracks in their own slot q*D + d.
+            spawn = boxes.new_zeros(E, T, dtype=torch.bool)
+            spawn[:, q * D : (q + 1) * D] = present & ~matched
+            spawn_state = torch.zeros_like(state)
+            spawn_state[:, q * D : (q + 1) * D, :2] = centre
+            state = torch.where(spawn[..., None], spawn_state, state)
+            cov = torch.where(spawn[..., None, None], new_cov, cov)
+            attrs = torch.cat([boxes[:, q, :, 2:], scores[:, q, :, None]], dim=-1)  # [E, D, 4]
+            carried = torch.where(
+                updated[..., None], torch.einsum("etd,edc->etc", hit.to(f64), attrs), carried
+            )
+            carried[:, q * D : (q + 1) * D] = torch.where(
+                spawn[:, q * D : (q + 1) * D, None], attrs, carried[:, q * D : (q + 1) * D]
+            )
+            seen = updated | spawn
+            alive = alive | seen
+            last_seen = torch.where(seen, torch.full_like(last_seen, q), last_seen)
+
+        # Predict tau frames past the newest received frame (constant velocity: x + v * tau * dt).
+        horizon = (tau.to(f64) * dt).view(E, 1, 1)
+        centre_now = state[..., :2] + state[..., 2:] * horizon
+        out_boxes = torch.cat([centre_now, carried[..., :3]], dim=-1).to(out_dtype)
+        out_mask = alive & (k - 1 - last_seen <= self.max_coast)
+        out_scores = torch.where(out_mask, carried[..., 3], torch.zeros_like(carried[..., 3])).to(out_dtype)
+        out_boxes = torch.where(out_mask[..., None], out_boxes, torch.zeros_like(out_boxes))
+        return out_boxes, out_scores, out_mask
+
+    @staticmethod
+    def _update(state: Tensor, cov: Tensor, z: Tensor, R: Tensor, updated: Tensor) -> tuple[Tensor, Tensor]:
+        """Kalman update with H = [I2 0] (Joseph form), applied where ``updated``."""
+        innovation_cov = cov[..., :2, :2] + R
+        gain = cov[..., :, :2] @ torch.linalg.inv(innovation_cov)  # [E, T, 4, 2]
+        new_state = state + (gain @ (z - state[..., :2]).unsqueeze(-1)).squeeze(-1)
+        kh = torch.zeros_like(cov)
+        kh[..., :, :2] = gain
+        joseph = torch.eye(4, dtype=cov.dtype, device=cov.device) - kh
+        new_cov = joseph @ cov @ joseph.transpose(-1, -2) + gain @ R @ gain.transpose(-1, -2)
+        return (
+            torch.where(updated[..., None], new_state, state),
+            torch.where(updated[..., None, None], new_cov, cov),
+        )
+
+    @staticmethod
+    def _check(boxes: Tensor, scores: Tensor, mask: Tensor, tau: Tensor, dt: float) -> None:
+        if boxes.dim() != 4 or boxes.shape[-1] != 5:
+            raise DataError(
+                "compensator 'kalman': boxes must be [E, k, D, 5] (links, received frames, detections, "
+                f"(x, y, length, width, yaw)), got shape {tuple(boxes.shape)}."
+            )
+        E, k, D, _ = boxes.shape
+        for label, tensor in (("scores", scores), ("mask", mask)):
+            if tuple(tensor.shape) != (E, k, D):
+                raise DataError(
+                    f"compensator 'kalman': {label} must be [E, k, D] = {(E, k, D)} to match boxes "
+                    f"{tuple(boxes.shape)}, got {tuple(tensor.shape)}."
+                )
+        if mask.dtype != torch.bool:
+            raise DataError(f"compensator 'kalman': mask must be a bool tensor, got dtype {mask.dtype}.")
+        if tuple(tau.shape) != (E,) or tau.dtype.is_floating_point:
+            raise DataError(
+                f"compensator 'kalman': tau must be an integer tensor [E] = {(E,)} of frames, got shape "
+                f"{tuple(tau.shape)} and dtype {tau.dtype}."
+            )
+        if E and int(tau.min()) < 0:
+            raise DataError(f"compensator 'kalman': latencies must be >= 0 frames, got {int(tau.min())}.")
+        if not dt > 0:
+            raise DataError(
+                f"compensator 'kalman': dt={dt} must be the positive frame period in seconds (0.2 at 5 Hz)."
+            )

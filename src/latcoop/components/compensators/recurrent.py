@@ -1,0 +1,168 @@
+"""The shared engine of ``ve``, ``fase`` and ``syncnet``: Algorithm 1 of the paper, per-link tau.
+
+Not registered itself; the three components are thin subclasses that fix ``symbiotic`` and their
+defaults. Timeline for one link with latency tau (frames) and k received frames
+``F(t0-tau-k+1) .. F(t0-tau)``:
+
+1. warm-up: k LSTM steps over ``e = F(t)`` (VE) or ``e = F(t) | W(t)`` with
+   ``W(t) = attention_fn(F_i(t0), F(t))`` (FASE), giving the state after the newest frame t0-tau;
+2. roll-out: for t = t0-tau+1 .. t0-1 (tau-1 steps), ``F~(t) = d_F(h(t-1))``,
+   ``W~(t) = d_W(h_W(t-1))``, fed back as the next input ``e = F~(t) | W~(t)``;
+3. read-out: ``F~(t0) = d_F(h(t0-1))``, ``W~(t0) = d_W(h_W(t0-1))``; then optional time
+   modulation against the newest received ``F(t0-tau)``, ``W(t0-tau)``.
+
+So tau = 1 is a one-step-ahead prediction straight from the warm-up state (no feed-back step), and
+tau = 0 returns the newest received feature (and its attention) exactly. A batch with different
+taus rolls to the largest one and each link keeps the read-out of its own step (torch.where), so
+no loop runs over links. No batch-statistics layers are used, so links never influence each other.
+"""
+
+from __future__ import annotations
+
+from typing import Optional
+
+import torch
+from torch import Tensor, nn
+
+from latcoop.components.compensators.inputs import check_feature_inputs
+from latcoop.components.compensators.pyramid_lstm import LSTMState, PyramidConvLSTMCell
+from latcoop.components.compensators.time_modulation import TimeModulation
+from latcoop.errors import ConfigError
+from latcoop.types import AttentionFn, Compensated
+
+
+def _decoder(hidden: int, out_channels: int) -> nn.Module:
+    """d_F / d_W: hidden state -> estimated map (3x3 conv, ReLU, 1x1 conv; no output activation)."""
+    return nn.Sequential(
+        nn.Conv2d(hidden, hidden, 3, padding=1), nn.ReLU(inplace=True), nn.Conv2d(hidden, out_channels, 1)
+    )
+
+
+def _select(step_estimate: Tensor, selected: Tensor, tau: Tensor, step: int) -> Tensor:
+    """Keep ``step_estimate`` for the links whose latency equals ``step``."""
+    return torch.where((tau == step).view(-1, 1, 1, 1), step_estimate, selected)
+
+
+class RecurrentCompensator(nn.Module):
+    """Pyramid conv-LSTM estimation of the neighbour's current feature (and attention).
+
+    Args:
+        channels: C of the collaboration-layer feature (``${encoder.channels}``).
+        history: k received frames per link (``${data.history}``).
+        hidden: hidden/cell channels of each LSTM branch.
+        scales: pyramid levels of the gate convs (1 = plain conv-LSTM, the single-scale ablation).
+        kernel_size: odd kernel of the gate convs.
+        time_modulation: blend the estimate with the newest received map by a learnt confidence.
+        max_tau: latency (frames) that maps to 1.0 in the latency map T of time modulation.
+        modulation_hidden: channels of the time-modulation CNNs m_F, m_W.
+    """
+
+    level = "feature"
+    component_name = "recurrent"  # the registered name, for error messages
+    symbiotic = False  # True: FASE's dual branch (feature + attention)
+    uses_attention = False  # True: reads attention_fn and returns the estimated attention
+    compatible_fusers: Optional[tuple[str, ...]] = None  # any intermediate fuser
+
+    def __init__(
+        self,
+        channels: int,
+        history: int,
+        hidden: int = 64,
+        scales: int = 3,
+        kernel_size: int = 3,
+        time_modulation: bool = False,
+        max_tau: int = 10,
+        modulation_hidden: int = 32,
+    ) -> None:
+        super().__init__()
+        for key, value in (
+            ("channels", channels),
+            ("history", history),
+            ("hidden", hidden),
+            ("max_tau", max_tau),
+            ("modulation_hidden", modulation_hidden),
+        ):
+            if value < 1:
+                raise ConfigError(f"compensator.{key}={value}: it must be a positive integer.")
+        self.channels, self.history, self.time_modulation = channels, history, time_modulation
+        in_channels = channels + (1 if self.symbiotic else 0)  # e = F | W for FASE
+        self.cell_feature = PyramidConvLSTMCell(in_channels, hidden, scales, kernel_size)
+        self.decode_feature = _decoder(hidden, channels)
+        self.modulate_feature = (
+            TimeModulation(channels, modulation_hidden, max_tau) if time_modulation else None
+        )
+        if self.symbiotic:
+            self.cell_attention = PyramidConvLSTMCell(in_channels, hidden, scales, kernel_size)
+            self.decode_attention = _decoder(hidden, 1)
+            self.modulate_attention = (
+                TimeModulation(1, modulation_hidden, max_tau) if time_modulation else None
+            )
+
+    def forward(
+        self, history: Tensor, tau: Tensor, ego: Tensor, attention_fn: Optional[AttentionFn] = None
+    ) -> Compensated:
+        """history [E,k,C,h,w] (warped to the ego's now, oldest first), tau [E], ego [E,C,h,w]."""
+        check_feature_inputs(self.component_name, history, tau, ego, self.channels, self.history)
+        E, k, C, h, w = history.shape
+        newest = history[:, -1]
+        with_attention = self.symbiotic and attention_fn is not None
+        max_tau = int(tau.max()) if E else 0
+        if max_tau == 0:  # nothing to estimate: the newest frame (and the attention the fuser would compute)
+            return Compensated(
+                feature=newest, attention=attention_fn(ego, newest) if with_attention else None
+            )
+        received_attention = None
+        if with_attention:
+            # W(t) = f_attention(F_i(t0), F_j(t)) for every received frame, in one call.
+            ego_k = ego.unsqueeze(1).expand(E, k, C, h, w).reshape(E * k, C, h, w)
+            received_attention = attention_fn(ego_k, history.reshape(E * k, C, h, w)).reshape(E, k, 1, h, w)
+        newest_attention = received_attention[:, -1] if with_attention else None
+
+        feature, attention = self._roll_out(history, received_attention, tau, max_tau)
+        if self.modulate_feature is not None:
+            feature = self.modulate_feature(feature, newest, tau)
+            if with_attention:
+                attention = self.modulate_attention(attention, newest_attention, tau)
+        stale = (tau == 0).view(-1, 1, 1, 1)
+        feature = torch.where(stale, newest, feature)
+        if with_attention:
+            attention = torch.where(stale, newest_attention, attention)
+        return Compensated(feature=feature, attention=attention if with_attention else None)
+
+    def _inputs(self, feature: Tensor, attention: Optional[Tensor]) -> Tensor:
+        """The LSTM input e: F (VE), F | W (FASE), F | 0 (FASE beside a fuser without attention)."""
+        if not self.symbiotic:
+            return feature
+        if attention is None:
+            attention = feature.new_zeros(feature.shape[0], 1, *feature.shape[-2:])
+        return torch.cat([feature, attention], dim=1)
+
+    def _step(
+        self, e: Tensor, state_f: Optional[LSTMState], state_w: Optional[LSTMState], with_attention: bool
+    ):
+        state_f = self.cell_feature(e, state_f)
+        state_w = self.cell_attention(e, state_w) if with_attention else None
+        return state_f, state_w
+
+    def _roll_out(
+        self, history: Tensor, received_attention: Optional[Tensor], tau: Tensor, max_tau: int
+    ) -> tuple[Tensor, Optional[Tensor]]:
+        """Warm up on the k frames, roll to ``max_tau``; each link keeps the read-out at its own tau."""
+        with_attention = received_attention is not None
+        state_f = state_w = None
+        for q in range(history.shape[1]):  # warm-up (Algorithm 1, first loop, over all k frames)
+            attention_q = received_attention[:, q] if with_attention else None
+            state_f, state_w = self._step(
+                self._inputs(history[:, q], attention_q), state_f, state_w, with_attention
+            )
+        feature = self.decode_feature(state_f[0])  # read-out for tau = 1
+        attention = self.decode_attention(state_w[0]) if with_attention else None
+        selected_f, selected_w = feature, attention
+        for step in range(2, max_tau + 1):  # roll-out: feed back the own estimate (second loop)
+            state_f, state_w = self._step(self._inputs(feature, attention), state_f, state_w, with_attention)
+            feature = self.decode_feature(state_f[0])
+            selected_f = _select(feature, selected_f, tau, step)
+            if with_attention:
+                attention = self.decode_attention(state_w[0])
+                selected_w = _select(attention, selected_w, tau, step)
+        return selected_f, selected_w

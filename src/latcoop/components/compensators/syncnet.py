@@ -1,0 +1,35 @@
+"""``syncnet``: the paper's SyncNet, FASE + time modulation."""
+
+from __future__ import annotations
+
+from latcoop.components.compensators.recurrent import RecurrentCompensator
+from latcoop.registry import register
+
+
+@register("compensator", "syncnet")
+class SyncNet(RecurrentCompensator):
+    """FASE (dual-branch pyramid conv-LSTM) followed by time modulation of F~ and W~ (eq. 2a-2b).
+
+    ``M_F = sigmoid(m_F(F~ | F(t0-tau) | T))``, ``F = F~ * M_F + F(t0-tau) * (1 - M_F)``, the same
+    for W with m_W. Table 1 row F (``scales=1``: row D). Arguments as in
+    :class:`RecurrentCompensator`; ``time_modulation`` defaults to true here.
+    """
+
+    component_name = "syncnet"
+    symbiotic = True
+    uses_attention = True
+
+    def __init__(
+        self,
+        channels: int,
+        history: int,
+        hidden: int = 64,
+        scales: int = 3,
+        kernel_size: int = 3,
+        time_modulation: bool = True,
+        max_tau: int = 10,
+        modulation_hidden: int = 32,
+    ) -> None:
+        super().__init__(
+            channels, history, hidden, scales, kernel_size, time_modulation, max_tau, modulation_hidden
+        )

@@ -1,0 +1,151 @@
+"""``bev_unet``: the coperception-style convolutional BEV backbone (encoder half of a U-Net)."""
+
+from __future__ import annotations
+
+from torch import Tensor, nn
+
+from latcoop.errors import ConfigError
+from latcoop.registry import register
+from latcoop.types import EncoderOutput
+
+
+def conv_bn_relu(in_channels: int, out_channels: int, stride: int = 1, kernel_size: int = 3) -> nn.Sequential:
+    """One conv + BatchNorm + ReLU block (the conv has no bias: BN supplies it)."""
+    return nn.Sequential(
+        nn.Conv2d(
+            in_channels, out_channels, kernel_size, stride=stride, padding=kernel_size // 2, bias=False
+        ),
+        nn.BatchNorm2d(out_channels),
+        nn.ReLU(inplace=True),
+    )
+
+
+def conv_stage(in_channels: int, out_channels: int, stride: int, convs: int) -> nn.Sequential:
+    """``convs`` 3x3 conv+BN+ReLU blocks; the first one carries the stage's stride."""
+    blocks = [conv_bn_relu(in_channels, out_channels, stride)]
+    blocks += [conv_bn_relu(out_channels, out_channels) for _ in range(convs - 1)]
+    return nn.Sequential(*blocks)
+
+
+@register("encoder", "bev_unet")
+class BevUNetEncoder(nn.Module):
+    """BEV occupancy grid -> collaboration-layer feature at 1/8 resolution, plus decoder skips.
+
+    Layout (all conv + BN + ReLU, ``convs_per_stage`` 3x3 convs per stage):
+
+    - stem: ``in_channels -> widths[0]`` at full resolution (stride 1),
+    - stage 1: ``widths[0] -> widths[1]`` at 1/2 (stride 2),
+    - stage 2: ``widths[1] -> widths[2]`` at 1/4 (stride 4),
+    - collaboration stage: ``widths[2] -> channels`` at 1/8 (stride 8).
+
+    Message compression (``compression = c > 0``): the collaboration feature is squeezed by a
+    1x1 conv+BN+ReLU to ``channels / 2**c`` channels (:meth:`compress`, the message that goes on
+    the wire, ``message_channels`` wide) and expanded back by another (:meth:`decompress`). The
+    bottleneck is applied to every agent's feature, the ego's included, so all fused features live
+    in the same space. ``c = 0`` means no compression (both are the identity).
+
+    Args:
+        in_channels: Z, the BEV grid's height channels (``${data.grid.z_cells}``).
+        widths: stem width then the widths of the 1/2 and 1/4 stages (exactly 3 values),
+            e.g. CPU ``[16, 32, 64]``, paper ``[32, 64, 128]``.
+        channels: C of the collaboration layer (CPU e.g. 64, paper 256).
+        compression: c, messages carry ``channels / 2**c`` channels; 0 = none.
+        stride: the collaboration layer's stride; only 8 is supported (kept as an argument so the
+            config key ``encoder.stride`` is validated).
+        convs_per_stage: 3x3 convs per stage (>= 1).
+    """
+
+    def __init__(
+        self,
+        in_channels: int,
+        widths: list[int],
+        channels: int,
+        compression: int = 0,
+        stride: int = 8,
+        convs_per_stage: int = 2,
+    ) -> None:
+        super().__init__()
+        widths = [int(w) for w in widths]
+        if stride != 8:
+            raise ConfigError(
+                f"encoder bev_unet supports only stride 8 (the collaboration layer at 1/8 resolution), "
+                f"got encoder.stride={stride}. Set encoder.stride=8."
+            )
+        if len(widths) != 3 or min(widths) < 1:
+            raise ConfigError(
+                f"encoder.widths must hold 3 positive widths (stem, 1/2 stage, 1/4 stage) for stride 8, "
+                f"got {widths}. Example: [16, 32, 64] (CPU) or [32, 64, 128] (paper)."
+            )
+        if in_channels < 1 or channels < 1 or convs_per_stage < 1:
+            raise ConfigError(
+                f"encoder bev_unet needs positive in_channels, channels and convs_per_stage, got "
+                f"in_channels={in_channels}, channels={channels}, convs_per_stage={convs_per_stage}."
+            )
+        if compression < 0 or channels % (2**compression) != 0:
+            raise ConfigError(
+                f"encoder.compression={compression} does not fit encoder.channels={channels}: the message "
+                f"has channels / 2**compression channels, which must be a whole number >= 1. Use a "
+                f"compression between 0 and {(channels & -channels).bit_length() - 1}."
+            )
+        self.in_channels = in_channels
+        self.widths = widths
+        self.channels = channels
+        self.compression = compression
+        self.stride = stride
+        self.message_channels = channels // 2**compression
+
+        self.stem = conv_stage(in_channels, widths[0], 1, convs_per_stage)
+        self.stages = nn.ModuleList(
+            [
+                conv_stage(widths[0], widths[1], 2, convs_per_stage),
+                conv_stage(widths[1], widths[2], 2, convs_per_stage),
+                conv_stage(widths[2], channels, 2, convs_per_stage),
+            ]
+        )
+        if compression > 0:
+            self.compressor = conv_bn_relu(channels, self.message_channels, kernel_size=1)
+            self.decompressor = conv_bn_relu(self.message_channels, channels, kernel_size=1)
+        else:
+            self.compressor = nn.Identity()
+            self.decompressor = nn.Identity()
+
+    def compress(self, feature: Tensor) -> Tensor:
+        """Collaboration feature [N, C, h, w] -> message [N, C / 2**c, h, w] (what is transmitted)."""
+        return self.compressor(feature)
+
+    def decompress(self, message: Tensor) -> Tensor:
+        """Message [N, C / 2**c, h, w] -> feature [N, C, h, w] as the receiver uses it."""
+        return self.decompressor(message)
+
+    def forward(self, bev: Tensor) -> EncoderOutput:
+        """Encode BEV grids.
+
+        Args:
+            bev: [N, Z, H, W] occupancy, Z == ``in_channels``, H and W divisible by 8.
+
+        Returns:
+            ``EncoderOutput(feature [N, C, H/8, W/8], skips)`` with exactly three skips, highest
+            resolution first: ``skips[0]`` = stem output ``[N, widths[0], H, W]`` (stride 1),
+            ``skips[1]`` = ``[N, widths[1], H/2, W/2]`` (stride 2), ``skips[2]`` =
+            ``[N, widths[2], H/4, W/4]`` (stride 4). ``feature`` has passed through the message
+            bottleneck (compress then decompress) when ``compression > 0``.
+        """
+        self.check_input(bev)
+        x = self.stem(bev)
+        skips = [x]
+        for i, stage in enumerate(self.stages):
+            x = stage(x)
+            if i < len(self.stages) - 1:
+                skips.append(x)
+        feature = self.decompress(self.compress(x))
+        return EncoderOutput(feature=feature, skips=skips)
+
+    def check_input(self, bev: Tensor) -> None:
+        """Raise a ConfigError naming the expected and the actual shape if ``bev`` does not fit."""
+        shape = list(bev.shape)
+        if bev.dim() != 4 or shape[1] != self.in_channels or shape[2] % 8 or shape[3] % 8:
+            raise ConfigError(
+                f"encoder bev_unet expects a BEV of shape [N, {self.in_channels}, H, W] (Z = "
+                f"encoder.in_channels = {self.in_channels}, H and W divisible by 8), got {shape}. "
+                "Make data.grid (z_cells, range/cell) and encoder.in_channels agree."
+            )

@@ -1,0 +1,33 @@
+"""``sum``: element-wise sum over the ego and its present neighbours."""
+
+from __future__ import annotations
+
+from typing import Optional
+
+from torch import Tensor, nn
+
+from latcoop.components.fusers._common import check_feature_inputs, zero_absent
+from latcoop.registry import register
+
+
+@register("fuser", "sum")
+class SumFuser(nn.Module):
+    """fused = ego + sum of present neighbours (absent slots contribute exactly nothing).
+
+    Args:
+        channels: C of the collaboration layer (``${encoder.channels}``).
+    """
+
+    stage = "feature"
+    has_attention = False
+
+    def __init__(self, channels: int) -> None:
+        super().__init__()
+        self.channels = channels
+
+    def forward(
+        self, ego: Tensor, neighbours: Tensor, mask: Tensor, attention: Optional[Tensor] = None
+    ) -> Tensor:
+        """ego [B, C, h, w], neighbours [B, J, C, h, w], mask [B, J] -> fused [B, C, h, w]."""
+        check_feature_inputs("sum", self.channels, ego, neighbours, mask, attention)
+        return ego + zero_absent(neighbours, mask).sum(dim=1)

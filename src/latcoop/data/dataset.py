@@ -1,0 +1,120 @@
+"""Collaborative samples (scene, t, ego) over cached synthetic scenes.
+
+Every connected vehicle is an ego in turn (the RSU is a neighbour only: the benchmark detects
+for vehicles, as V2X-Sim's). The J = agents - 1 neighbour slots hold the other agents in agent
+order. A sample at time t needs frames back to t - reach - (k - 1), where ``reach`` is the
+largest latency the dataset supports; earlier t are excluded, never padded.
+
+The channel draw of sample ``i`` uses ``channel.generator(split, i, epoch)``. The training loader's
+sampler (``EpochSampler``) yields ``(epoch, i)`` keys so that a new epoch gives new latencies while
+staying reproducible; plain integer keys mean epoch 0 (val/test: identical in every run).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from torch.utils.data import Dataset, Sampler
+
+from latcoop.data.channel.base import Channel
+from latcoop.data.groundtruth import check_rule, compact, ground_truth
+from latcoop.data.world.boxes import relative_pose
+from latcoop.data.world.config import WorldConfig
+from latcoop.data.world.voxels import unpack
+from latcoop.errors import ConfigError, DataError
+
+
+class SyntheticCollabDataset(Dataset):
+    """Samples of one split; each item is a dict of tensors that ``collate`` turns into a CollabBatch."""
+
+    def __init__(
+        self,
+        scenes: list[dict[str, np.ndarray]],
+        world: WorldConfig,
+        split: str,
+        history: int,
+        reach: int,
+        channel: Channel,
+        gt_rule: str = "visible",
+    ) -> None:
+        if history < 1:
+            raise ConfigError(f"data.history={history}: at least one received frame (k >= 1) is needed.")
+        self.scenes, self.world, self.split, self.history = scenes, world, split, int(history)
+        self.reach = max(int(reach), channel.max_tau)
+        self.channel, self.gt_rule = channel, check_rule(gt_rule)
+        first = self.reach + self.history - 1
+        rows = []
+        for s, scene in enumerate(scenes):  # index building, not a forward pass
+            egos = np.flatnonzero(scene["agent_car"] >= 0)
+            t = np.arange(first, scene["bev"].shape[1])
+            grid_s, grid_t, grid_e = np.meshgrid([s], t, egos, indexing="ij")
+            rows.append(np.stack([grid_s.ravel(), grid_t.ravel(), grid_e.ravel()], 1))
+        self.index = np.concatenate(rows) if rows else np.zeros((0, 3), dtype=np.int64)
+        if scenes and len(self.index) == 0:
+            raise ConfigError(
+                f"The {split} split has no samples: scenes of data.frames={world.frames} frames are too short "
+                f"for latencies up to {self.reach} with history k={self.history} (t must be >= {first}). "
+                "Raise data.frames or lower data.max_tau / the channel's maximum latency."
+            )
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def __getitem__(self, key) -> dict:
+        epoch, i = (int(key[0]), int(key[1])) if isinstance(key, (tuple, list)) else (0, int(key))
+        s, t, ego = (int(v) for v in self.index[i])
+        scene, grid, k = self.scenes[s], self.world.grid, self.history
+        num_agents = scene["bev"].shape[0]
+        neighbours = np.delete(np.arange(num_agents), ego)
+        tau, delivered = self.channel.sample(self.channel.generator(self.split, i, epoch), len(neighbours))
+        if tau.max(initial=0) > self.reach:
+            raise DataError(
+                f"The channel drew tau={int(tau.max())} but the {self.split} samples only support latencies up "
+                f"to {self.reach} frames (data.max_tau). Raise data.max_tau to at least {int(tau.max())}."
+            )
+        frames = t - tau[:, None] - np.arange(k - 1, -1, -1)[None, :]  # [J, k], oldest first
+        ego_pose = scene["agent_pose"][ego, t].astype(np.float64)
+        history_bev = unpack(scene["bev"][neighbours[:, None], frames], grid)
+        history_bev[~delivered] = 0  # a dropped message carries nothing
+        history_pose = relative_pose(scene["agent_pose"][neighbours[:, None], frames].astype(np.float64), ego_pose)
+        history_pose[~delivered] = 0.0
+        gt, gt_mask = compact(*ground_truth(scene, np.array([ego]), np.array([t]), grid.range, self.gt_rule))
+        hist_gt, hist_mask = ground_truth(scene, np.repeat(neighbours, k), frames.ravel(), grid.range, self.gt_rule)
+        hist_gt, hist_mask = compact(hist_gt.reshape(len(neighbours), k, -1, 5), hist_mask.reshape(len(neighbours), k, -1))
+        hist_mask &= delivered[:, None, None]
+        hist_gt[~delivered] = 0.0
+        return {
+            "ego_bev": _grid(unpack(scene["bev"][ego, t], grid)),
+            "history_bev": _grid(history_bev),
+            "history_pose": torch.from_numpy(history_pose.astype(np.float32)),
+            "tau": torch.from_numpy(np.where(delivered, tau, 0)),
+            "neighbour_mask": torch.from_numpy(delivered),
+            "current_bev": _grid(unpack(scene["bev"][neighbours, t], grid)),
+            "current_pose": torch.from_numpy(relative_pose(scene["agent_pose"][neighbours, t].astype(np.float64), ego_pose).astype(np.float32)),
+            "gt_boxes": torch.from_numpy(gt[0]),
+            "gt_mask": torch.from_numpy(gt_mask[0]),
+            "history_gt_boxes": torch.from_numpy(hist_gt),
+            "history_gt_mask": torch.from_numpy(hist_mask),
+            "meta": {"scene": s, "t": t, "ego": ego, "neighbours": neighbours, "index": i, "split": self.split},
+        }
+
+
+def _grid(occupancy: np.ndarray) -> torch.Tensor:
+    return torch.from_numpy(occupancy).to(torch.float32)
+
+
+class EpochSampler(Sampler):
+    """Yields ``(epoch, index)`` keys, shuffled per epoch from ``seed``; Lightning calls ``set_epoch``."""
+
+    def __init__(self, size: int, shuffle: bool = True, seed: int = 0) -> None:
+        self.size, self.shuffle, self.seed, self.epoch = int(size), shuffle, int(seed), 0
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = int(epoch)
+
+    def __iter__(self):
+        order = np.random.default_rng([self.seed, self.epoch]).permutation(self.size) if self.shuffle else range(self.size)
+        return iter([(self.epoch, int(i)) for i in order])
+
+    def __len__(self) -> int:
+        return self.size

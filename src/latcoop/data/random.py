@@ -1,0 +1,94 @@
+"""Random collaborative batches of the right shapes: wiring and speed checks without a world."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import lightning as L
+import numpy as np
+import torch
+from torch.utils.data import DataLoader, Dataset
+
+from latcoop.registry import register
+from latcoop.types import CollabBatch
+
+
+class RandomCollabDataset(Dataset):
+    """Deterministic random samples: sparse occupancy, random poses, random boxes."""
+
+    def __init__(self, size: int, grid: dict, agents: int, history: int, max_boxes: int, seed: int, channel: Any) -> None:
+        self.size, self.agents, self.history, self.max_boxes, self.seed = size, agents, history, max_boxes, seed
+        self.channel = channel
+        self.cells = int(round(2 * grid["range"] / grid["cell"]))
+        self.z, self.range = grid["z_cells"], grid["range"]
+
+    def __len__(self) -> int:
+        return self.size
+
+    def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
+        rng = np.random.default_rng([self.seed, index])
+        j, k = self.agents - 1, self.history
+        tau, delivered = self.channel.sample(rng, j)
+        grids = (rng.random((1 + j * (k + 1), self.z, self.cells, self.cells)) < 0.02).astype(np.float32)
+        n_boxes = int(rng.integers(1, self.max_boxes + 1))
+        centres = rng.uniform(-0.8 * self.range, 0.8 * self.range, (n_boxes, 2))
+        sizes = np.stack([rng.uniform(3.8, 5.2, n_boxes), rng.uniform(1.7, 2.1, n_boxes)], axis=1)
+        yaws = rng.uniform(-math.pi, math.pi, (n_boxes, 1))
+        boxes = np.zeros((self.max_boxes, 5), np.float32)
+        boxes[:n_boxes] = np.concatenate([centres, sizes, yaws], axis=1)
+        poses = np.concatenate([rng.uniform(-10, 10, (j, k + 1, 2)), rng.uniform(-math.pi, math.pi, (j, k + 1, 1))], axis=2)
+        grids = torch.from_numpy(grids)
+        return {
+            "ego_bev": grids[0],
+            "history_bev": grids[1 : 1 + j * k].view(j, k, *grids.shape[1:]),
+            "current_bev": grids[1 + j * k :],
+            "history_pose": torch.from_numpy(poses[:, :k].astype(np.float32)),
+            "current_pose": torch.from_numpy(poses[:, k].astype(np.float32)),
+            "tau": torch.as_tensor(tau, dtype=torch.long),
+            "neighbour_mask": torch.as_tensor(delivered, dtype=torch.bool),
+            "gt_boxes": torch.from_numpy(boxes),
+            "gt_mask": torch.arange(self.max_boxes) < n_boxes,
+        }
+
+
+def collate_random(samples: list[dict[str, torch.Tensor]]) -> CollabBatch:
+    stacked = {key: torch.stack([s[key] for s in samples]) for key in samples[0]}
+    return CollabBatch(**stacked, meta={"index": list(range(len(samples)))})
+
+
+@register("dataset", "random")
+class RandomDataModule(L.LightningDataModule):
+    """Random batches with the CollabBatch contract (no learning signal: for wiring tests only)."""
+
+    def __init__(
+        self,
+        channel: Any,
+        grid: dict,
+        history: int = 3,
+        agents: int = 3,
+        max_boxes: int = 4,
+        batch_size: int = 2,
+        samples: int = 8,
+        num_workers: int = 0,
+        seed: int = 0,
+    ) -> None:
+        super().__init__()
+        self.channel, self.grid, self.history, self.agents = channel, dict(grid), history, agents
+        self.max_boxes, self.batch_size, self.samples, self.num_workers, self.seed = max_boxes, batch_size, samples, num_workers, seed
+
+    def _loader(self, offset: int, shuffle: bool = False) -> DataLoader:
+        dataset = RandomCollabDataset(self.samples, self.grid, self.agents, self.history, self.max_boxes, self.seed + offset, self.channel)
+        return DataLoader(dataset, batch_size=self.batch_size, shuffle=shuffle, num_workers=self.num_workers, collate_fn=collate_random)
+
+    def train_dataloader(self) -> DataLoader:
+        return self._loader(0, shuffle=True)
+
+    def val_dataloader(self) -> DataLoader:
+        return self._loader(1000)
+
+    def test_dataloader(self) -> DataLoader:
+        return self._loader(2000)
+
+    def predict_dataloader(self) -> DataLoader:
+        return self._loader(2000)

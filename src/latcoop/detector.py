@@ -1,0 +1,298 @@
+"""CollaborativeDetector: the LightningModule that wires encoder -> warp -> compensator -> fuser -> head.
+
+It owns the losses (detection + the paper's fused-feature, feature and attention losses, Sec. 3.4)
+and the BEV AP metrics; every other decision lives in a component. Three fusion stages are wired:
+- ``feature`` (intermediate: DiscoNet, V2VNet, ...): neighbours' features are encoded, warped into
+  the ego's current frame, brought to the present by the compensator, then fused;
+- ``input`` (early fusion): neighbours' newest received grids are warped and merged before encoding;
+- ``output`` (late fusion): every agent detects alone; boxes go to the ego frame, optionally through
+  a detection-level compensator (Kalman), and are merged.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Optional
+
+import lightning as L
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+from latcoop.errors import ConfigError
+from latcoop.geometry.boxes import transform_boxes
+from latcoop.geometry.warp import warp_to_ego
+from latcoop.metrics import BEVAveragePrecision
+from latcoop.types import CollabBatch, Detections
+
+# One latency step in seconds (5 Hz frames, as V2X-Sim).
+FRAME_SECONDS = 0.2
+
+
+def check_pairing(compensator: nn.Module, fuser: nn.Module) -> None:
+    """Fail at construction when a compensator cannot work with a fuser's fusion stage."""
+    stage = getattr(fuser, "stage", "feature")
+    level = getattr(compensator, "level", "feature")
+    passthrough = getattr(compensator, "passthrough", False)
+    comp_name, fuser_name = type(compensator).__name__, type(fuser).__name__
+    if level == "detection" and stage != "output":
+        raise ConfigError(
+            f"Compensator {comp_name} works on detections, but fuser {fuser_name} fuses at the "
+            f"'{stage}' stage. Use it with fuser=late (or choose a feature-level compensator)."
+        )
+    if level == "feature" and stage in ("input", "output") and not passthrough:
+        raise ConfigError(
+            f"Compensator {comp_name} estimates features, but fuser {fuser_name} fuses at the "
+            f"'{stage}' stage where there are no neighbour features. Use an intermediate fuser "
+            "(disconet, v2vnet, attention, max, mean, sum, cat) or compensator=none"
+            + (" / compensator=kalman." if stage == "output" else ".")
+        )
+
+
+class CollaborativeDetector(L.LightningModule):
+    """Collaborative BEV detector assembled from four registry components."""
+
+    def __init__(
+        self,
+        encoder: nn.Module,
+        compensator: nn.Module,
+        fuser: nn.Module,
+        head: nn.Module,
+        range_m: float = 32.0,
+        lr: float = 1e-3,
+        weight_decay: float = 0.0,
+        lr_milestones: Optional[list] = None,
+        lr_gamma: float = 0.1,
+        detection_weight: float = 1.0,
+        fused_weight: float = 1.0,
+        feature_weight: float = 0.1,
+        attention_weight: float = 0.1,
+        init_from: Optional[str] = None,
+        freeze: Optional[list] = None,
+        config: Optional[dict] = None,
+    ) -> None:
+        super().__init__()
+        check_pairing(compensator, fuser)
+        self.encoder, self.compensator, self.fuser, self.head = encoder, compensator, fuser, head
+        self.range_m = range_m
+        self.stage = getattr(fuser, "stage", "feature")
+        # The full run config travels inside every checkpoint, so `latcoop test ckpt_path=...`
+        # rebuilds this model without the training overrides.
+        self.save_hyperparameters({"config": config or {}})
+        self.optim_args = dict(lr=lr, weight_decay=weight_decay, milestones=list(lr_milestones or []), gamma=lr_gamma)
+        self.weights = dict(
+            detection=detection_weight, fused=fused_weight, feature=feature_weight, attention=attention_weight
+        )
+        self.metrics = nn.ModuleDict({s: BEVAveragePrecision() for s in ("val", "test")})
+        if init_from:
+            self._load_init(init_from)
+        self.frozen = list(freeze or [])
+        for part in self.frozen:
+            self._freeze(part)
+
+    # -- model ------------------------------------------------------------------------------------
+    def forward(self, batch: CollabBatch) -> dict[str, Any]:
+        """Run the wired pipeline; returns the head's raw output (or late detections) and extras."""
+        if self.stage == "input":
+            return self._forward_early(batch)
+        if self.stage == "output":
+            return self._forward_late(batch)
+        return self._forward_intermediate(batch)
+
+    def _forward_intermediate(self, batch: CollabBatch) -> dict[str, Any]:
+        mask = batch.neighbour_mask
+        b, j = mask.shape
+        k = batch.history
+        history = batch.history_bev[mask]  # [E, k, Z, H, W]: only present links are encoded
+        e = history.shape[0]
+        # Ego and all received frames go through the encoder in one call.
+        encoded = self.encoder(torch.cat([batch.ego_bev, history.flatten(0, 1)]))
+        ego = encoded.feature[:b]
+        c, h, w = ego.shape[1:]
+        neighbours = ego.new_zeros(b, j, c, h, w)
+        attention = None
+        out: dict[str, Any] = {}
+        if e > 0:
+            received = warp_to_ego(encoded.feature[b:], batch.history_pose[mask].flatten(0, 1), self.range_m)
+            received = received.view(e, k, c, h, w)
+            link_ego = ego[mask.nonzero()[:, 0]]
+            attention_fn = self.fuser.attention if getattr(self.fuser, "has_attention", False) else None
+            estimate = self.compensator(received, batch.tau[mask], link_ego, attention_fn)
+            neighbours = neighbours.index_put((mask,), estimate.feature)
+            if estimate.attention is not None:
+                attention = ego.new_zeros(b, j, 1, h, w).index_put((mask,), estimate.attention)
+            out.update(estimate=estimate, link_ego=link_ego)
+        fused = self.fuser(ego, neighbours, mask, attention)
+        out.update(raw=self.head(fused, [s[:b] for s in encoded.skips]), fused=fused, ego=ego)
+        return out
+
+    def _forward_early(self, batch: CollabBatch) -> dict[str, Any]:
+        mask = batch.neighbour_mask
+        b, j = mask.shape
+        newest = batch.history_bev[:, :, -1][mask]  # stale grids: early fusion cannot compensate
+        merged_neighbours = torch.zeros_like(batch.history_bev[:, :, -1])
+        if newest.shape[0] > 0:
+            warped = warp_to_ego(newest, batch.history_pose[:, :, -1][mask], self.range_m)
+            merged_neighbours = merged_neighbours.index_put((mask,), warped)
+        bev = self.fuser(batch.ego_bev, merged_neighbours, mask)
+        encoded = self.encoder(bev)
+        return {"raw": self.head(encoded.feature, encoded.skips)}
+
+    def _forward_late(self, batch: CollabBatch) -> dict[str, Any]:
+        encoded = self.encoder(batch.ego_bev)
+        raw = self.head(encoded.feature, encoded.skips)
+        # Neighbours' detections are only needed to evaluate; training is single-agent.
+        return {"raw": raw}
+
+    def _late_detections(self, batch: CollabBatch, raw: dict[str, Tensor]) -> Detections:
+        """Every agent detects alone; neighbours' boxes go to the ego frame (via the compensator)."""
+        mask = batch.neighbour_mask
+        b, j = mask.shape
+        ego = self.head.decode(raw)
+        level = getattr(self.compensator, "level", "feature")
+        k = batch.history if level == "detection" else 1
+        frames = batch.history_bev[:, :, -k:][mask]  # [E, k, Z, H, W]
+        e = frames.shape[0]
+        d = ego.boxes.shape[1]
+        boxes = ego.boxes.new_zeros(b, j, d, 5)
+        scores = ego.scores.new_zeros(b, j, d)
+        present = torch.zeros(b, j, d, dtype=torch.bool, device=ego.mask.device)
+        if e > 0:
+            encoded = self.encoder(frames.flatten(0, 1))
+            own = self.head.decode(self.head(encoded.feature, encoded.skips))
+            poses = batch.history_pose[:, :, -k:][mask].flatten(0, 1)  # [E*k, 3]
+            in_ego = transform_boxes(own.boxes, poses[:, None, :].expand(-1, own.boxes.shape[1], -1))
+            dn = own.boxes.shape[1]
+            in_ego = in_ego.view(e, k, dn, 5)
+            s, m = own.scores.view(e, k, dn), own.mask.view(e, k, dn)
+            if level == "detection":
+                in_ego, s, m = self.compensator(in_ego, s, m, batch.tau[mask], FRAME_SECONDS)
+            else:
+                in_ego, s, m = in_ego[:, -1], s[:, -1], m[:, -1]
+            d = max(d, in_ego.shape[1])
+            boxes = _pad_dim(boxes, 2, d).index_put((mask,), _pad_dim(in_ego, 1, d))
+            scores = _pad_dim(scores, 2, d).index_put((mask,), _pad_dim(s, 1, d))
+            present = _pad_dim(present, 2, d).index_put((mask,), _pad_dim(m, 1, d))
+        return self.fuser(ego, boxes, scores, present)
+
+    # -- losses -----------------------------------------------------------------------------------
+    def _losses(self, batch: CollabBatch, out: dict[str, Any]) -> dict[str, Tensor]:
+        det = self.head.loss(out["raw"], batch.gt_boxes, batch.gt_mask)
+        losses = {f"det_{name}": value for name, value in det.items() if name != "loss"}
+        total = self.weights["detection"] * det["loss"]
+        estimate = out.get("estimate")
+        if estimate is not None and any(p.requires_grad for p in self.compensator.parameters()):
+            supervision = self._supervision_losses(batch, out)
+            for name, value in supervision.items():
+                losses[name] = value
+                total = total + self.weights[name] * value
+            for name, value in estimate.losses.items():
+                losses[name] = value
+                total = total + value
+        losses["loss"] = total
+        return losses
+
+    def _supervision_losses(self, batch: CollabBatch, out: dict[str, Any]) -> dict[str, Tensor]:
+        """Feature, attention and fused-feature losses against the neighbours' true current frames."""
+        mask = batch.neighbour_mask
+        estimate, ego = out["estimate"], out["ego"]
+        with torch.no_grad():  # targets: what the neighbours would have sent with no latency
+            true = warp_to_ego(self.encoder(batch.current_bev[mask]).feature, batch.current_pose[mask], self.range_m)
+            true_neighbours = torch.zeros_like(ego).unsqueeze(1).repeat(1, mask.shape[1], 1, 1, 1)
+            true_neighbours = true_neighbours.index_put((mask,), true)
+            true_attention = None
+            if estimate.attention is not None:
+                logits = self.fuser.attention(out["link_ego"], true)
+                true_attention = logits.new_zeros(*mask.shape, *logits.shape[1:]).index_put((mask,), logits)
+            true_fused = self.fuser(ego, true_neighbours, mask, true_attention)
+        losses = {
+            "feature": F.mse_loss(estimate.feature, true),
+            "fused": F.mse_loss(out["fused"], true_fused),
+        }
+        if estimate.attention is not None:
+            losses["attention"] = F.mse_loss(estimate.attention, true_attention[mask])
+        return losses
+
+    # -- Lightning hooks --------------------------------------------------------------------------
+    def training_step(self, batch: CollabBatch, batch_idx: int) -> Tensor:
+        losses = self._losses(batch, self(batch))
+        shown = {f"train/{k}": v.detach() for k, v in losses.items() if k != "loss"}
+        self.log_dict(shown, batch_size=batch.batch_size)
+        self.log("train/loss", losses["loss"].detach(), batch_size=batch.batch_size, prog_bar=True)
+        return losses["loss"]
+
+    def _evaluate(self, batch: CollabBatch, stage: str) -> None:
+        out = self(batch)
+        losses = self._losses(batch, out)
+        self.log(f"{stage}/loss", losses["loss"], batch_size=batch.batch_size, sync_dist=True)
+        self.metrics[stage].update(self.detect(batch, out), batch.gt_boxes, batch.gt_mask)
+
+    def validation_step(self, batch: CollabBatch, batch_idx: int) -> None:
+        self._evaluate(batch, "val")
+
+    def test_step(self, batch: CollabBatch, batch_idx: int) -> None:
+        self._evaluate(batch, "test")
+
+    def predict_step(self, batch: CollabBatch, batch_idx: int) -> Detections:
+        return self.detect(batch)
+
+    def detect(self, batch: CollabBatch, out: Optional[dict[str, Any]] = None) -> Detections:
+        """Decoded detections in the ego frame for every sample of the batch."""
+        out = out if out is not None else self(batch)
+        if self.stage == "output":
+            return self._late_detections(batch, out["raw"])
+        return self.head.decode(out["raw"])
+
+    def _log_metrics(self, stage: str) -> None:
+        metric = self.metrics[stage]
+        self.log_dict({f"{stage}/{k}": v for k, v in metric.compute().items()}, prog_bar=stage == "val")
+        metric.reset()
+
+    def on_validation_epoch_end(self) -> None:
+        self._log_metrics("val")
+
+    def on_test_epoch_end(self) -> None:
+        self._log_metrics("test")
+
+    def configure_optimizers(self) -> Any:
+        params = [p for p in self.parameters() if p.requires_grad]
+        if not params:
+            raise ConfigError("Every parameter is frozen (model.freeze); nothing to train.")
+        optimiser = torch.optim.Adam(params, lr=self.optim_args["lr"], weight_decay=self.optim_args["weight_decay"])
+        if not self.optim_args["milestones"]:
+            return optimiser
+        scheduler = torch.optim.lr_scheduler.MultiStepLR(optimiser, self.optim_args["milestones"], self.optim_args["gamma"])
+        return {"optimizer": optimiser, "lr_scheduler": scheduler}
+
+    # -- two-stage recipe -------------------------------------------------------------------------
+    def _load_init(self, path: str) -> None:
+        from latcoop.checkpoints import load_checkpoint
+
+        state = load_checkpoint(path)["state_dict"]
+        own = self.state_dict()
+        usable = {k: v for k, v in state.items() if k in own and own[k].shape == v.shape}
+        self.load_state_dict(usable, strict=False)
+
+    def train(self, mode: bool = True) -> "CollaborativeDetector":
+        # Frozen parts stay in eval mode (fixed batch-norm statistics) while the rest trains.
+        super().train(mode)
+        for part in getattr(self, "frozen", []):
+            getattr(self, part).eval()
+        return self
+
+    def _freeze(self, part: str) -> None:
+        parts = ("encoder", "compensator", "fuser", "head")
+        if part not in parts:
+            raise ConfigError(f"model.freeze names '{part}', which is not a part; use any of {', '.join(parts)}.")
+        module = getattr(self, part)
+        module.requires_grad_(False)
+        module.eval()
+
+
+def _pad_dim(x: Tensor, dim: int, size: int) -> Tensor:
+    """Zero-pad ``x`` along ``dim`` up to ``size``."""
+    missing = size - x.shape[dim]
+    if missing <= 0:
+        return x
+    shape = list(x.shape)
+    shape[dim] = missing
+    return torch.cat([x, x.new_zeros(shape)], dim=dim)

@@ -1,0 +1,57 @@
+"""Warp BEV maps from a neighbour's frame into the ego's frame with ``grid_sample``.
+
+The grid covers ``[-range_m, range_m]`` in x (W axis) and y (H axis); with
+``align_corners=False`` the normalised coordinate ``u = x / range_m`` spans exactly the grid's
+outer edges, so metres convert to normalised units by a single division and no axis swap is
+needed (docs/conventions.md).
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor
+
+from latcoop.errors import ConfigError, DataError
+
+
+def warp_theta(pose: Tensor, range_m: float) -> Tensor:
+    """Affine ``theta`` [N, 2, 3] mapping normalised ego coordinates to normalised source ones.
+
+    ``pose`` [N, 3] is the source frame expressed in the ego (target) frame. A target point
+    ``p_T`` samples the source at ``p_S = R^T (p_T - t)``.
+    """
+    yaw = pose[:, 2]
+    c, s = torch.cos(yaw), torch.sin(yaw)
+    tx, ty = pose[:, 0] / range_m, pose[:, 1] / range_m
+    row0 = torch.stack([c, s, -(c * tx + s * ty)], -1)
+    row1 = torch.stack([-s, c, -(-s * tx + c * ty)], -1)
+    return torch.stack([row0, row1], -2)
+
+
+def warp_to_ego(maps: Tensor, pose: Tensor, range_m: float, mode: str = "bilinear") -> Tensor:
+    """Resample ``maps`` [N, C, H, W] given in source frames into the ego frame.
+
+    Args:
+        maps: [N, C, H, W] one map per link, each in its own (source) frame.
+        pose: [N, 3] source frame in the ego frame (x, y metres, yaw radians).
+        range_m: half extent of the square grid in metres.
+        mode: ``"bilinear"`` or ``"nearest"`` (grid_sample's interpolation).
+
+    Returns:
+        [N, C, H, W] maps in the ego frame; cells that fall outside the source grid are zero.
+    """
+    if maps.dim() != 4:
+        raise DataError(f"warp_to_ego expects maps [N, C, H, W], got shape {tuple(maps.shape)}.")
+    if pose.shape != (maps.shape[0], 3):
+        raise DataError(
+            f"warp_to_ego needs one pose (x, y, yaw) per map: maps {tuple(maps.shape)} need pose "
+            f"[{maps.shape[0]}, 3], got {tuple(pose.shape)}."
+        )
+    if range_m <= 0:
+        raise ConfigError(f"warp_to_ego range_m must be positive, got {range_m}.")
+    if maps.shape[0] == 0:
+        return maps.clone()
+    theta = warp_theta(pose.to(maps.dtype), float(range_m))
+    grid = F.affine_grid(theta, list(maps.shape), align_corners=False)
+    return F.grid_sample(maps, grid, mode=mode, padding_mode="zeros", align_corners=False)

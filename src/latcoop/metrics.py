@@ -1,0 +1,185 @@
+"""BEV average precision for rotated boxes (single class), as a DDP-safe ``torchmetrics.Metric``.
+
+Protocol (docs/metrics.md): rotated BEV IoU; in every frame, detections are taken in descending
+score order and each one matches the still-unmatched ground-truth box of highest IoU, a true
+positive if that IoU is >= the threshold; all-point interpolated AP (the precision envelope
+integrated over every recall step). Ranking is global over the split by default, or frame by frame
+(``sort="frame"``, the OpenCOOD default, reported for comparison). Frames without detections still
+count their ground truth as misses.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Literal
+
+import torch
+import torch.distributed as dist
+from torch import Tensor
+from torchmetrics import Metric
+from torchmetrics.utilities import dim_zero_cat
+
+from latcoop.errors import ConfigError, DataError
+from latcoop.geometry.iou import rotated_iou
+from latcoop.types import Detections
+
+SortMode = Literal["global", "frame"]
+
+
+def match_detections(
+    boxes: Tensor, scores: Tensor, mask: Tensor, gt_boxes: Tensor, gt_mask: Tensor, thresholds: Tensor
+) -> tuple[Tensor, Tensor, Tensor]:
+    """Greedy score-sorted matching of a padded batch.
+
+    Returns ``(order, sorted_valid, tp)``: ``order`` [B, D] the per-frame score order of the
+    detections, ``sorted_valid`` [B, D] their mask in that order and ``tp`` [B, D, T] bool
+    (true positive at each threshold), also in that order.
+    """
+    b, d = scores.shape
+    t, m = thresholds.numel(), gt_boxes.shape[1]
+    key = torch.where(mask, scores, torch.full_like(scores, -float("inf")))
+    order = torch.sort(key, dim=1, descending=True, stable=True).indices
+    sorted_boxes = torch.gather(boxes, 1, order.unsqueeze(-1).expand(b, d, 5))
+    sorted_valid = torch.gather(mask, 1, order)
+    tp = torch.zeros(b, d, t, dtype=torch.bool, device=scores.device)
+    if m == 0 or d == 0:
+        return order, sorted_valid, tp
+    pairs = sorted_valid.unsqueeze(-1) & gt_mask.unsqueeze(1)
+    iou = rotated_iou(
+        sorted_boxes, gt_boxes.to(sorted_boxes.dtype), pair_mask=pairs, min_iou=float(thresholds.min())
+    )  # [B, D, M]
+    iou = torch.where(gt_mask.unsqueeze(1), iou, torch.full_like(iou, -1.0))
+    matched = torch.zeros(b, t, m, dtype=torch.bool, device=scores.device)
+    thr = thresholds.to(iou.dtype)
+    for rank in range(d):  # greedy matching is sequential in score rank; batch and thresholds are not
+        cand = iou[:, rank].unsqueeze(1).expand(b, t, m)
+        cand = torch.where(matched, torch.full_like(cand, -1.0), cand)
+        best, idx = cand.max(-1)  # [B, T]
+        hit = (best >= thr) & sorted_valid[:, rank].unsqueeze(1)
+        tp[:, rank] = hit
+        matched |= torch.nn.functional.one_hot(idx, m).bool() & hit.unsqueeze(-1)
+    return order, sorted_valid, tp
+
+
+def average_precision(tp: Tensor, n_gt: int) -> Tensor:
+    """All-point interpolated AP of ranked true-positive flags ``tp`` [K] (ranked best first)."""
+    if n_gt <= 0 or tp.numel() == 0:
+        return torch.zeros((), dtype=torch.float64, device=tp.device)
+    tp = tp.to(torch.float64)
+    tp_cum = tp.cumsum(0)
+    fp_cum = (1 - tp).cumsum(0)
+    recall = tp_cum / n_gt
+    precision = tp_cum / (tp_cum + fp_cum)
+    zero, one = recall.new_zeros(1), recall.new_ones(1)
+    mrec = torch.cat([zero, recall, one])
+    mpre = torch.cat([zero, precision, zero])
+    # precision envelope: best precision at any recall at least this high
+    mpre = mpre.flip(0).cummax(0).values.flip(0)
+    return ((mrec[1:] - mrec[:-1]) * mpre[1:]).sum()
+
+
+class BEVAveragePrecision(Metric):
+    """Single-class rotated BEV AP at several IoU thresholds.
+
+    Args:
+        iou_thresholds: IoU at which a match counts as a true positive (>=).
+        sort: ``"global"`` ranks all detections of the split together (default);
+            ``"frame"`` keeps each frame's detections together in frame order (OpenCOOD style).
+
+    ``update(det, gt_boxes [B, M, 5], gt_mask [B, M])``; ``compute()`` returns
+    ``{"ap@0.3": ..., "ap@0.5": ..., "ap@0.7": ...}`` (one key per threshold, values in [0, 1]).
+    """
+
+    is_differentiable = False
+    higher_is_better = True
+    full_state_update = False
+
+    def __init__(
+        self, iou_thresholds: Sequence[float] = (0.3, 0.5, 0.7), sort: SortMode = "global", **kwargs
+    ) -> None:
+        super().__init__(**kwargs)
+        thresholds = [float(x) for x in iou_thresholds]
+        if not thresholds or any(not 0.0 < x <= 1.0 for x in thresholds):
+            raise ConfigError(f"BEV AP iou_thresholds must be values in (0, 1], got {list(iou_thresholds)}.")
+        if sort not in ("global", "frame"):
+            raise ConfigError(f"BEV AP sort must be 'global' or 'frame', got {sort!r}.")
+        self.iou_thresholds = thresholds
+        self.sort = sort
+        # Never reset (torchmetrics' forward resets states mid-epoch): keys need only be unique, increasing.
+        self._frames_seen = 0
+        self.add_state("scores", default=[], dist_reduce_fx="cat")
+        self.add_state("tp", default=[], dist_reduce_fx="cat")
+        self.add_state("frame", default=[], dist_reduce_fx="cat")
+        self.add_state("n_gt", default=[], dist_reduce_fx="cat")
+
+    def protocol(self) -> dict:
+        """What this metric measures, to be recorded with every result."""
+        return {
+            "metric": "bev_ap",
+            "classes": "single (vehicle)",
+            "iou": "rotated BEV IoU",
+            "iou_thresholds": list(self.iou_thresholds),
+            "match_rule": "greedy by descending score; best-IoU unmatched GT; TP if IoU >= threshold",
+            "interpolation": "all-point (VOC 2010+)",
+            "sort": self.sort,
+            "empty_frames": "counted: their ground truth are misses",
+        }
+
+    def _frame_offset(self) -> int:
+        # Frames of different ranks must not share keys, or "frame" sort would interleave them.
+        rank = dist.get_rank() if dist.is_available() and dist.is_initialized() else 0
+        return rank << 40
+
+    def update(self, det: Detections, gt_boxes: Tensor, gt_mask: Tensor) -> None:
+        """Match one batch of detections against its ground truth and store the ranked flags."""
+        boxes, scores, mask = det.boxes, det.scores, det.mask.bool()
+        b = gt_boxes.shape[0]
+        if (
+            boxes.dim() != 3
+            or boxes.shape[-1] != 5
+            or scores.shape != boxes.shape[:2]
+            or mask.shape != scores.shape
+            or boxes.shape[0] != b
+        ):
+            raise DataError(
+                f"BEVAveragePrecision.update needs detections boxes [B, D, 5], scores [B, D], mask [B, D] "
+                f"matching gt_boxes {tuple(gt_boxes.shape)}; got boxes {tuple(boxes.shape)}, scores "
+                f"{tuple(scores.shape)}, mask {tuple(mask.shape)}."
+            )
+        if gt_boxes.dim() != 3 or gt_boxes.shape[-1] != 5 or gt_mask.shape != gt_boxes.shape[:2]:
+            raise DataError(
+                f"BEVAveragePrecision.update needs gt_boxes [B, M, 5] and gt_mask [B, M]; got "
+                f"{tuple(gt_boxes.shape)} and {tuple(gt_mask.shape)}."
+            )
+        gt_mask = gt_mask.bool()
+        thresholds = torch.tensor(self.iou_thresholds, device=scores.device)
+        order, valid, tp = match_detections(
+            boxes.detach(), scores.detach(), mask, gt_boxes, gt_mask, thresholds
+        )
+        frame = self._frame_offset() + self._frames_seen + torch.arange(b, device=scores.device)
+        self._frames_seen += b
+        self.scores.append(torch.gather(scores.detach(), 1, order)[valid].to(torch.float64))
+        self.tp.append(tp[valid].to(torch.uint8))
+        self.frame.append(frame.unsqueeze(1).expand_as(valid)[valid])
+        self.n_gt.append(gt_mask.sum(1))
+
+    def compute(self) -> dict[str, Tensor]:
+        """AP per threshold over everything seen since the last reset."""
+        n_t = len(self.iou_thresholds)
+        if not self.n_gt:
+            return {self._key(x): torch.zeros((), device=self.device) for x in self.iou_thresholds}
+        scores, frame = dim_zero_cat(self.scores), dim_zero_cat(self.frame)
+        tp = dim_zero_cat(self.tp).reshape(-1, n_t)
+        n_gt = int(dim_zero_cat(self.n_gt).sum())
+        rank = torch.sort(scores, descending=True, stable=True).indices
+        if self.sort == "frame":  # frames in order, each frame's detections by score
+            rank = rank[torch.sort(frame[rank], stable=True).indices]
+        tp = tp[rank]
+        return {
+            self._key(x): average_precision(tp[:, i], n_gt).to(torch.float32)
+            for i, x in enumerate(self.iou_thresholds)
+        }
+
+    @staticmethod
+    def _key(threshold: float) -> str:
+        return f"ap@{threshold:g}"

@@ -1,0 +1,152 @@
+"""`latcoop report <folder>`: runs -> a markdown table, a CSV and AP-versus-latency plots.
+
+Every run folder holds a ``results.json`` (written by fit/test). The report refuses folders with no
+runs, and runs whose evaluation protocols differ (AP thresholds, sort mode, range, ground-truth
+rule, world), since their numbers cannot be compared.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+from typing import Any, Optional
+
+from latcoop.errors import LatcoopError
+from latcoop.io import atomic_write, atomic_write_text
+
+AP_KEYS = ("ap@0.3", "ap@0.5", "ap@0.7")
+# Protocol parts that must agree for numbers to be comparable (the latency model may differ: it is the x axis).
+SHARED_PROTOCOL = ("metric", "range_m", "gt_rule", "data", "history")
+
+
+def latency_of(channel: dict[str, Any]) -> float:
+    """The latency a run was evaluated at, in frames (a random model gives its expected value)."""
+    name = channel.get("name", "")
+    if name == "ideal":
+        return 0.0
+    for key in ("tau", "mean"):
+        if key in channel:
+            return float(channel[key])
+    if "taus" in channel:
+        taus = list(channel["taus"])
+        return sum(taus) / max(len(taus), 1)
+    if "low" in channel and "high" in channel:
+        return (float(channel["low"]) + float(channel["high"])) / 2
+    if "n" in channel and "p" in channel:
+        return float(channel["n"]) * float(channel["p"])
+    return float("nan")
+
+
+def collect(folder: Path) -> list[dict[str, Any]]:
+    """One row per run under ``folder`` (recursively), checked for a common protocol."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise LatcoopError(f"{folder} is not a folder; pass a runs or multirun folder, e.g. runs/multirun/test/<date>.")
+    files = sorted(folder.rglob("results.json"))
+    if not files:
+        raise LatcoopError(f"No runs under {folder}: found no results.json (written by `latcoop fit` or `latcoop test`).")
+    rows, reference = [], None
+    for path in files:
+        try:
+            results = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError) as err:
+            raise LatcoopError(f"{path} cannot be read as JSON ({err}); delete it or rerun that job.") from err
+        protocol = results.get("protocol", {})
+        shared = {k: protocol.get(k) for k in SHARED_PROTOCOL}
+        if reference is None:
+            reference = (path, shared)
+        else:
+            for key in SHARED_PROTOCOL:
+                if shared[key] != reference[1][key]:
+                    raise LatcoopError(
+                        f"Runs with different protocols cannot share a report: '{key}' is {reference[1][key]!r} in "
+                        f"{reference[0]} but {shared[key]!r} in {path}. Report them separately."
+                    )
+        metrics = results.get("metrics", {})
+        stage = "test" if any(k.startswith("test/") for k in metrics) else "val"
+        channel = protocol.get("channel", {})
+        rows.append({
+            "method": results.get("method", "?"),
+            "channel": channel.get("name", "?"),
+            "latency": latency_of(channel),
+            **{key: metrics.get(f"{stage}/{key}", float("nan")) for key in AP_KEYS},
+            "split": stage,
+            "run": str(path.parent.relative_to(folder)) or ".",
+        })
+    rows.sort(key=lambda r: (r["method"], r["channel"], r["latency"]))
+    return rows
+
+
+def markdown(rows: list[dict[str, Any]]) -> str:
+    """The rows as a markdown table (AP in percent)."""
+    header = "| method | channel | latency (frames) | AP@0.3 | AP@0.5 | AP@0.7 | split | run |\n|---|---|---:|---:|---:|---:|---|---|\n"
+    lines = [
+        f"| {r['method']} | {r['channel']} | {r['latency']:g} | "
+        + " | ".join(f"{100 * r[k]:.1f}" for k in AP_KEYS)
+        + f" | {r['split']} | {r['run']} |"
+        for r in rows
+    ]
+    return header + "\n".join(lines) + "\n"
+
+
+def to_csv(rows: list[dict[str, Any]]) -> str:
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=list(rows[0]))
+    writer.writeheader()
+    writer.writerows(rows)
+    return buffer.getvalue()
+
+
+def plot(rows: list[dict[str, Any]], path: Path) -> Path:
+    """AP@0.5 and AP@0.7 versus latency, one line per method and latency model."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharex=True)
+    series: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for row in rows:
+        channel = "fixed" if row["channel"] == "ideal" else row["channel"]  # tau = 0 starts the fixed curve
+        series.setdefault((row["method"], channel), []).append(row)
+    for ax, key in zip(axes, ("ap@0.5", "ap@0.7")):
+        for (method, channel), points in sorted(series.items()):
+            points = sorted(points, key=lambda r: r["latency"])
+            label = method if len({c for _, c in series}) == 1 else f"{method} ({channel})"
+            ax.plot([p["latency"] for p in points], [100 * p[key] for p in points], marker="o", label=label)
+        ax.set_title(key.upper().replace("AP@", "AP@"))
+        ax.set_xlabel("latency (frames of 0.2 s)")
+        ax.set_ylabel("AP (%)")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=120))
+    plt.close(fig)
+    return path
+
+
+def write_report(folder: Path, out: Optional[Path] = None) -> dict[str, Path]:
+    """Write report.md, report.csv and ap_vs_latency.png into ``out`` (default: ``folder``)."""
+    rows = collect(folder)
+    out = Path(out or folder)
+    paths = {
+        "markdown": atomic_write_text(out / "report.md", markdown(rows)),
+        "csv": atomic_write_text(out / "report.csv", to_csv(rows)),
+        "plot": plot(rows, out / "ap_vs_latency.png"),
+    }
+    return paths
+
+
+def report_main(args: list[str]) -> int:
+    """CLI: ``latcoop report <folder> [out=<folder>]``."""
+    folders = [a for a in args if not a.startswith("out=")]
+    outs = [a.split("=", 1)[1] for a in args if a.startswith("out=")]
+    if len(folders) != 1:
+        raise LatcoopError("Usage: latcoop report <runs or multirun folder> [out=<folder>].")
+    paths = write_report(Path(folders[0]), Path(outs[0]) if outs else None)
+    print(paths["markdown"].read_text())
+    for kind, path in paths.items():
+        print(f"{kind}: {path}")
+    return 0

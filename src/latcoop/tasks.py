@@ -1,0 +1,145 @@
+"""The jobs behind `latcoop fit|validate|test|predict`: one composed config in, one run folder out."""
+
+from __future__ import annotations
+
+import json
+import logging
+import platform
+import time
+from pathlib import Path
+from typing import Any, Optional
+
+import lightning as L
+import torch
+from hydra.core.hydra_config import HydraConfig
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from omegaconf import DictConfig, OmegaConf, open_dict
+
+from latcoop.build import build_datamodule, build_model, build_trainer, plain
+from latcoop.checkpoints import load_checkpoint, stored_config
+from latcoop.io import atomic_torch_save, atomic_write_text
+
+log = logging.getLogger("latcoop")
+
+# Config keys that define the trained model and the world it was trained on: when evaluating a
+# checkpoint they come from the checkpoint unless the command line names them.
+STORED_KEYS = ("encoder", "compensator", "fuser", "head", "model", "data")
+
+
+def run(cfg: DictConfig) -> dict[str, Any]:
+    """Run ``cfg.task`` and return its results (also written to ``results.json`` in the run folder)."""
+    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    task = cfg.task
+    if cfg.ckpt_path and task != "fit":
+        cfg = with_checkpoint_config(cfg, cfg.ckpt_path, HydraConfig.get().overrides.task)
+    L.seed_everything(cfg.seed, workers=True, verbose=False)
+    if cfg.deterministic:
+        torch.use_deterministic_algorithms(True, warn_only=True)
+    atomic_write_text(run_dir / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
+
+    datamodule = build_datamodule(cfg)
+    model = build_model(cfg)
+    trainer = build_trainer(cfg)
+    log.info("%s: %s | run folder %s", task, describe(cfg), run_dir)
+    start = time.perf_counter()
+    metrics: dict[str, float] = {}
+    ckpt_path: Optional[str] = cfg.ckpt_path
+    if task == "fit":
+        trainer.fit(model, datamodule=datamodule, ckpt_path=ckpt_path)
+        metrics.update(_scalars(trainer.callback_metrics, ("val/",)))
+        if cfg.get("test_after_fit", True) and not trainer.fast_dev_run:
+            best = _best_checkpoint(trainer)
+            metrics.update(_scalars(_first(trainer.test(model, datamodule=datamodule, ckpt_path=best)), ("test/",)))
+    elif task == "validate":
+        metrics.update(_scalars(_first(trainer.validate(model, datamodule=datamodule, ckpt_path=ckpt_path)), ("val/",)))
+    elif task == "test":
+        metrics.update(_scalars(_first(trainer.test(model, datamodule=datamodule, ckpt_path=ckpt_path)), ("test/",)))
+    elif task == "predict":
+        predictions = trainer.predict(model, datamodule=datamodule, ckpt_path=ckpt_path)
+        atomic_torch_save(run_dir / "predictions.pt", predictions)
+    results = {
+        "task": task,
+        "method": describe(cfg),
+        "components": {g: cfg[g].get("name") for g in ("encoder", "compensator", "fuser", "head")},
+        "metrics": metrics,
+        "protocol": protocol(cfg, model),
+        "ckpt_path": ckpt_path,
+        "wall_s": round(time.perf_counter() - start, 2),
+        "machine": f"{platform.node()} {platform.processor() or platform.machine()}, torch {torch.__version__}",
+        "date": time.strftime("%Y-%m-%d %H:%M:%S"),
+    }
+    atomic_write_text(run_dir / "results.json", json.dumps(results, indent=2))
+    print_results(results)
+    return results
+
+
+def describe(cfg: DictConfig) -> str:
+    """A method's full component set, e.g. ``bev_unet/disconet+syncnet/anchor``."""
+    return f"{cfg.encoder.name}/{cfg.fuser.name}+{cfg.compensator.name}/{cfg.head.name}"
+
+
+def protocol(cfg: DictConfig, model: Any) -> dict[str, Any]:
+    """The experimental protocol to record next to every metric (latency model, AP rules, data)."""
+    metric = model.metrics["test"]
+    data = plain(cfg.data)
+    return {
+        "channel": plain(cfg.channel),
+        "metric": metric.protocol() if hasattr(metric, "protocol") else {},
+        "range_m": cfg.model.range_m,
+        "gt_rule": data.get("gt_rule"),
+        "history": data.get("history"),
+        "data": data.get("name"),
+    }
+
+
+def with_checkpoint_config(cfg: DictConfig, ckpt_path: str, overrides: list[str]) -> DictConfig:
+    """The config to evaluate a checkpoint with: the model and data it was trained with, except what
+    the command line names (a group choice replaces the whole group, a key replaces that key)."""
+    stored = OmegaConf.create(stored_config(load_checkpoint(ckpt_path), ckpt_path))
+    named_groups, named_keys = set(), []
+    for override in OverridesParser.create().parse_overrides(overrides):
+        key = override.key_or_group.split("/")[0]
+        if "." in key:
+            named_keys.append(key)
+        else:
+            named_groups.add(key)
+    merged = cfg.copy()
+    with open_dict(merged):
+        for key in STORED_KEYS:
+            if key in named_groups or key not in stored:
+                continue
+            merged[key] = stored[key]
+        for key in named_keys:
+            if key.split(".")[0] in STORED_KEYS and key.split(".")[0] not in named_groups:
+                OmegaConf.update(merged, key, OmegaConf.select(cfg, key), force_add=True)
+    return merged
+
+
+def _best_checkpoint(trainer: L.Trainer) -> Optional[str]:
+    callback = trainer.checkpoint_callback
+    if callback is not None and getattr(callback, "best_model_path", ""):
+        return callback.best_model_path
+    return None
+
+
+def _first(results: list[dict]) -> dict:
+    return results[0] if results else {}
+
+
+def _scalars(metrics: Any, prefixes: tuple[str, ...]) -> dict[str, float]:
+    return {k: float(v) for k, v in dict(metrics).items() if k.startswith(prefixes) and torch.as_tensor(v).numel() == 1}
+
+
+def print_results(results: dict[str, Any]) -> None:
+    """A small results table on the console."""
+    from rich.console import Console
+    from rich.table import Table
+
+    if not results["metrics"]:
+        return
+    table = Table(title=f"{results['task']}: {results['method']}")
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    for key, value in sorted(results["metrics"].items()):
+        table.add_row(key, f"{value:.4f}")
+    Console().print(table)

@@ -1,0 +1,17 @@
+"""The cost benchmark runs and reports every compensator (on a tiny preset)."""
+
+from latcoop.components.compensators import cost
+
+
+def test_cost_command_prints_every_compensator(monkeypatch, capsys):
+    monkeypatch.setitem(cost.PRESETS, "cpu", (8, 8))
+    cost.main(["--preset", "cpu", "--repeats", "1", "--links", "2", "--tau", "2", "--boxes", "4"])
+    lines = capsys.readouterr().out.splitlines()
+    names = [line.split()[2] for line in lines[2:]]
+    assert names == ["none", "ve", "fase", "syncnet", "kalman"]
+    params = {line.split()[2]: int(line.split()[3].replace(",", "")) for line in lines[2:]}
+    assert (
+        params["none"] == 0
+        and params["kalman"] == 0
+        and 0 < params["ve"] < params["fase"] < params["syncnet"]
+    )

@@ -1,0 +1,227 @@
+"""none / ve / fase / syncnet: shapes, gradients, per-link latency, exactness at tau = 0, time modulation."""
+
+import pytest
+import torch
+
+from latcoop.components.compensators.fase import FeatureAttentionSymbioticEstimation
+from latcoop.components.compensators.none import NoCompensation
+from latcoop.components.compensators.syncnet import SyncNet
+from latcoop.components.compensators.ve import VanillaEstimation
+from latcoop.errors import DataError
+from latcoop.registry import REGISTRY
+
+C, K = 8, 3
+TAU = torch.tensor([0, 1, 2, 4])
+
+
+def build(name, **kwargs):
+    torch.manual_seed(0)
+    args = {"channels": C, "history": K}
+    if name != "none":
+        args.update(hidden=6, scales=2)
+    args.update(kwargs)
+    return CLASSES[name](**args)
+
+
+# Direct imports, so these tests do not depend on every other component importing cleanly.
+CLASSES = {
+    "none": NoCompensation,
+    "ve": VanillaEstimation,
+    "fase": FeatureAttentionSymbioticEstimation,
+    "syncnet": SyncNet,
+}
+RECURRENT = ["ve", "fase", "syncnet"]
+ALL = ["none", *RECURRENT]
+
+
+def test_registered_with_the_contract_attributes():
+    assert REGISTRY.get("compensator", "none") is NoCompensation
+    assert REGISTRY.get("compensator", "ve") is VanillaEstimation
+    assert REGISTRY.get("compensator", "fase") is FeatureAttentionSymbioticEstimation
+    assert REGISTRY.get("compensator", "syncnet") is SyncNet
+    expected_attention = {"none": False, "ve": False, "fase": True, "syncnet": True}
+    for name, uses in expected_attention.items():
+        cls = REGISTRY.get("compensator", name)
+        assert cls.level == "feature" and cls.uses_attention is uses
+        assert getattr(cls, "passthrough", False) is (name == "none")  # only `none` fits early/late fusers
+
+
+@pytest.mark.parametrize("name", ALL)
+@pytest.mark.parametrize("with_attention", [True, False])
+def test_shapes(name, with_attention, attention_net, make_inputs):
+    history, ego = make_inputs(E=4, k=K, C=C, h=8, w=6)
+    attention_fn = attention_net(C) if with_attention else None
+    out = build(name)(history, TAU, ego, attention_fn)
+    assert out.feature.shape == (4, C, 8, 6)
+    assert out.losses == {}
+    if with_attention and name in ("fase", "syncnet"):
+        assert out.attention.shape == (4, 1, 8, 6)
+    else:
+        assert out.attention is None
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_no_links_is_fine(name, attention_net, make_inputs):
+    history, ego = make_inputs(E=0, k=K, C=C)
+    out = build(name)(history, torch.zeros(0, dtype=torch.long), ego, attention_net(C))
+    assert out.feature.shape == (0, C, 8, 8)
+
+
+@pytest.mark.parametrize("name", RECURRENT)
+def test_gradients_reach_every_parameter(name, attention_net, make_inputs):
+    module = build(name, time_modulation=True) if name != "fase" else build(name)
+    history, ego = make_inputs()
+    attention = attention_net(C)
+    out = module(history, torch.tensor([1, 2, 3, 0]), ego, attention)
+    loss = out.feature.square().mean() + (out.attention.square().mean() if out.attention is not None else 0)
+    loss.backward()
+    missing = [n for n, p in module.named_parameters() if p.grad is None or not p.grad.abs().sum() > 0]
+    assert not missing, f"no gradient for {missing}"
+    if module.uses_attention:  # the fuser's attention net is trained through FASE too
+        assert attention.conv.weight.grad is not None
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_tau_zero_returns_newest_exactly(name, attention_net, make_inputs):
+    history, ego = make_inputs()
+    attention_fn = attention_net(C)
+    for tau in (torch.zeros(4, dtype=torch.long), TAU):
+        out = build(name)(history, tau, ego, attention_fn)
+        zero = tau == 0
+        assert torch.equal(out.feature[zero], history[zero, -1])
+        if out.attention is not None:
+            assert torch.equal(out.attention[zero], attention_fn(ego, history[:, -1])[zero])
+
+
+@pytest.mark.parametrize("name", RECURRENT)
+@pytest.mark.parametrize("with_attention", [True, False])
+def test_per_link_tau_equals_links_one_by_one(name, with_attention, attention_net, make_inputs):
+    module = build(name, time_modulation=True)
+    history, ego = make_inputs()
+    attention_fn = attention_net(C) if with_attention else None
+    batched = module(history, TAU, ego, attention_fn)
+    for e in range(4):
+        single = module(history[e : e + 1], TAU[e : e + 1], ego[e : e + 1], attention_fn)
+        torch.testing.assert_close(batched.feature[e : e + 1], single.feature, atol=1e-6, rtol=1e-5)
+        if batched.attention is not None:
+            torch.testing.assert_close(batched.attention[e : e + 1], single.attention, atol=1e-6, rtol=1e-5)
+
+
+def reference_algorithm_1(module, history, tau, ego, attention_fn):
+    """One link at a time, literally: warm up on k frames, tau-1 feedback steps, read out, modulate."""
+    features, attentions = [], []
+    symbiotic = module.symbiotic and attention_fn is not None
+    for e in range(history.shape[0]):
+        frames = history[e : e + 1]
+        t = int(tau[e])
+        if attention_fn is not None:
+            received_w = [attention_fn(ego[e : e + 1], frames[:, q]) for q in range(frames.shape[1])]
+        else:
+            received_w = [torch.zeros_like(frames[:, q, :1]) for q in range(frames.shape[1])]
+        if t == 0:
+            features.append(frames[:, -1])
+            attentions.append(received_w[-1])
+            continue
+        sf = sw = None
+        for q in range(frames.shape[1]):
+            x = torch.cat([frames[:, q], received_w[q]], 1) if symbiotic else frames[:, q]
+            if module.symbiotic and not symbiotic:
+                x = torch.cat([frames[:, q], torch.zeros_like(received_w[q])], 1)
+            sf = module.cell_feature(x, sf)
+            sw = module.cell_attention(x, sw) if symbiotic else None
+        for _ in range(t - 1):
+            f_est = module.decode_feature(sf[0])
+            if symbiotic:
+                w_est = module.decode_attention(sw[0])
+                x = torch.cat([f_est, w_est], 1)
+            elif module.symbiotic:
+                x = torch.cat([f_est, torch.zeros_like(f_est[:, :1])], 1)
+            else:
+                x = f_est
+            sf = module.cell_feature(x, sf)
+            sw = module.cell_attention(x, sw) if symbiotic else None
+        f_est = module.decode_feature(sf[0])
+        w_est = module.decode_attention(sw[0]) if symbiotic else None
+        if module.time_modulation:
+            f_est = module.modulate_feature(f_est, frames[:, -1], tau[e : e + 1])
+            if symbiotic:
+                w_est = module.modulate_attention(w_est, received_w[-1], tau[e : e + 1])
+        features.append(f_est)
+        attentions.append(w_est)
+    attention = torch.cat(attentions) if symbiotic else None
+    return torch.cat(features), attention
+
+
+@pytest.mark.parametrize("name", RECURRENT)
+@pytest.mark.parametrize("time_modulation", [False, True])
+@pytest.mark.parametrize("with_attention", [True, False])
+def test_matches_a_literal_algorithm_1(name, time_modulation, with_attention, attention_net, make_inputs):
+    module = build(name, time_modulation=time_modulation)
+    history, ego = make_inputs(seed=3)
+    attention_fn = attention_net(C) if with_attention else None
+    out = module(history, TAU, ego, attention_fn)
+    with torch.no_grad():
+        feature, attention = reference_algorithm_1(module, history, TAU, ego, attention_fn)
+    torch.testing.assert_close(out.feature, feature, atol=1e-6, rtol=1e-5)
+    if attention is not None:
+        torch.testing.assert_close(out.attention, attention, atol=1e-6, rtol=1e-5)
+    else:
+        assert out.attention is None
+
+
+@pytest.mark.parametrize("name", ["ve", "syncnet"])
+def test_zero_confidence_returns_raw_newest(name, attention_net, make_inputs):
+    """Force M = sigmoid(-inf) = 0 through the modulation's last bias: output = newest received."""
+    module = build(name, time_modulation=True)
+    with torch.no_grad():
+        for tm in (module.modulate_feature, getattr(module, "modulate_attention", None)):
+            if tm is not None:
+                tm.net[-1].weight.zero_()
+                tm.net[-1].bias.fill_(float("-inf"))
+    history, ego = make_inputs()
+    attention_fn = attention_net(C)
+    out = module(history, TAU, ego, attention_fn)
+    assert torch.equal(out.feature, history[:, -1])
+    if out.attention is not None:
+        assert torch.equal(out.attention, attention_fn(ego, history[:, -1]))
+
+
+def test_time_modulation_reads_the_latency(make_inputs):
+    module = build("syncnet")
+    history, ego = make_inputs()
+    estimate = torch.randn(4, C, 8, 8)
+    a = module.modulate_feature.confidence_logits(estimate, history[:, -1], torch.tensor([1, 1, 1, 1]))
+    b = module.modulate_feature.confidence_logits(estimate, history[:, -1], torch.tensor([9, 9, 9, 9]))
+    assert not torch.allclose(a, b)
+
+
+def test_syncnet_defaults_to_time_modulation_and_fase_not():
+    assert build("syncnet").modulate_feature is not None
+    assert build("fase").modulate_feature is None
+    assert build("ve").modulate_feature is None
+
+
+def test_parameter_count_is_small():
+    """The release's compensator had ~15M parameters; ours at C=64, hidden 64, 3 scales stays ~2M."""
+    module = SyncNet(channels=64, history=3)
+    assert sum(p.numel() for p in module.parameters()) < 2_500_000
+
+
+@pytest.mark.parametrize("name", ALL)
+def test_bad_inputs_raise_clear_data_errors(name, make_inputs):
+    module = build(name)
+    history, ego = make_inputs()
+    with pytest.raises(DataError, match=r"\[E, k, C, h, w\]"):
+        module(history[0], TAU, ego)
+    with pytest.raises(DataError, match="channels"):
+        module(history[:, :, :4], TAU, ego[:, :4])
+    with pytest.raises(DataError, match="history=3"):
+        module(history[:, :2], TAU, ego)
+    with pytest.raises(DataError, match="ego"):
+        module(history, TAU, ego[:2])
+    with pytest.raises(DataError, match="one latency per link"):
+        module(history, TAU[:2], ego)
+    with pytest.raises(DataError, match="integer"):
+        module(history, TAU.float(), ego)
+    with pytest.raises(DataError, match=">= 0"):
+        module(history, -TAU - 1, ego)

@@ -1,0 +1,142 @@
+"""The batched Kalman late-fusion compensator against filterpy's KalmanFilter."""
+
+import numpy as np
+import pytest
+import torch
+from filterpy.common import Q_discrete_white_noise
+from filterpy.kalman import KalmanFilter
+
+from latcoop.components.compensators.kalman import KalmanCompensator, greedy_match
+from latcoop.errors import ConfigError, DataError
+
+DT, Q, R, V0 = 0.2, 2.0, 0.09, 50.0
+
+
+def filterpy_track(measurements, tau):
+    """measurements: list over frames of (x, y) or None; -> centre predicted tau frames after the last frame."""
+    kf = KalmanFilter(dim_x=4, dim_z=2)
+    kf.F = np.array([[1, 0, DT, 0], [0, 1, 0, DT], [0, 0, 1, 0], [0, 0, 0, 1]], dtype=float)
+    kf.H = np.array([[1, 0, 0, 0], [0, 1, 0, 0]], dtype=float)
+    kf.Q = Q_discrete_white_noise(dim=2, dt=DT, var=Q, block_size=2, order_by_dim=False)
+    kf.R = np.eye(2) * R
+    started = False
+    for z in measurements:
+        if not started:
+            if z is None:
+                continue
+            kf.x = np.array([z[0], z[1], 0.0, 0.0])
+            kf.P = np.diag([R, R, V0, V0])
+            started = True
+            continue
+        kf.predict()
+        if z is not None:
+            kf.update(np.asarray(z, dtype=float))
+    for _ in range(tau):
+        kf.predict()
+    return kf.x[:2]
+
+
+def random_scene(seed, E=3, k=4, D=4):
+    """Well-separated objects moving at constant velocity with noisy centres, shuffled per frame."""
+    rng = np.random.default_rng(seed)
+    boxes = np.zeros((E, k, D, 5))
+    scores = rng.uniform(0.3, 1.0, size=(E, k, D))
+    mask = np.zeros((E, k, D), dtype=bool)
+    truth = {}  # (link, object) -> list of measurements per frame
+    for e in range(E):
+        n_objects = D - 1  # one free slot per frame: objects may appear late or vanish
+        start = rng.uniform(-20, 20, size=2)
+        order = rng.permutation(D)  # detection slot of each object, rotated every frame
+        for o in range(n_objects):
+            centre = start + np.array([15.0 * o, 0.0]) + rng.uniform(-1, 1, size=2)
+            velocity = rng.uniform(-8, 8, size=2)
+            length = 3.0 + 0.1 * o + e  # identifies the object in the output
+            first = 0 if o != 1 else 1  # object 1 appears one frame late
+            measured = []
+            for q in range(k):
+                skip = q < first or (o == 2 and q == 1)  # object 2 is missed once (coasts)
+                if skip:
+                    measured.append(None)
+                    continue
+                z = centre + velocity * DT * q + rng.normal(0, 0.1, size=2)
+                measured.append(z)
+                slot = (order[o] + q) % D
+                boxes[e, q, slot] = [z[0], z[1], length, 1.8, 0.3 * o]
+                mask[e, q, slot] = True
+            truth[(e, o)] = (measured, length)
+    return torch.from_numpy(boxes), torch.from_numpy(scores), torch.from_numpy(mask), truth
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_matches_filterpy_on_random_tracks(seed):
+    boxes, scores, mask, truth = random_scene(seed)
+    tau = torch.tensor([0, 1, 5])
+    compensator = KalmanCompensator(process_noise=Q, measurement_noise=R, velocity_variance=V0, gate=4.0)
+    out_boxes, out_scores, out_mask = compensator(boxes, scores, mask, tau, DT)
+    assert out_boxes.shape == (3, 16, 5) and out_scores.shape == (3, 16) and out_mask.shape == (3, 16)
+    assert out_boxes.dtype == boxes.dtype
+    for (e, o), (measured, length) in truth.items():
+        rows = torch.nonzero(out_mask[e] & (out_boxes[e, :, 2] - length).abs().lt(1e-9)).flatten()
+        assert len(rows) == 1, f"link {e} object {o}: expected one track, got {len(rows)}"
+        expected = filterpy_track(measured, int(tau[e]))
+        np.testing.assert_allclose(out_boxes[e, rows[0], :2].numpy(), expected, atol=1e-5, rtol=0)
+        assert out_boxes[e, rows[0], 4].item() == pytest.approx(0.3 * o)  # yaw carried
+    assert int(out_mask.sum()) == len(truth)  # no spurious tracks
+
+
+def test_coasting_tracks_need_max_coast():
+    boxes, scores, mask, _ = random_scene(4)
+    mask[:, -1, :] = False  # nothing detected in the newest frame
+    tau = torch.tensor([2, 2, 2])
+    strict = KalmanCompensator(process_noise=Q, measurement_noise=R, velocity_variance=V0)
+    assert not strict(boxes, scores, mask, tau, DT)[2].any()
+    lenient = KalmanCompensator(process_noise=Q, measurement_noise=R, velocity_variance=V0, max_coast=1)
+    assert lenient(boxes, scores, mask, tau, DT)[2].sum() == 9
+
+
+def test_constant_velocity_object_lands_on_its_true_position():
+    k, tau, v = 4, torch.tensor([3]), torch.tensor([5.0, -2.0], dtype=torch.float64)
+    centres = torch.stack([torch.tensor([1.0, 2.0], dtype=torch.float64) + v * DT * q for q in range(k)])
+    boxes = torch.zeros(1, k, 1, 5, dtype=torch.float64)
+    boxes[0, :, 0, :2] = centres
+    out, _, m = KalmanCompensator(process_noise=1e-6, measurement_noise=1e-6)(
+        boxes, torch.ones(1, k, 1), torch.ones(1, k, 1, dtype=torch.bool), tau, DT
+    )
+    truth = centres[-1] + v * DT * 3
+    assert m[0].sum() == 1
+    torch.testing.assert_close(out[0][m[0]][0, :2], truth, atol=1e-3, rtol=0)
+
+
+def test_greedy_match_takes_cheapest_pairs_first():
+    inf = float("inf")
+    cost = torch.tensor([[[1.0, 0.5, inf], [0.4, 2.0, inf]]])  # tracks x detections
+    assert greedy_match(cost).tolist() == [[1, 0, -1]]
+
+
+def test_no_parameters_and_contract_attributes():
+    compensator = KalmanCompensator()
+    assert list(compensator.parameters()) == []
+    assert KalmanCompensator.level == "detection" and KalmanCompensator.uses_attention is False
+    assert KalmanCompensator.compatible_fusers == ("late",)
+
+
+def test_bad_inputs_and_config():
+    compensator = KalmanCompensator()
+    boxes, scores, mask = (
+        torch.zeros(2, 3, 4, 5),
+        torch.zeros(2, 3, 4),
+        torch.zeros(2, 3, 4, dtype=torch.bool),
+    )
+    tau = torch.tensor([1, 2])
+    with pytest.raises(DataError, match=r"\[E, k, D, 5\]"):
+        compensator(boxes[..., :4], scores, mask, tau, DT)
+    with pytest.raises(DataError, match="scores"):
+        compensator(boxes, scores[:, :2], mask, tau, DT)
+    with pytest.raises(DataError, match="bool"):
+        compensator(boxes, scores, mask.float(), tau, DT)
+    with pytest.raises(DataError, match="tau"):
+        compensator(boxes, scores, mask, tau.float(), DT)
+    with pytest.raises(DataError, match="dt"):
+        compensator(boxes, scores, mask, tau, 0.0)
+    with pytest.raises(ConfigError, match="gate"):
+        KalmanCompensator(gate=0.0)

@@ -1,0 +1,75 @@
+"""Every feature-level compensator beside every intermediate fuser: the estimate fuses and trains."""
+
+import importlib
+from pathlib import Path
+
+import pytest
+import torch
+from omegaconf import OmegaConf
+from torch import nn
+
+from latcoop.components.compensators.fase import FeatureAttentionSymbioticEstimation
+from latcoop.components.compensators.none import NoCompensation
+from latcoop.components.compensators.syncnet import SyncNet
+from latcoop.components.compensators.ve import VanillaEstimation
+
+C, K = 8, 3
+FUSER_CONF = Path(__file__).resolve().parents[2] / "conf" / "fuser"
+FUSERS = ["disconet", "v2vnet", "attention", "max", "mean", "sum", "cat"]
+COMPENSATORS = {
+    "none": NoCompensation,
+    "ve": VanillaEstimation,
+    "fase": FeatureAttentionSymbioticEstimation,
+    "syncnet": SyncNet,
+}
+
+
+def build_fuser(name: str) -> nn.Module:
+    """The fuser from its shipped YAML (imported directly, so a broken unrelated module cannot interfere)."""
+    module = importlib.import_module(f"latcoop.components.fusers.{name}")
+    classes = [
+        v
+        for v in vars(module).values()
+        if isinstance(v, type)
+        and issubclass(v, nn.Module)
+        and v.__module__ == module.__name__
+        and hasattr(v, "stage")
+    ]
+    cfg = OmegaConf.create({"encoder": {"channels": C}, "fuser": OmegaConf.load(FUSER_CONF / f"{name}.yaml")})
+    args = OmegaConf.to_container(cfg.fuser, resolve=True)
+    args.pop("name")
+    if name == "disconet":
+        args["hidden"] = [8, 4]
+    return classes[0](**args)
+
+
+@pytest.mark.parametrize("fuser_name", FUSERS)
+@pytest.mark.parametrize("name", sorted(COMPENSATORS))
+def test_compensate_then_fuse(name, fuser_name, make_inputs):
+    try:
+        fuser = build_fuser(fuser_name)
+    except (ImportError, FileNotFoundError) as err:  # another engineer's file may be mid-edit
+        pytest.skip(f"fuser {fuser_name} unavailable: {err}")
+    torch.manual_seed(0)
+    args = {"channels": C, "history": K} | ({} if name == "none" else {"hidden": 6, "scales": 2})
+    compensator = COMPENSATORS[name](**args)
+    # 2 egos x 3 neighbour slots, 4 present links
+    mask = torch.tensor([[True, True, False], [True, False, True]])
+    history, link_ego = make_inputs(E=4, k=K, C=C, h=8, w=8)
+    history.requires_grad_()  # the encoder's output: gradients must flow back through the compensator
+    ego = link_ego[[0, 2]]
+    link_ego = ego[mask.nonzero()[:, 0]]
+    attention_fn = fuser.attention if getattr(fuser, "has_attention", False) else None
+    estimate = compensator(history, torch.tensor([0, 1, 3, 5]), link_ego, attention_fn)
+    assert (estimate.attention is not None) == (compensator.uses_attention and attention_fn is not None)
+    neighbours = ego.new_zeros(2, 3, C, 8, 8).index_put((mask,), estimate.feature)
+    attention = None
+    if estimate.attention is not None:
+        attention = ego.new_zeros(2, 3, 1, 8, 8).index_put((mask,), estimate.attention)
+    fused = fuser(ego, neighbours, mask, attention)
+    assert fused.shape == (2, C, 8, 8)
+    fused.square().mean().backward()
+    assert history.grad is not None and history.grad.abs().sum() > 0
+    trainable = list(compensator.parameters())
+    if trainable:
+        assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in trainable)

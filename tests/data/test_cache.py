@@ -1,0 +1,121 @@
+"""The scene cache: reuse, config keys, corrupt / other-version / tampered files, atomic writes."""
+
+from __future__ import annotations
+
+import os
+import zipfile
+
+import numpy as np
+import pytest
+
+from latcoop.data.world import cache as cache_mod
+from latcoop.data.world.cache import CorruptSceneWarning, cache_root, ensure_scene, read_scene, save_scene, scene_path
+from latcoop.data.world.config import world_config
+from latcoop.errors import DataError
+
+MICRO = dict(
+    frames=4,
+    town={"blocks": 1, "block_size": 24.0},
+    traffic={"moving": 2, "parked": 2},
+    agents={"vehicles": 1, "rsu": True},
+    lidar={"channels": 8, "azimuth_step": 3.0, "max_range": 40.0},
+    grid={"range": 32.0, "cell": 2.0, "z_cells": 2, "z_min": 0.2, "z_max": 4.2},
+)
+
+
+@pytest.fixture
+def micro():
+    return world_config(**MICRO)
+
+
+def test_second_run_reuses_the_file(micro, tmp_path):
+    path, first, generated = ensure_scene(micro, tmp_path, "train", 0, 0)
+    assert generated and path.exists()
+    stamp = path.stat().st_mtime_ns
+    path2, again, generated2 = ensure_scene(micro, tmp_path, "train", 0, 0)
+    assert path2 == path and not generated2 and path.stat().st_mtime_ns == stamp
+    assert all(np.array_equal(first[k], again[k]) for k in first)
+    assert [p.name for p in path.parent.iterdir()] == [path.name]  # no temporary files left behind
+
+
+def test_changed_config_gets_another_key(micro, tmp_path):
+    other = world_config(**{**MICRO, "lidar": {**MICRO["lidar"], "channels": 9}})
+    assert other.key() != micro.key()
+    assert scene_path(tmp_path, other, "train", 0, 0) != scene_path(tmp_path, micro, "train", 0, 0)
+    assert world_config(**MICRO).key() == micro.key()
+
+
+def _corrupt_bytes(path):
+    data = bytearray(path.read_bytes())
+    middle = len(data) // 2
+    data[middle : middle + 64] = bytes(64)
+    path.write_bytes(bytes(data))
+
+
+def _truncate(path):
+    path.write_bytes(path.read_bytes()[: len(path.read_bytes()) // 3])
+
+
+def _other_version(path):
+    with np.load(path) as data:
+        arrays = {k: data[k] for k in data.files}
+    arrays["__format__"] = np.array(0)
+    with open(path, "wb") as handle:
+        np.savez(handle, **arrays)
+
+
+def _tampered(path):
+    with np.load(path) as data:
+        arrays = {k: data[k] for k in data.files}
+    arrays["car_boxes"] = arrays["car_boxes"] + 1.0  # readable, right version, wrong content
+    with open(path, "wb") as handle:
+        np.savez(handle, **arrays)
+
+
+@pytest.mark.parametrize("damage", [_corrupt_bytes, _truncate, _other_version, _tampered])
+def test_bad_files_are_detected_and_regenerated(micro, tmp_path, damage):
+    path, original, _ = ensure_scene(micro, tmp_path, "val", 1, 0)
+    damage(path)
+    with pytest.raises(DataError):
+        read_scene(path, micro.key())
+    with pytest.warns(CorruptSceneWarning, match="Regenerating"):
+        _, scene, generated = ensure_scene(micro, tmp_path, "val", 1, 0)
+    assert generated
+    assert all(np.array_equal(original[k], scene[k]) for k in original)
+    read_scene(path, micro.key())  # the rewritten file verifies
+
+
+def test_file_of_another_config_is_not_loaded(micro, tmp_path):
+    path, scene, _ = ensure_scene(micro, tmp_path, "test", 2, 0)
+    with pytest.raises(DataError, match="another world config"):
+        read_scene(path, "0" * 16)
+
+
+def test_interrupted_write_leaves_nothing(micro, tmp_path, monkeypatch):
+    path = scene_path(tmp_path, micro, "train", 0, 3)
+
+    def explode(handle, **arrays):
+        handle.write(b"half a file")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cache_mod.np, "savez_compressed", explode)
+    with pytest.raises(KeyboardInterrupt):
+        save_scene(path, {"a": np.zeros(3)}, micro.key())
+    assert not path.exists() and list(path.parent.iterdir()) == []
+
+
+def test_cache_root_from_setting_env_and_unusable_paths(tmp_path, monkeypatch):
+    assert cache_root(tmp_path / "a") == tmp_path / "a"
+    monkeypatch.setenv("LATCOOP_CACHE", str(tmp_path / "env"))
+    assert cache_root(None) == tmp_path / "env" and (tmp_path / "env").is_dir()
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    with pytest.raises(DataError, match=str(blocker / "sub")):
+        cache_root(blocker / "sub")
+
+
+def test_npz_is_a_zip_with_meta(micro, tmp_path):
+    path, _, _ = ensure_scene(micro, tmp_path, "train", 0, 1)
+    names = zipfile.ZipFile(path).namelist()
+    assert {"__format__.npy", "__key__.npy", "__checksum__.npy", "bev.npy"} <= set(names)
+    assert os.path.getsize(path) > 0

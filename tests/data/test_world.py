@@ -1,0 +1,129 @@
+"""The world: determinism, traffic sanity (shapely overlap oracle), grid convention, bad configs."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from omegaconf import OmegaConf
+from shapely.geometry import Polygon
+
+from latcoop.data.world.boxes import corners, overlap_matrix
+from latcoop.data.world.config import GridConfig, world_config
+from latcoop.data.world.scene import generate_scene, scene_seed
+from latcoop.data.world.town import Town
+from latcoop.data.world.traffic import simulate
+from latcoop.data.world.voxels import occupancy, unpack
+from latcoop.errors import ConfigError
+
+WORLD_KEYS = ("frames", "town", "traffic", "agents", "lidar", "grid")
+
+
+def tiny_world(preset):
+    args = preset()
+    return world_config(**{k: args[k] for k in WORLD_KEYS})
+
+
+@pytest.fixture(scope="module")
+def tiny_scenes():
+    args = OmegaConf.to_container(OmegaConf.load(Path(__file__).resolve().parents[2] / "conf" / "data" / "tiny.yaml"))
+    cfg = world_config(**{k: args[k] for k in WORLD_KEYS})
+    started = time.perf_counter()
+    a = generate_scene(cfg, scene_seed(5, 0))
+    elapsed = time.perf_counter() - started
+    return cfg, a, generate_scene(cfg, scene_seed(5, 0)), generate_scene(cfg, scene_seed(5, 1)), elapsed
+
+
+def test_same_seed_is_byte_identical_and_other_seeds_differ(tiny_scenes):
+    _, a, b, c, _ = tiny_scenes
+    assert a.keys() == b.keys()
+    for key in a:
+        assert a[key].dtype == b[key].dtype and a[key].tobytes() == b[key].tobytes(), key
+    assert a["bev"].tobytes() != c["bev"].tobytes()
+    assert not np.allclose(a["car_boxes"], c["car_boxes"])
+
+
+def test_tiny_world_generates_quickly(tiny_scenes):
+    cfg, a, _, _, elapsed = tiny_scenes
+    assert a["bev"].shape[:2] == (cfg.agents.count, cfg.frames)
+    assert elapsed < 5.0, f"one tiny scene took {elapsed:.1f} s"
+
+
+def test_moving_cars_never_overlap_and_keep_sizes(preset):
+    cfg = tiny_world(preset)
+    from latcoop.data.world.config import TrafficConfig
+
+    traffic_cfg = TrafficConfig(moving=14, parked=10)
+    rng = np.random.default_rng(3)
+    town = Town(cfg.town, rng)
+    traffic = simulate(town, traffic_cfg, 30, rng)
+    for t in range(traffic.boxes.shape[0]):
+        polys = [Polygon(c) for c in corners(traffic.boxes[t])]
+        for i in range(len(polys)):
+            for j in range(i + 1, len(polys)):
+                assert polys[i].intersection(polys[j]).area < 1e-6, (t, i, j)
+    lengths, widths = traffic.boxes[0, :, 2], traffic.boxes[0, :, 3]
+    assert lengths.min() >= 3.8 and lengths.max() <= 5.2 and widths.min() >= 1.7 and widths.max() <= 2.1
+    moving = ~traffic.parked
+    assert traffic.speed[:, moving].max() <= traffic_cfg.speed[1] + 1e-6
+    assert traffic.speed[:, moving].mean() > 3.0  # they do drive
+    assert np.array_equal(traffic.boxes[0, traffic.parked], traffic.boxes[-1, traffic.parked])
+    # buildings never overlap cars
+    build = town.buildings[:, :5]
+    assert not overlap_matrix(traffic.boxes[:, :].reshape(-1, 5), build).any()
+
+
+def test_overlap_matrix_matches_shapely():
+    rng = np.random.default_rng(0)
+    boxes = np.column_stack([rng.uniform(-5, 5, (40, 2)), rng.uniform(1, 5, 40), rng.uniform(1, 3, 40), rng.uniform(-3, 3, 40)])
+    ours = overlap_matrix(boxes, boxes)
+    polys = [Polygon(c) for c in corners(boxes)]
+    oracle = np.array([[p.intersection(q).area > 1e-9 for q in polys] for p in polys])
+    assert np.array_equal(ours, oracle)
+
+
+def test_grid_convention_w_is_x_h_is_y():
+    grid = GridConfig(range=32.0, cell=0.5, z_cells=8, z_min=0.2, z_max=5.0)
+    pts = np.array([[10.1, -3.2, 1.0], [-31.9, 31.9, 4.9], [5.0, 5.0, 0.05], [40.0, 0.0, 1.0]])
+    occ = occupancy(pts, grid)
+    # cell centre x = -range + (c + 0.5) * cell -> c = floor((x + range) / cell)
+    assert occ[1, 57, 84] == 1 and occ[7, 127, 0] == 1
+    assert occ.sum() == 2  # a ground return (z < z_min) and an out-of-range point are dropped
+    from latcoop.data.world.voxels import pack
+
+    assert np.array_equal(unpack(pack(occ), grid), occ)
+
+
+def test_agents_are_near_each_other_and_rsu_is_raised(tiny_scenes):
+    cfg, a, _, _, _ = tiny_scenes
+    assert (a["agent_car"][:-1] >= 0).all() and a["agent_car"][-1] == -1
+    assert a["agent_height"][-1] == cfg.agents.rsu_height
+    # a connected vehicle's pose is its car's pose
+    car = a["agent_car"][0]
+    assert np.allclose(a["agent_pose"][0, :, :2], a["car_boxes"][:, car, :2])
+    # every ego sees something of its neighbours' surroundings: mean distance below the LiDAR range
+    d = np.linalg.norm(a["agent_pose"][:, None, :, :2] - a["agent_pose"][None, :, :, :2], axis=-1).mean()
+    assert d < cfg.lidar.max_range
+
+
+@pytest.mark.parametrize(
+    "changes, words",
+    [
+        ({"traffic": {"moving": 400}}, "Cannot fit"),
+        ({"traffic": {"parked": 900}}, "Cannot fit"),
+        ({"agents": {"vehicles": 20}, "traffic": {"moving": 10}}, "moving cars"),
+        ({"grid": {"range": 32.0, "cell": 0.7}}, "whole cells"),
+        ({"town": {"bloks": 3}}, "unknown key"),
+        ({"traffic": {"speed": [15, 5]}}, "low <= high"),
+    ],
+)
+def test_impossible_worlds_are_config_errors(preset, changes, words):
+    args = preset()
+    merged = {k: args[k] for k in WORLD_KEYS}
+    for key, value in changes.items():
+        merged[key] = value
+    with pytest.raises(ConfigError, match=words):
+        cfg = world_config(**merged)
+        generate_scene(cfg, 1)

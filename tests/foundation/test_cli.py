@@ -1,0 +1,93 @@
+"""The CLI through main(argv): fit, test from a checkpoint, multirun, config, plugins, and bad input."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from latcoop.cli import main
+
+QUICK = ["data=random", "data.grid.cell=2.0", "logger=csv"]
+
+
+def run_folders(root: Path) -> list[Path]:
+    return sorted(p.parent for p in root.rglob("results.json"))
+
+
+def test_fit_fast_dev_run_writes_a_run_folder(isolated_runs):
+    assert main(["fit", *QUICK, "trainer=debug"]) == 0
+    (folder,) = run_folders(isolated_runs)
+    assert (folder / "config.yaml").is_file()
+    results = json.loads((folder / "results.json").read_text())
+    assert results["components"]["fuser"] == "disconet"
+    assert results["protocol"]["channel"]["name"]
+
+
+def test_fit_then_test_rebuilds_the_model_from_the_checkpoint(isolated_runs):
+    train = [*QUICK, "fuser=mean", "trainer.max_epochs=1", "trainer.limit_train_batches=2", "trainer.limit_val_batches=1", "trainer.limit_test_batches=1"]
+    assert main(["fit", *train]) == 0
+    (fit_folder,) = run_folders(isolated_runs)
+    last = fit_folder / "checkpoints" / "last.ckpt"
+    assert last.is_file() and (fit_folder / "metrics.csv").is_file()
+    # No fuser override: the checkpoint's fuser (mean) must be used, not the default (disconet).
+    assert main(["test", f"ckpt_path={last}", "logger=csv", "trainer.limit_test_batches=1"]) == 0
+    test_folder = next(f for f in run_folders(isolated_runs) if f != fit_folder)
+    results = json.loads((test_folder / "results.json").read_text())
+    assert results["task"] == "test"
+    assert results["components"]["fuser"] == "mean"
+    assert {"test/ap@0.5", "test/ap@0.7"} <= set(results["metrics"])
+
+
+def test_multirun_flag_anywhere_creates_one_folder_per_option(isolated_runs):
+    assert main(["fit", "fuser=mean,max", *QUICK, "-m", "trainer=debug"]) == 0
+    folders = run_folders(isolated_runs / "multirun")
+    assert len(folders) == 2
+    fusers = {json.loads((f / "results.json").read_text())["components"]["fuser"] for f in folders}
+    assert fusers == {"mean", "max"}
+
+
+def test_unknown_group_option_lists_the_choices(capsys):
+    assert main(["fit", "fuser=discnet"]) == 2
+    err = capsys.readouterr().err
+    assert "Unknown fuser option 'discnet'" in err and "Did you mean 'disconet'?" in err
+    assert "v2vnet" in err and len(err.strip().splitlines()) == 1
+
+
+def test_missing_checkpoint_is_one_line_and_non_zero(capsys, tmp_path):
+    missing = tmp_path / "nope.ckpt"
+    assert main(["test", f"ckpt_path={missing}", *QUICK]) != 0
+    err = capsys.readouterr().err.strip()
+    assert str(missing) in err and "not found" in err
+    assert "Traceback" not in err
+
+
+def test_wrong_typed_override_is_a_clear_error(capsys):
+    assert main(["fit", *QUICK, "trainer.max_epochs=abc"]) == 2
+    err = capsys.readouterr().err
+    assert "trainer.max_epochs='abc'" in err and "Traceback" not in err
+
+
+def test_unknown_command_lists_commands(capsys):
+    assert main(["fitt"]) == 2
+    assert "Did you mean 'fit'?" in capsys.readouterr().err
+
+
+def test_config_prints_the_composed_config(capsys):
+    assert main(["config", "fuser=v2vnet"]) == 0
+    out = capsys.readouterr().out
+    assert "name: v2vnet" in out and "task: fit" in out
+
+
+def test_plugins_lists_every_group(capsys):
+    assert main(["plugins"]) == 0
+    out = capsys.readouterr().out
+    for expected in ("encoder", "compensator", "fuser", "head", "disconet", "bev_unet", "latcoop"):
+        assert expected in out
+
+
+@pytest.mark.parametrize("argv", [["--help"], []])
+def test_help(argv, capsys):
+    assert main(argv) == 0
+    assert "latcoop fit" in capsys.readouterr().out

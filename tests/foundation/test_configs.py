@@ -1,0 +1,40 @@
+"""Every option of every config group composes and instantiates (swept from the group folders)."""
+
+from __future__ import annotations
+
+import pytest
+from helpers import compose_config
+
+from latcoop import registry
+from latcoop.build import _instantiate_all, build_datamodule, build_model, build_trainer, plain
+from latcoop.cli import config_groups
+
+COMPONENTS = ("encoder", "compensator", "fuser", "head", "channel")
+OPTIONS = [(group, option) for group, options in sorted(config_groups().items()) for option in options]
+
+
+def test_every_group_has_options():
+    groups = config_groups()
+    for group in ("encoder", "compensator", "fuser", "head", "data", "channel", "trainer", "callbacks", "logger", "model"):
+        assert groups.get(group), f"config group {group} has no options"
+
+
+@pytest.mark.parametrize(("group", "option"), OPTIONS, ids=[f"{g}={o}" for g, o in OPTIONS])
+def test_option_composes_and_instantiates(group, option, tmp_path):
+    overrides = [f"{group}={option}"]
+    if group == "model" and option == "two_stage":
+        overrides.append("model.init_from=null")
+    cfg = compose_config(overrides, tmp_path)
+    if group in COMPONENTS:
+        component = registry.build(group, plain(cfg[group]))
+        assert component is not None
+        # keys equal constructor arguments: building would have failed on any extra or missing key
+    elif group == "data":
+        assert build_datamodule(cfg) is not None
+    elif group == "trainer":
+        assert build_trainer(cfg) is not None
+    elif group in ("callbacks", "logger"):
+        _instantiate_all(group, cfg[group])
+    elif group in ("model", "experiment"):
+        assert build_model(cfg) is not None
+        assert build_datamodule(cfg) is not None

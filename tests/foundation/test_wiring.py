@@ -1,0 +1,84 @@
+"""The detector wires every fuser (and every compensator with DiscoNet) on random batches."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from helpers import compose_config
+
+from latcoop.build import build_datamodule, build_model
+from latcoop.cli import config_groups
+from latcoop.errors import ConfigError
+
+BASE = ["data=random", "data.grid.cell=2.0", "data.batch_size=3"]
+
+
+def first_batch(cfg):
+    datamodule = build_datamodule(cfg)
+    return next(iter(datamodule.train_dataloader()))
+
+
+def train_step(model, batch) -> dict:
+    out = model(batch)
+    losses = model._losses(batch, out)
+    losses["loss"].backward()
+    return losses
+
+
+@pytest.mark.parametrize("fuser", config_groups()["fuser"])
+def test_every_fuser_trains_and_detects(fuser, tmp_path):
+    cfg = compose_config([*BASE, f"fuser={fuser}"], tmp_path)
+    model = build_model(cfg)
+    batch = first_batch(cfg)
+    losses = train_step(model, batch)
+    assert torch.isfinite(losses["loss"])
+    model.eval()
+    with torch.no_grad():
+        detections = model.detect(batch)
+    assert detections.boxes.shape[0] == batch.batch_size and detections.boxes.shape[-1] == 5
+
+
+@pytest.mark.parametrize("compensator", [c for c in config_groups()["compensator"] if c != "kalman"])
+def test_every_feature_compensator_trains_with_disconet(compensator, tmp_path):
+    cfg = compose_config([*BASE, "fuser=disconet", f"compensator={compensator}", "channel=fixed", "channel.tau=2"], tmp_path)
+    model = build_model(cfg)
+    losses = train_step(model, first_batch(cfg))
+    assert torch.isfinite(losses["loss"])
+    trainable = [p for p in model.compensator.parameters() if p.requires_grad]
+    if trainable:
+        assert "feature" in losses  # supervision from the neighbours' true current frames
+        assert all(p.grad is not None for p in trainable), "a compensator parameter got no gradient"
+
+
+def test_kalman_needs_late_fusion(tmp_path):
+    with pytest.raises(ConfigError, match="fuser=late"):
+        build_model(compose_config([*BASE, "fuser=disconet", "compensator=kalman"], tmp_path))
+    model = build_model(compose_config([*BASE, "fuser=late", "compensator=kalman"], tmp_path))
+    model.eval()
+    cfg = compose_config([*BASE, "fuser=late", "compensator=kalman"], tmp_path)
+    with torch.no_grad():
+        assert model.detect(first_batch(cfg)).boxes.shape[-1] == 5
+
+
+def test_batch_is_processed_in_one_encoder_call(tmp_path):
+    """No Python loop over samples or agents: the encoder runs once per forward pass."""
+    cfg = compose_config([*BASE, "fuser=disconet"], tmp_path)
+    model = build_model(cfg)
+    batch = first_batch(cfg)
+    calls = []
+    model.encoder.register_forward_hook(lambda module, args, out: calls.append(args[0].shape[0]))
+    model(batch)
+    present = int(batch.neighbour_mask.sum())
+    assert calls == [batch.batch_size + present * batch.history]
+
+
+def test_absent_neighbours_do_not_change_the_output(tmp_path):
+    cfg = compose_config([*BASE, "fuser=mean"], tmp_path)
+    model = build_model(cfg).eval()
+    batch = first_batch(cfg)
+    batch.neighbour_mask[:, -1] = False
+    with torch.no_grad():
+        before = model(batch)["fused"]
+        batch.history_bev[:, -1] = torch.rand_like(batch.history_bev[:, -1])
+        after = model(batch)["fused"]
+    torch.testing.assert_close(before, after)
