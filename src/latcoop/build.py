@@ -6,6 +6,7 @@ from typing import Any
 
 import lightning as L
 from hydra.utils import instantiate
+from lightning.pytorch.callbacks import LearningRateMonitor
 from omegaconf import DictConfig, OmegaConf
 
 from latcoop import registry
@@ -69,6 +70,8 @@ def build_trainer(cfg: DictConfig) -> L.Trainer:
     progress, bar = progress_callbacks()
     callbacks = _instantiate_all("callbacks", cfg.get("callbacks")) + progress
     loggers = _instantiate_all("logger", cfg.get("logger"))
+    if not loggers:  # nothing to report learning rates to (logger=none)
+        callbacks = [c for c in callbacks if not isinstance(c, LearningRateMonitor)]
     registry.check_arguments(L.Trainer, args, where="trainer", prefix="trainer")
     if not any(hasattr(c, "monitor") for c in callbacks):
         args.setdefault("enable_checkpointing", False)

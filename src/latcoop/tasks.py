@@ -30,6 +30,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     """Run ``cfg.task`` and return its results (also written to ``results.json`` in the run folder)."""
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     task = cfg.task
+    _quiet_duplicate_logs()
     if cfg.ckpt_path and task != "fit":
         cfg = with_checkpoint_config(cfg, cfg.ckpt_path, HydraConfig.get().overrides.task)
     L.seed_everything(cfg.seed, workers=True, verbose=False)
@@ -71,6 +72,15 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     atomic_write_text(run_dir / "results.json", json.dumps(results, indent=2))
     print_results(results)
     return results
+
+
+def _quiet_duplicate_logs() -> None:
+    """Lightning adds its own console handler at import; Hydra's root handlers already print."""
+    for name in ("lightning.pytorch", "lightning.fabric"):
+        logger = logging.getLogger(name)
+        for handler in list(logger.handlers):
+            if isinstance(handler, logging.StreamHandler) and not isinstance(handler, logging.FileHandler):
+                logger.removeHandler(handler)
 
 
 def describe(cfg: DictConfig) -> str:
@@ -137,7 +147,7 @@ def print_results(results: dict[str, Any]) -> None:
 
     if not results["metrics"]:
         return
-    table = Table(title=f"{results['task']}: {results['method']}")
+    table = Table(title=f"latcoop {results['task']}", caption=results["method"])
     table.add_column("metric")
     table.add_column("value", justify="right")
     for key, value in sorted(results["metrics"].items()):
