@@ -22,7 +22,7 @@ from latcoop.errors import ConfigError
 from latcoop.geometry.boxes import transform_boxes
 from latcoop.geometry.warp import warp_to_ego
 from latcoop.metrics import BEVAveragePrecision
-from latcoop.types import CollabBatch, Detections
+from latcoop.types import CollabBatch, Compensated, Detections
 
 # One latency step in seconds (5 Hz frames, as V2X-Sim).
 FRAME_SECONDS = 0.2
@@ -101,8 +101,10 @@ class CollaborativeDetector(L.LightningModule):
     def _forward_intermediate(self, batch: CollabBatch) -> dict[str, Any]:
         mask = batch.neighbour_mask
         b, j = mask.shape
-        k = batch.history
-        history = batch.history_bev[mask]  # [E, k, Z, H, W]: only present links are encoded
+        # A pass-through compensator only reads the newest frame: encoding the k-1 older ones is waste.
+        passthrough = getattr(self.compensator, "passthrough", False)
+        k = 1 if passthrough else batch.history
+        history = batch.history_bev[:, :, -k:][mask]  # [E, k, Z, H, W]: only present links are encoded
         e = history.shape[0]
         # Ego and all received frames go through the encoder in one call.
         encoded = self.encoder(torch.cat([batch.ego_bev, history.flatten(0, 1)]))
@@ -112,11 +114,14 @@ class CollaborativeDetector(L.LightningModule):
         attention = None
         out: dict[str, Any] = {}
         if e > 0:
-            received = warp_to_ego(encoded.feature[b:], batch.history_pose[mask].flatten(0, 1), self.range_m)
-            received = received.view(e, k, c, h, w)
+            poses = batch.history_pose[:, :, -k:][mask].flatten(0, 1)
+            received = warp_to_ego(encoded.feature[b:], poses, self.range_m).view(e, k, c, h, w)
             link_ego = ego[mask.nonzero()[:, 0]]
-            attention_fn = self.fuser.attention if getattr(self.fuser, "has_attention", False) else None
-            estimate = self.compensator(received, batch.tau[mask], link_ego, attention_fn)
+            if passthrough:
+                estimate = Compensated(feature=received[:, -1])
+            else:
+                attention_fn = self.fuser.attention if getattr(self.fuser, "has_attention", False) else None
+                estimate = self.compensator(received, batch.tau[mask], link_ego, attention_fn)
             neighbours = neighbours.index_put((mask,), estimate.feature)
             if estimate.attention is not None:
                 attention = ego.new_zeros(b, j, 1, h, w).index_put((mask,), estimate.attention)

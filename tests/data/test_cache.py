@@ -9,7 +9,14 @@ import numpy as np
 import pytest
 
 from latcoop.data.world import cache as cache_mod
-from latcoop.data.world.cache import CorruptSceneWarning, cache_root, ensure_scene, read_scene, save_scene, scene_path
+from latcoop.data.world.cache import (
+    CorruptSceneWarning,
+    cache_root,
+    ensure_scene,
+    read_scene,
+    save_scene,
+    scene_path,
+)
 from latcoop.data.world.config import world_config
 from latcoop.errors import DataError
 

@@ -60,16 +60,19 @@ def test_kalman_needs_late_fusion(tmp_path):
         assert model.detect(first_batch(cfg)).boxes.shape[-1] == 5
 
 
-def test_batch_is_processed_in_one_encoder_call(tmp_path):
-    """No Python loop over samples or agents: the encoder runs once per forward pass."""
-    cfg = compose_config([*BASE, "fuser=disconet"], tmp_path)
+@pytest.mark.parametrize(("compensator", "frames"), [("none", 1), ("ve", 3)])
+def test_batch_is_processed_in_one_encoder_call(compensator, frames, tmp_path):
+    """No Python loop over samples or agents: the encoder runs once per forward pass, on the ego
+    frames plus the received frames the compensator reads (only the newest for `none`)."""
+    cfg = compose_config([*BASE, "fuser=disconet", f"compensator={compensator}", "channel=fixed", "channel.tau=2"], tmp_path)
     model = build_model(cfg)
     batch = first_batch(cfg)
     calls = []
     model.encoder.register_forward_hook(lambda module, args, out: calls.append(args[0].shape[0]))
     model(batch)
     present = int(batch.neighbour_mask.sum())
-    assert calls == [batch.batch_size + present * batch.history]
+    assert present > 0
+    assert calls == [batch.batch_size + present * frames]
 
 
 def test_absent_neighbours_do_not_change_the_output(tmp_path):
