@@ -6,6 +6,7 @@ from typing import Any
 
 import lightning as L
 from hydra.utils import instantiate
+from lightning.fabric.utilities.exceptions import MisconfigurationException
 from lightning.pytorch.callbacks import LearningRateMonitor
 from omegaconf import DictConfig, OmegaConf
 
@@ -75,4 +76,10 @@ def build_trainer(cfg: DictConfig) -> L.Trainer:
     registry.check_arguments(L.Trainer, args, where="trainer", prefix="trainer")
     if not any(hasattr(c, "monitor") for c in callbacks):
         args.setdefault("enable_checkpointing", False)
-    return L.Trainer(**args, callbacks=callbacks, logger=loggers or False, enable_progress_bar=bar)
+    try:
+        return L.Trainer(**args, callbacks=callbacks, logger=loggers or False, enable_progress_bar=bar)
+    except MisconfigurationException as err:  # e.g. trainer=gpu on a machine without a GPU
+        raise ConfigError(
+            f"The trainer cannot be built: {err} Check the trainer options (trainer=default picks the "
+            "device automatically; trainer=cpu forces the CPU)."
+        ) from err

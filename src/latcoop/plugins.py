@@ -3,7 +3,7 @@
 A plugin package declares, in its pyproject.toml::
 
     [project.entry-points."latcoop.components"]
-    "compensator/myflow" = "latcoop_myflow.compensator:MyFlow"     # group/name = module:attr
+    "compensator.myflow" = "latcoop_myflow.compensator:MyFlow"     # group.name = module:attr
 
     [project.entry-points."latcoop.configs"]
     latcoop_myflow = "latcoop_myflow.conf"                          # a package holding <group>/<name>.yaml
@@ -54,9 +54,9 @@ def load_entry_points(registry: Registry) -> None:
         return
     for ep in metadata.entry_points(group=COMPONENTS_GROUP):
         package, version = _package(ep)
-        group, _, name = ep.name.partition("/")
+        group, _, name = ep.name.partition(".")
         if not name or ":" not in ep.value:
-            problems.append(PluginProblem(package, ep.name, f"entry point must read 'group/name = module:attr', not '{ep.name} = {ep.value}'"))
+            problems.append(PluginProblem(package, ep.name, f"entry point must read 'group.name = module:attr', not '{ep.name} = {ep.value}'"))
             continue
         try:
             registry.register_lazy(group, name, ep.value, package=package, version=version)

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import lightning as L
 import pytest
+import torch
 from helpers import compose_config
 
 from latcoop import registry
+from latcoop.registry import check_arguments
 from latcoop.build import _instantiate_all, build_datamodule, build_model, build_trainer, plain
 from latcoop.cli import config_groups
 
@@ -32,7 +35,12 @@ def test_option_composes_and_instantiates(group, option, tmp_path):
     elif group == "data":
         assert build_datamodule(cfg) is not None
     elif group == "trainer":
-        assert build_trainer(cfg) is not None
+        args = plain(cfg.trainer)
+        args.pop("_target_")
+        check_arguments(L.Trainer, args, where="trainer")
+        needs_gpu = args.get("accelerator") in ("gpu", "cuda") or (args.get("devices", 1) not in (1, "1", "auto") and args.get("accelerator") != "cpu")
+        if not needs_gpu or torch.cuda.is_available():
+            assert build_trainer(cfg) is not None
     elif group in ("callbacks", "logger"):
         _instantiate_all(group, cfg[group])
     elif group in ("model", "experiment"):

@@ -31,7 +31,7 @@ def registry_with_builtin() -> Registry:
 
 
 def test_plugin_components_register_without_import(tmp_path, monkeypatch, registry_with_builtin):
-    fake_distribution(tmp_path, "lab-flow", {"compensator/flow": "lab_flow_mod:Flow"},
+    fake_distribution(tmp_path, "lab-flow", {"compensator.flow": "lab_flow_mod:Flow"},
                       {"lab_flow_mod": "class Flow:\n    def __init__(self, k: int = 2):\n        self.k = k\n"})
     monkeypatch.syspath_prepend(str(tmp_path))
     plugins.load_entry_points(registry_with_builtin)
@@ -42,7 +42,7 @@ def test_plugin_components_register_without_import(tmp_path, monkeypatch, regist
 
 
 def test_broken_plugin_is_reported_and_does_not_break_others(tmp_path, monkeypatch, registry_with_builtin):
-    fake_distribution(tmp_path, "broken-plugin", {"fuser/broken": "broken_mod:Fuser"},
+    fake_distribution(tmp_path, "broken-plugin", {"fuser.broken": "broken_mod:Fuser"},
                       {"broken_mod": "import not_a_real_dependency_xyz\n"})
     monkeypatch.syspath_prepend(str(tmp_path))
     plugins.load_entry_points(registry_with_builtin)
@@ -52,7 +52,7 @@ def test_broken_plugin_is_reported_and_does_not_break_others(tmp_path, monkeypat
 
 
 def test_name_clash_is_an_error_naming_both_packages(tmp_path, monkeypatch, registry_with_builtin):
-    fake_distribution(tmp_path, "shadow-plugin", {"fuser/disconet": "shadow_mod:Fuser"})
+    fake_distribution(tmp_path, "shadow-plugin", {"fuser.disconet": "shadow_mod:Fuser"})
     monkeypatch.syspath_prepend(str(tmp_path))
     plugins.load_entry_points(registry_with_builtin)
     assert any(p.package == "shadow-plugin" for p in plugins.problems)
@@ -61,7 +61,7 @@ def test_name_clash_is_an_error_naming_both_packages(tmp_path, monkeypatch, regi
 
 
 def test_autoload_can_be_disabled(tmp_path, monkeypatch, registry_with_builtin):
-    fake_distribution(tmp_path, "lab-flow2", {"compensator/flow2": "lab_flow2_mod:Flow"})
+    fake_distribution(tmp_path, "lab-flow2", {"compensator.flow2": "lab_flow2_mod:Flow"})
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.setenv(plugins.DISABLE_ENV, "1")
     plugins.load_entry_points(registry_with_builtin)

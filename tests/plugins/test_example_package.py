@@ -16,11 +16,15 @@ QUICK = ["data=random", "data.grid.cell=2.0", "trainer=debug", "logger=none"]
 
 
 def make_venv(root: Path) -> Path:
-    """A venv that sees the test environment's packages (torch, ...) and latcoop's source."""
+    """A venv that sees the test environment's packages (torch, latcoop, ...)."""
     venv.EnvBuilder(with_pip=True).create(root)
     site = next((root / "lib").glob("python3*/site-packages"))
-    (site / "deps.pth").write_text(f"{REPO / 'src'}\n{sysconfig.get_paths()['purelib']}\n")
-    return root / "bin" / "python"
+    # addsitedir (not a bare path) so the test environment's editable latcoop install is active too.
+    (site / "deps.pth").write_text(f"import site; site.addsitedir({sysconfig.get_paths()['purelib']!r})\n")
+    python = root / "bin" / "python"
+    # The venv's bundled setuptools may be too old to build; use the test environment's instead.
+    subprocess.run([python, "-m", "pip", "uninstall", "-q", "-y", "setuptools"], check=True, capture_output=True)
+    return python
 
 
 def latcoop(python: Path, args: list[str], cwd: Path) -> subprocess.CompletedProcess:

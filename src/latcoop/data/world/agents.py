@@ -1,8 +1,10 @@
 """Agents: connected vehicles chosen among the moving cars, and one road-side unit (RSU).
 
 The RSU stands on a sidewalk corner of an interior intersection with a raised sensor. The
-connected vehicles are the moving cars that stay closest (on average over the scene) to the RSU
-(or, without an RSU, to a random moving car), so their views overlap. Agent order: vehicles
+connected vehicles are drawn at random among the moving cars whose mean distance (over the
+scene) to the RSU (or, without an RSU, to a random moving car) is at most ``radius``; if fewer
+cars qualify, the nearest ones are taken. So their views overlap without all sitting at the
+same intersection. Agent order: vehicles
 first, the RSU last.
 """
 
@@ -35,7 +37,11 @@ def choose_agents(town: Town, traffic: Traffic, cfg: AgentsConfig, rng: np.rando
     else:
         anchor = track[:, int(rng.integers(len(moving)))]
     mean_distance = np.linalg.norm(track - anchor[:, None], axis=-1).mean(axis=0)
-    chosen = moving[np.argsort(mean_distance, kind="stable")[: cfg.vehicles]]
+    near = np.flatnonzero(mean_distance <= cfg.radius)
+    if len(near) >= cfg.vehicles:  # a random pick among the cars that stay near the anchor
+        chosen = moving[np.sort(rng.choice(near, cfg.vehicles, replace=False))]
+    else:  # too few: the nearest ones
+        chosen = moving[np.sort(np.argsort(mean_distance, kind="stable")[: cfg.vehicles])]
     pose = traffic.boxes[:, chosen][..., [0, 1, 4]].transpose(1, 0, 2)
     height = np.full(cfg.vehicles, cfg.vehicle_sensor_height)
     car = chosen.astype(np.int64)

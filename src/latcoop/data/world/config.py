@@ -69,6 +69,7 @@ class AgentsConfig:
     rsu: bool = True  # one road-side unit at an intersection
     vehicle_sensor_height: float = 2.0  # LiDAR height above ground on a car (m)
     rsu_height: float = 5.0  # the RSU's raised sensor (m)
+    radius: float = 40.0  # vehicles are drawn among moving cars staying (on average) this near the RSU (m)
 
     @property
     def count(self) -> int:
