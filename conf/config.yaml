@@ -25,6 +25,8 @@ deterministic: false
 # A checkpoint: fit resumes from it; validate/test/predict evaluate it and rebuild the model from the
 # config stored inside (only the groups/keys named on the command line override the stored ones).
 ckpt_path: null
+# After fit, evaluate the best checkpoint on the test split.
+test_after_fit: true
 # Where run folders go (env LATCOOP_RUNS overrides).
 runs_dir: ${oc.env:LATCOOP_RUNS,runs}
 

@@ -20,17 +20,17 @@ seeds: {train: 0, val: 1, test: 2}
 shuffle_seed: 0
 town:
   blocks: 3
-  block_size: 36.0
+  block_size: 24.0
   lane_width: 3.5
   parking_width: 2.5
-  sidewalk: 2.5
+  sidewalk: 1.5
   building_height: [8.0, 20.0]
   open_lot_prob: 0.0
 traffic:
   moving: 24
-  parked: 30
+  parked: 40
   speed: [5.0, 15.0]
-  turn_speed: 6.0
+  turn_speed: 7.0
   turn_prob: 0.5
   length: [3.8, 5.2]
   width: [1.7, 2.1]
@@ -46,6 +46,7 @@ agents:
   rsu: true
   vehicle_sensor_height: 2.0
   rsu_height: 5.0
+  radius: 60.0   # vehicles: random moving cars staying on average this near the RSU
 lidar:
   channels: 32
   fov_up: 10.0

@@ -13,3 +13,7 @@ attention_weight: 0.1
 # Two-stage recipe: load weights from a trained detector (non-strict) and freeze these parts.
 init_from: null
 freeze: []
+# Knowledge distillation (DiscoNet): an early-fusion checkpoint as a frozen teacher; its encoder
+# feature of the latency-free merged scene supervises the fused map (weight distill_weight).
+teacher: null
+distill_weight: 1.0

@@ -7,5 +7,7 @@ accelerator: cpu
 devices: 2
 num_nodes: 1
 strategy: ddp_spawn_find_unused_parameters_true
-sync_batchnorm: true
+# SyncBatchNorm needs GPUs (torch: "SyncBatchNorm layers only work with GPU modules"): each
+# process normalises over its own batch here.
+sync_batchnorm: false
 use_distributed_sampler: true

@@ -28,6 +28,19 @@ from latcoop.types import CollabBatch, Compensated, Detections
 FRAME_SECONDS = 0.2
 
 
+def check_channels(encoder: nn.Module, **parts: nn.Module) -> None:
+    """Every part reading the collaboration layer must agree with the encoder's channel count."""
+    expected = getattr(encoder, "channels", None)
+    for name, part in parts.items():
+        got = getattr(part, "channels", None)
+        if expected is not None and got is not None and got != expected:
+            raise ConfigError(
+                f"{name} {type(part).__name__} expects {got} feature channels but encoder "
+                f"{type(encoder).__name__} produces {expected}. Leave {name}.channels at "
+                "${encoder.channels} or change encoder.channels."
+            )
+
+
 def check_pairing(compensator: nn.Module, fuser: nn.Module) -> None:
     """Fail at construction when a compensator cannot work with a fuser's fusion stage."""
     stage = getattr(fuser, "stage", "feature")
@@ -68,10 +81,13 @@ class CollaborativeDetector(L.LightningModule):
         attention_weight: float = 0.1,
         init_from: Optional[str] = None,
         freeze: Optional[list] = None,
+        teacher: Optional[str] = None,
+        distill_weight: float = 1.0,
         config: Optional[dict] = None,
     ) -> None:
         super().__init__()
         check_pairing(compensator, fuser)
+        check_channels(encoder, compensator=compensator, fuser=fuser, head=head)
         self.encoder, self.compensator, self.fuser, self.head = encoder, compensator, fuser, head
         self.range_m = range_m
         self.stage = getattr(fuser, "stage", "feature")
@@ -85,6 +101,10 @@ class CollaborativeDetector(L.LightningModule):
         self.metrics = nn.ModuleDict({s: BEVAveragePrecision() for s in ("val", "test")})
         if init_from:
             self._load_init(init_from)
+        # Knowledge distillation (DiscoNet): an early-fusion checkpoint, loaded at the first
+        # training step (evaluation never needs it) and kept out of this module's state dict.
+        self.teacher_path, self.distill_weight = teacher, distill_weight
+        self._teacher: list[CollaborativeDetector] = []
         self.frozen = list(freeze or [])
         for part in self.frozen:
             self._freeze(part)
@@ -193,6 +213,9 @@ class CollaborativeDetector(L.LightningModule):
             for name, value in estimate.losses.items():
                 losses[name] = value
                 total = total + value
+        if self.teacher_path and self.training and "fused" in out:
+            losses["distill"] = self._distillation_loss(batch, out["fused"])
+            total = total + self.distill_weight * losses["distill"]
         losses["loss"] = total
         return losses
 
@@ -216,6 +239,32 @@ class CollaborativeDetector(L.LightningModule):
         if estimate.attention is not None:
             losses["attention"] = F.mse_loss(estimate.attention, true_attention[mask])
         return losses
+
+    def _distillation_loss(self, batch: CollabBatch, fused: Tensor) -> Tensor:
+        """MSE between the fused map and the early-fusion teacher's feature of the latency-free scene."""
+        teacher = self._load_teacher()
+        mask = batch.neighbour_mask
+        with torch.no_grad():
+            neighbours = torch.zeros_like(batch.current_bev)
+            if mask.any():
+                warped = warp_to_ego(batch.current_bev[mask], batch.current_pose[mask], self.range_m)
+                neighbours = neighbours.index_put((mask,), warped)
+            target = teacher.encoder(teacher.fuser(batch.ego_bev, neighbours, mask)).feature
+        return F.mse_loss(fused, target)
+
+    def _load_teacher(self) -> "CollaborativeDetector":
+        if not self._teacher:
+            from latcoop.build import model_from_checkpoint
+
+            teacher = model_from_checkpoint(self.teacher_path).to(self.device).eval().requires_grad_(False)
+            if teacher.stage != "input" or getattr(teacher.encoder, "channels", None) != getattr(self.encoder, "channels", None):
+                raise ConfigError(
+                    f"model.teacher={self.teacher_path} must be an early-fusion detector (fuser=early) with "
+                    f"encoder.channels={getattr(self.encoder, 'channels', '?')}; it has fuser stage "
+                    f"'{teacher.stage}' and {getattr(teacher.encoder, 'channels', '?')} channels."
+                )
+            self._teacher.append(teacher)
+        return self._teacher[0]
 
     # -- Lightning hooks --------------------------------------------------------------------------
     def training_step(self, batch: CollabBatch, batch_idx: int) -> Tensor:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import logging
 import platform
@@ -13,10 +15,13 @@ import lightning as L
 import torch
 from hydra.core.hydra_config import HydraConfig
 from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.types import RunMode
+from lightning.pytorch.utilities.rank_zero import rank_zero_only
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from latcoop.build import build_datamodule, build_model, build_trainer, plain
+from latcoop.build import build_datamodule, build_model, build_trainer, make_train_loader_resumable, plain
 from latcoop.checkpoints import load_checkpoint, stored_config
+from latcoop.errors import ConfigError
 from latcoop.io import atomic_torch_save, atomic_write_text
 
 log = logging.getLogger("latcoop")
@@ -36,17 +41,24 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     L.seed_everything(cfg.seed, workers=True, verbose=False)
     if cfg.deterministic:
         torch.use_deterministic_algorithms(True, warn_only=True)
-    atomic_write_text(run_dir / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
+    if rank_zero_only.rank == 0:  # under DDP every rank may run this job; one writes the folder
+        atomic_write_text(run_dir / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
 
     datamodule = build_datamodule(cfg)
+    if task == "fit":  # a mid-epoch resume continues the epoch's data order where it stopped
+        make_train_loader_resumable(datamodule)
     model = build_model(cfg)
+    earlier_metrics = _metrics_before_resume(run_dir, cfg.ckpt_path) if task == "fit" else None
     trainer = build_trainer(cfg)
+    check_launch(trainer)
     log.info("%s: %s | run folder %s", task, describe(cfg), run_dir)
     start = time.perf_counter()
     metrics: dict[str, float] = {}
     ckpt_path: Optional[str] = cfg.ckpt_path
     if task == "fit":
         trainer.fit(model, datamodule=datamodule, ckpt_path=ckpt_path)
+        if earlier_metrics and trainer.is_global_zero:
+            _merge_metrics(run_dir / "metrics.csv", earlier_metrics)
         metrics.update(_scalars(trainer.callback_metrics, ("val/",)))
         if cfg.get("test_after_fit", True) and not trainer.fast_dev_run:
             best = _best_checkpoint(trainer)
@@ -57,7 +69,8 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         metrics.update(_scalars(_first(trainer.test(model, datamodule=datamodule, ckpt_path=ckpt_path)), ("test/",)))
     elif task == "predict":
         predictions = trainer.predict(model, datamodule=datamodule, ckpt_path=ckpt_path)
-        atomic_torch_save(run_dir / "predictions.pt", predictions)
+        if trainer.is_global_zero:
+            atomic_torch_save(run_dir / "predictions.pt", predictions)
     results = {
         "task": task,
         "method": describe(cfg),
@@ -69,9 +82,50 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         "machine": f"{platform.node()} {platform.processor() or platform.machine()}, torch {torch.__version__}",
         "date": time.strftime("%Y-%m-%d %H:%M:%S"),
     }
-    atomic_write_text(run_dir / "results.json", json.dumps(results, indent=2))
-    print_results(results)
+    if trainer.is_global_zero:
+        atomic_write_text(run_dir / "results.json", json.dumps(results, indent=2))
+        print_results(results)
     return results
+
+
+def check_launch(trainer: L.Trainer) -> None:
+    """Plain DDP re-runs the command line per GPU: inside a local multirun that would re-run the sweep."""
+    from lightning.fabric.strategies.launchers.subprocess_script import _SubprocessScriptLauncher
+
+    launcher = getattr(trainer.strategy, "launcher", None)
+    if isinstance(launcher, _SubprocessScriptLauncher) and HydraConfig.get().mode == RunMode.MULTIRUN:
+        raise ConfigError(
+            f"This trainer's DDP strategy starts its {trainer.num_devices} processes by re-running the command "
+            "line, which inside a multirun (-m) would re-run the whole sweep in every process. Use "
+            "trainer=ddp_spawn for a local sweep, or hydra/launcher=submitit_slurm (one SLURM task per GPU), "
+            "or run the points one by one (docs/scaling.md)."
+        )
+
+
+def _metrics_before_resume(run_dir: Path, ckpt_path: Optional[str]) -> Optional[list[dict[str, str]]]:
+    """Rows of the run folder's metrics.csv up to the checkpoint a resume starts from (Lightning's CSV
+    logger deletes the file when it starts in a non-empty folder; they are written back after fit)."""
+    metrics_file = run_dir / "metrics.csv"
+    if not ckpt_path or not metrics_file.is_file() or run_dir.resolve() not in Path(ckpt_path).resolve().parents:
+        return None
+    step = int(load_checkpoint(ckpt_path).get("global_step", 0))
+    with metrics_file.open(newline="") as file:
+        rows = list(csv.DictReader(file))
+    # Rows the killed run logged after its checkpoint are logged again by the resumed run.
+    return [r for r in rows if r.get("step", "") == "" or int(float(r["step"])) < step]
+
+
+def _merge_metrics(metrics_file: Path, earlier: list[dict[str, str]]) -> None:
+    rows = []
+    if metrics_file.is_file():
+        with metrics_file.open(newline="") as file:
+            rows = list(csv.DictReader(file))
+    keys = sorted({k for r in earlier + rows for k in r})
+    lines = io.StringIO()
+    writer = csv.DictWriter(lines, fieldnames=keys)
+    writer.writeheader()
+    writer.writerows(earlier + rows)
+    atomic_write_text(metrics_file, lines.getvalue())
 
 
 def _quiet_duplicate_logs() -> None:

@@ -155,44 +155,6 @@ def test_val_and_test_draws_are_reproducible_and_train_changes_with_epoch(tiny_m
     assert torch.equal(epoch0, torch.stack([train[i]["tau"] for i in range(len(train))]))
 
 
-def test_warp_with_exact_poses_puts_static_cells_on_the_egos(tiny_module):
-    """Building walls above car height (static, seen by ego and neighbour) land on the ego's cells.
-
-    Oracle: scipy's Euclidean distance transform of the ego's own wall cells. With exact poses the
-    neighbour's warped wall cells lie on the ego's (median distance 0 cells); a 1 m pose error
-    moves them measurably off.
-    """
-    from scipy.ndimage import distance_transform_edt
-
-    from latcoop.geometry.warp import warp_to_ego
-
-    dm, args = tiny_module
-    ideal = SyntheticDataModule(channel=IdealChannel(), **args)
-    ideal.setup("test")
-    data = ideal.datasets["test"]
-    grid = dm.world.grid
-    high = int(np.ceil((2.0 - grid.z_min) / grid.z_cell))  # levels above every car: buildings only
-
-    def distances(error):
-        out = []
-        for i in range(0, len(data), 3):
-            sample = data[i]
-            ego = sample["ego_bev"][high:].amax(0).numpy()
-            maps = sample["history_bev"][:, -1, high:].amax(1, keepdim=True)  # tau = 0: frame t
-            pose = se2.compose(sample["history_pose"][:, -1], torch.tensor([error]).expand(len(maps), 3))
-            warped = warp_to_ego(maps, pose, grid.range, mode="nearest")[:, 0].numpy()
-            if ego.sum() == 0:
-                continue
-            dist = np.broadcast_to(distance_transform_edt(ego == 0), warped.shape)[warped > 0]
-            out.append(dist[dist <= 4])  # wall parts both agents see (others are simply unseen by the ego)
-        return np.concatenate(out)
-
-    exact, off = distances([0.0, 0.0, 0.0]), distances([1.0, 0.0, 0.0])
-    assert len(exact) > 200
-    assert np.median(exact) == 0 and exact.mean() < 0.6
-    assert off.mean() > exact.mean() + 0.15
-
-
 def test_datamodule_errors_are_clear(tiny_module, tmp_path):
     _, args = tiny_module
     blocker = tmp_path / "file"

@@ -127,3 +127,15 @@ def test_impossible_worlds_are_config_errors(preset, changes, words):
     with pytest.raises(ConfigError, match=words):
         cfg = world_config(**merged)
         generate_scene(cfg, 1)
+
+
+def test_paper_grid_preset_works(preset):
+    args = preset("paper_grid")
+    cfg = world_config(
+        frames=3, town=args["town"], traffic=args["traffic"], agents={**args["agents"], "vehicles": 1}, lidar=args["lidar"], grid=args["grid"]
+    )
+    assert (cfg.grid.cells, cfg.grid.z_cells, cfg.grid.cell) == (256, 13, 0.25)
+    assert abs(cfg.grid.z_cell - 0.4) < 1e-9
+    scene = generate_scene(cfg, 3)
+    occ = unpack(scene["bev"], cfg.grid)
+    assert occ.shape == (2, 3, 13, 256, 256) and occ.sum() > 100

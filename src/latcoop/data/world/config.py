@@ -24,10 +24,10 @@ class TownConfig:
     """A square grid of two-way roads: ``blocks`` x ``blocks`` city blocks with one building each."""
 
     blocks: int = 3  # city blocks per side (roads per side = blocks + 1)
-    block_size: float = 36.0  # side of a block between road edges (m)
+    block_size: float = 24.0  # side of a block between road edges (m)
     lane_width: float = 3.5  # one driving lane per direction (m)
     parking_width: float = 2.5  # a parking strip at each kerb (m)
-    sidewalk: float = 2.5  # setback between road edge and building (m)
+    sidewalk: float = 1.5  # setback between road edge and building (m)
     building_height: tuple[float, float] = (8.0, 20.0)  # uniform range (m)
     open_lot_prob: float = 0.0  # chance that a block has no building (a park / car park)
 
@@ -46,9 +46,9 @@ class TrafficConfig:
     """Moving and parked cars, their sizes and driving behaviour."""
 
     moving: int = 24  # moving cars in the town
-    parked: int = 30  # parked cars along the kerbs
+    parked: int = 40  # parked cars along the kerbs
     speed: tuple[float, float] = (5.0, 15.0)  # desired speed range (m/s)
-    turn_speed: float = 6.0  # speed limit inside turns (m/s)
+    turn_speed: float = 7.0  # speed limit inside turns (m/s)
     turn_prob: float = 0.5  # chance of turning (left or right) at an intersection
     length: tuple[float, float] = (3.8, 5.2)  # car length range (m)
     width: tuple[float, float] = (1.7, 2.1)  # car width range (m)
@@ -69,7 +69,7 @@ class AgentsConfig:
     rsu: bool = True  # one road-side unit at an intersection
     vehicle_sensor_height: float = 2.0  # LiDAR height above ground on a car (m)
     rsu_height: float = 5.0  # the RSU's raised sensor (m)
-    radius: float = 40.0  # vehicles are drawn among moving cars staying (on average) this near the RSU (m)
+    radius: float = 60.0  # vehicles are drawn among moving cars staying (on average) this near the RSU (m)
 
     @property
     def count(self) -> int:

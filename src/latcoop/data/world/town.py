@@ -21,9 +21,10 @@ DIRECTIONS = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
 class Route:
     """A car's path: a dense polyline (``step`` m apart) and the intersections on it.
 
-    ``events`` rows are (s_enter, s_exit, node_id, approach_id, is_turn, exit_x, exit_y, exit_dir):
-    where the path enters/leaves an intersection box, which box, from which side, whether it
-    turns, and where the lane it leaves on starts.
+    ``events`` rows are (s_enter, s_exit, node_id, approach_id, turn, exit_x, exit_y, exit_dir):
+    where the path enters/leaves an intersection box, which box, from which side (approach_id =
+    node * 4 + heading index), whether it goes straight (0), turns right (1) or left (2), and where
+    the lane it leaves on starts.
     """
 
     points: np.ndarray  # [P, 2]
@@ -133,7 +134,8 @@ class Town:
                 length += np.linalg.norm(p - points[-1])
                 points.append(p)
             approach = cur * 4 + self.direction(prev, cur)
-            events.append([s_enter, length, cur, approach, float(turn), exit_point[0], exit_point[1], self.direction(cur, nxt)])
+            kind = 0.0 if not turn else (2.0 if d1[0] * d2[1] - d1[1] * d2[0] > 0 else 1.0)  # 1 right, 2 left
+            events.append([s_enter, length, cur, approach, kind, exit_point[0], exit_point[1], self.direction(cur, nxt)])
         return Route(_resample(np.array(points), step), np.array(events, dtype=np.float64).reshape(-1, 8), step)
 
     def _choose_next(self, prev: int, cur: int, turn_prob: float, rng: np.random.Generator) -> int:

@@ -2,9 +2,9 @@
 
 Moving cars follow their route (town.Route) with a simple car-following rule along the path
 (keep ``min_gap`` plus a ``headway`` time gap to whatever car lies on the path ahead), slow down
-for turns, and cross intersections one approach at a time (an intersection is held by the
-approach of the cars inside it, at most ``green_max`` seconds at a stretch, and is only entered
-when the exit lane has room). A final separating-axis check rolls back any move that would make
+for turns, and cross intersections in compatible groups: cars from one approach, or from two
+opposite approaches when none of them turns left, may share an intersection box; a group holds
+it at most ``green_max`` seconds at a stretch, and a car only enters when its exit lane has room. A final separating-axis check rolls back any move that would make
 two footprints overlap, so boxes never overlap.
 """
 
@@ -108,8 +108,8 @@ class _Simulation:
         self.length, self.width = dims[:, 0], dims[:, 1]
         self.parked = np.asarray(parked_boxes, dtype=float).reshape(-1, 5)
         self.next_event = np.zeros(self.n, dtype=int)  # first intersection not yet granted
-        self.inside: dict[int, list[tuple[int, float]]] = {}  # node -> [(car, s_exit)]
-        self.owner: dict[int, tuple[int, float]] = {}  # node -> (approach, since)
+        self.inside: dict[int, list[tuple[int, float, int, bool]]] = {}  # node -> [(car, s_exit, heading, left)]
+        self.owner: dict[int, tuple[int, float]] = {}  # node -> (axis of the group holding it, since)
         self.waiting = np.full(self.n, np.inf)
         self.now = 0.0
 
@@ -158,7 +158,7 @@ class _Simulation:
     def _intersections(self, all_boxes: np.ndarray, dt: float) -> None:
         """Release boxes cars have left, then grant requests (longest waiting first)."""
         for node in list(self.inside):
-            self.inside[node] = [(c, ex) for c, ex in self.inside[node] if self.s[c] - self.length[c] / 2 <= ex]
+            self.inside[node] = [e for e in self.inside[node] if self.s[e[0]] - self.length[e[0]] / 2 <= e[1]]
             if not self.inside[node]:
                 del self.inside[node]
                 self.owner.pop(node, None)
@@ -170,15 +170,19 @@ class _Simulation:
         self.waiting[requesters] = np.minimum(self.waiting[requesters], self.now)
         for car in requesters[np.argsort(self.waiting[requesters], kind="stable")]:
             event = ev[car]
-            node, approach = int(event[2]), int(event[3])
+            node, heading, left = int(event[2]), int(event[3]) % 4, event[4] == 2.0
             own = self.owner.get(node)
-            free = own is None
-            same = own is not None and own[0] == approach and self.now - own[1] < self.cfg.green_max
-            if not (free or same) or not self._exit_clear(car, event, all_boxes):
+            if own is not None:
+                fresh = self.now - own[1] < self.cfg.green_max
+                # same approach always fits; the opposite approach only if nobody turns left
+                fits = all(h == heading or (h == (heading + 2) % 4 and not (lt or left)) for _, _, h, lt in self.inside[node])
+                if not (fresh and fits and own[0] == heading % 2):
+                    continue
+            if not self._exit_clear(car, event, all_boxes):
                 continue
-            if free:
-                self.owner[node] = (approach, self.now)
-            self.inside.setdefault(node, []).append((int(car), float(event[1])))
+            if own is None:
+                self.owner[node] = (heading % 2, self.now)
+            self.inside.setdefault(node, []).append((int(car), float(event[1]), heading, bool(left)))
             self.next_event[car] += 1
             self.waiting[car] = np.inf
 
@@ -198,7 +202,7 @@ class _Simulation:
         v = np.minimum(v, np.maximum(gap - c.min_gap, 0.0) / c.headway)
         v = np.minimum(v, np.sqrt(2 * c.brake * np.maximum(d_stop, 0.0)))
         for ev in (pending, granted):  # slow down before and inside turns
-            in_turn = (ev[:, 4] == 1.0) & (self.s - self.length / 2 <= ev[:, 1])
+            in_turn = (ev[:, 4] > 0) & (self.s - self.length / 2 <= ev[:, 1])
             v_turn = np.sqrt(c.turn_speed**2 + 2 * c.brake * np.maximum(ev[:, 0] - front, 0.0))
             v = np.where(in_turn, np.minimum(v, v_turn), v)
         v = np.maximum(v, 0.0)
