@@ -20,13 +20,36 @@ shuffle_seed: 0
 town:
   blocks: 2
   block_size: 30.0
+  lane_width: 3.5
+  parking_width: 2.5
+  sidewalk: 1.5
+  building_height: [8.0, 20.0]
+  open_lot_prob: 0.0
 traffic:
   moving: 8
   parked: 8
+  speed: [5.0, 15.0]
+  turn_speed: 7.0
+  turn_prob: 0.5
+  length: [3.8, 5.2]
+  width: [1.7, 2.1]
+  height: [1.4, 1.8]
+  min_gap: 2.0
+  headway: 0.8
+  accel: 2.5
+  brake: 5.0
+  green_max: 6.0
+  substeps: 2
 agents:
   vehicles: 2
   rsu: true
+  vehicle_sensor_height: 2.0
+  rsu_height: 5.0
+  radius: 60.0
 lidar:
   channels: 16
+  fov_up: 10.0
+  fov_down: -30.0
   azimuth_step: 1.0
   max_range: 50.0
+  range_noise: 0.02

@@ -14,6 +14,7 @@ defaults:
   - override /head: anchor
   - override /channel: exponential
   - override /trainer: gpu
+  - override /callbacks: curriculum
 
 data:
   grid: {range: 32.0, cell: 0.25, z_cells: 13}
@@ -67,10 +68,5 @@ trainer:                    # on top of trainer=gpu (one GPU, 16-mixed precision
   log_every_n_steps: 50
 
 callbacks:
-  latency_curriculum:
-    _target_: latcoop.callbacks.latency_curriculum.LatencyCurriculum
-    start: 1
-    stop: 10
+  latency_curriculum:       # +1 frame every 10 epochs from 1 to 10, then exponential (mean 5)
     every_n_epochs: 10
-    then_mean: 5.0
-    then_max: 10

@@ -22,7 +22,7 @@ from latcoop.errors import ConfigError
 
 GROUPS = ("encoder", "compensator", "fuser", "head", "dataset", "channel")
 # Modules (and packages, walked) whose import registers the built-in components.
-BUILTIN_MODULES = ("latcoop.components", "latcoop.data.channel", "latcoop.data.datamodule", "latcoop.data.random")
+BUILTIN_MODULES = ("latcoop.components", "latcoop.data.channel", "latcoop.data.datamodule", "latcoop.data.random", "latcoop.data.v2xsim")
 
 
 @dataclass

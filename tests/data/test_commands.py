@@ -8,7 +8,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from latcoop.data.commands import generate, show
-from latcoop.data.stats import displacement, measure, visibility
+from latcoop.data.stats import displacement, measure, print_stats, visibility
 from latcoop.errors import ConfigError
 
 TINY = Path(__file__).resolve().parents[2] / "conf" / "data" / "tiny.yaml"
@@ -36,3 +36,8 @@ def test_stats_on_the_tiny_world():
     assert lat["mean_displacement_m"] > 0 and 3.8 <= lat["mean_car_length_m"] <= 5.2
     assert result["disk"]["files"] >= 4 and result["disk"]["megabytes"] > 0
     assert callable(visibility) and callable(displacement)
+
+
+def test_print_stats_takes_a_data_config(capsys):
+    result = print_stats(OmegaConf.load(TINY), split="val", speed_scenes=1)
+    assert "gap" in capsys.readouterr().out and result["generation"]["agent_frames_per_s"] > 0

@@ -2,6 +2,7 @@
 
     python -m latcoop.data.stats                    # the default preset, test split
     python -m latcoop.data.stats --preset tiny --split train --speed-scenes 1
+    latcoop data stats data=default                 # the same through the CLI (print_stats)
 
 (a) Of the ground-truth cars in each ego's grid square (rule ``all``), the share the ego itself
 sees (>= 1 LiDAR point) and the share at least one agent of the scene (connected vehicle or RSU)
@@ -24,6 +25,7 @@ from latcoop.data.channel import IdealChannel
 from latcoop.data.datamodule import SyntheticDataModule
 from latcoop.data.groundtruth import ground_truth
 from latcoop.data.world.cache import cache_root
+from latcoop.data.world.config import _plain
 from latcoop.data.world.scene import generate_scene, scene_seed
 
 CONF = Path(__file__).resolve().parents[3] / "conf"
@@ -99,17 +101,23 @@ def disk_use(dm: SyntheticDataModule) -> dict[str, Any]:
 
 
 def measure(preset: str = "default", split: str = "test", tau: int = 5, speed_scenes: int = 2, cache_dir: str | None = None) -> dict:
-    """All measurements of one preset (generates its missing scenes first)."""
+    """All measurements of a preset name or YAML path (generates its missing scenes first)."""
     args = load_preset(preset)
     if cache_dir:
         args["cache_dir"] = cache_dir
+    return {"preset": preset, **measure_config(args, split, tau, speed_scenes)}
+
+
+def measure_config(cfg_data: Any, split: str = "test", tau: int = 5, speed_scenes: int = 2) -> dict:
+    """All measurements of a data config (DictConfig or dict with the synthetic world's keys)."""
+    args = dict(_plain(cfg_data))
+    args.pop("name", None)
     dm = SyntheticDataModule(channel=IdealChannel(), **args)
     started = time.perf_counter()
     dm.prepare_data()
     prepare_s = time.perf_counter() - started
     scenes = dm.load_split(split)
     out = {
-        "preset": preset,
         "split": split,
         "scenes": len(scenes),
         "world_key": dm.world.key(),
@@ -123,6 +131,25 @@ def measure(preset: str = "default", split: str = "test", tau: int = 5, speed_sc
     return out
 
 
+def summary(result: dict) -> str:
+    """One line: the collaboration gap and the latency displacement."""
+    vis, lat = result["visibility"], result["latency"]
+    gap = 100 * (vis["seen_by_any_agent"] - vis["seen_by_ego"])
+    return (
+        f"seen by ego {100 * vis['seen_by_ego']:.1f}% | by >= 1 agent {100 * vis['seen_by_any_agent']:.1f}% | "
+        f"gap {gap:.1f} points | displacement over tau={lat['tau']}: {lat['mean_displacement_m']:.2f} m "
+        f"(car length {lat['mean_car_length_m']:.2f} m)"
+    )
+
+
+def print_stats(cfg_data: Any, split: str = "test", tau: int = 5, speed_scenes: int = 1) -> dict:
+    """Measure a data config and print the JSON plus a one-line summary (``latcoop data stats``)."""
+    result = measure_config(cfg_data, split, tau, speed_scenes)
+    print(json.dumps(result, indent=2))
+    print(summary(result))
+    return result
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description="Measure a synthetic world preset.")
     parser.add_argument("--preset", default="default", help="conf/data/<preset>.yaml or a YAML path")
@@ -133,13 +160,7 @@ def main(argv: list[str] | None = None) -> int:
     opts = parser.parse_args(argv)
     result = measure(opts.preset, opts.split, opts.tau, opts.speed_scenes, opts.cache_dir)
     print(json.dumps(result, indent=2))
-    vis, lat = result["visibility"], result["latency"]
-    gap = 100 * (vis["seen_by_any_agent"] - vis["seen_by_ego"])
-    print(
-        f"seen by ego {100 * vis['seen_by_ego']:.1f}% | by >= 1 agent {100 * vis['seen_by_any_agent']:.1f}% | "
-        f"gap {gap:.1f} points | displacement over tau={lat['tau']}: {lat['mean_displacement_m']:.2f} m "
-        f"(car length {lat['mean_car_length_m']:.2f} m)"
-    )
+    print(summary(result))
     return 0
 
 

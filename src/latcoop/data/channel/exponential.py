@@ -13,7 +13,7 @@ from latcoop.registry import register
 class ExponentialChannel(Channel):
     """tau = clip(round(X), min_tau, max_tau), X ~ Exponential(mean) in frames, per link.
 
-    Rounding and clipping shift the realised mean slightly below ``mean`` (mean 5, max 10: 4.4).
+    Rounding and clipping shift the realised mean slightly below ``mean`` (mean 5, max 10: 4.32).
     """
 
     def __init__(self, mean: float = 5.0, max_tau: int = 10, min_tau: int = 0, drop: float = 0.0, seed: int = 0) -> None:
