@@ -4,9 +4,10 @@ VENV   ?= .venv
 TORCH  ?= torch==2.13.0
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+RUNS   ?= $(or $(LATCOOP_RUNS),runs)
 
 .DEFAULT_GOAL := help
-.PHONY: help install demo test test-slow lint bench clean
+.PHONY: help install demo test test-slow lint benchmark benchmark-quick bench-cost world-stats clean
 
 help: ## List the targets
 	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-12s %s\n", $$1, $$2}'
@@ -21,8 +22,25 @@ $(STAMP): pyproject.toml setup.py
 install: $(STAMP) ## Create .venv (if missing) and install latcoop with dev tools; TORCH=... picks the torch build
 	@echo "latcoop installed in $(VENV) ($$($(BIN)/python -c 'import torch; print("torch", torch.__version__)'))"
 
-demo: $(STAMP) ## Train and test DiscoNet on the embedded synthetic world (CPU, ~10 min), print the results table
+demo: $(STAMP) ## Train DiscoNet on the synthetic world, test it at latency 0 and 5 frames, print the table (~10 min on 2 CPUs)
 	$(BIN)/latcoop fit experiment=demo
+	$(BIN)/latcoop test -m ckpt_path=$(RUNS)/demo/fit/checkpoints/last.ckpt channel=fixed channel.tau=0,5 \
+		logger=none hydra.sweep.dir=$(RUNS)/demo/latency
+	$(BIN)/latcoop report $(RUNS)/demo/latency
+
+benchmark: $(STAMP) ## The paper's comparison on the default world -> docs/results/ (~90 min on 2 CPUs)
+	$(BIN)/python -m latcoop.benchmark --preset full --out docs/results
+
+benchmark-quick: $(STAMP) ## A small version of `make benchmark` for iterating -> runs/benchmark-quick-report/ (~15 min)
+	$(BIN)/python -m latcoop.benchmark --preset quick --out $(RUNS)/benchmark-quick-report
+
+bench-cost: $(STAMP) ## Parameters and forward time per ego frame of every compensator -> docs/results/compensator_cost.txt
+	@mkdir -p docs/results
+	$(BIN)/python -m latcoop.components.compensators.cost --repeats 5 > docs/results/.compensator_cost.tmp
+	@mv docs/results/.compensator_cost.tmp docs/results/compensator_cost.txt && cat docs/results/compensator_cost.txt
+
+world-stats: $(STAMP) ## Collaboration and latency statistics of the default synthetic world (docs/world.md)
+	$(BIN)/python -m latcoop.data.stats --preset default --split test
 
 test: $(STAMP) ## Run the default test suite (slow tests excluded)
 	$(BIN)/python -m pytest -q

@@ -13,6 +13,8 @@ defaults:
   - trainer: default
   - callbacks: default
   - logger: default
+  # a named method (conf/method/): a fuser + compensator pairing from the paper's experiments
+  - method: null
   - experiment: null
   - optional local: null
 

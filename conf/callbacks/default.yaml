@@ -8,6 +8,7 @@ model_checkpoint:
   save_last: true
   save_top_k: 1
   auto_insert_metric_name: false
+  every_n_train_steps: null   # also save last.ckpt every N steps (mid-epoch resume)
 lr_monitor:
   _target_: lightning.pytorch.callbacks.LearningRateMonitor
   logging_interval: epoch

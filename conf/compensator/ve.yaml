@@ -2,9 +2,9 @@
 name: ve
 channels: ${encoder.channels}
 history: ${data.history}
-hidden: 64              # hidden/cell channels of each conv-LSTM branch
-scales: 3               # pyramid levels of the gate convs (1 = plain conv-LSTM, "single-scale")
+hidden: 16              # hidden/cell channels of each conv-LSTM branch (CPU preset; the paper preset uses 64)
+scales: 2               # pyramid levels of the gate convs (1 = plain conv-LSTM, "single-scale"; paper preset 3)
 kernel_size: 3          # odd kernel of the gate convs
 time_modulation: false  # blend with the newest received map by a learnt, latency-aware confidence
 max_tau: 10             # latency (frames) that maps to 1.0 in the time-modulation latency map
-modulation_hidden: 32   # channels of the time-modulation CNNs m_F / m_W
+modulation_hidden: 16   # channels of the time-modulation CNNs m_F / m_W

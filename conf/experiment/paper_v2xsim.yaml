@@ -31,6 +31,9 @@ encoder:
 
 compensator:
   max_tau: 10
+  hidden: 64              # conv-LSTM width (the CPU preset uses 16)
+  scales: 3               # pyramid levels (local-to-global)
+  modulation_hidden: 32
 
 head:
   # The release's 6 anchors per cell as (length, width, yaw): its (w, l, angle) = (2, 4, 0),

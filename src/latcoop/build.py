@@ -15,6 +15,7 @@ from torch.utils.data import DataLoader
 
 from latcoop import registry
 from latcoop.callbacks.progress import progress_callbacks
+from latcoop.callbacks.throughput import Throughput
 from latcoop.detector import CollaborativeDetector
 from latcoop.errors import ConfigError
 
@@ -85,7 +86,7 @@ def build_trainer(cfg: DictConfig) -> L.Trainer:
     if target not in ("lightning.Trainer", "lightning.pytorch.Trainer"):
         raise ConfigError(f"trainer._target_ must be lightning.Trainer, not {target}.")
     progress, bar = progress_callbacks()
-    callbacks = _instantiate_all("callbacks", cfg.get("callbacks")) + progress
+    callbacks = _instantiate_all("callbacks", cfg.get("callbacks")) + progress + [Throughput()]
     loggers = _instantiate_all("logger", cfg.get("logger"))
     if not loggers:  # nothing to report learning rates to (logger=none)
         callbacks = [c for c in callbacks if not isinstance(c, LearningRateMonitor)]

@@ -13,9 +13,11 @@ from __future__ import annotations
 
 import logging
 import sys
+import warnings
+from collections.abc import Sequence
 from importlib import resources
 from pathlib import Path
-from typing import Optional, Sequence
+from typing import Optional
 
 from latcoop.errors import LatcoopError
 from latcoop.registry import unknown_choice_message
@@ -112,6 +114,9 @@ def run_hydra(task: str, rest: list[str]) -> int:
     check_launcher(overrides, multirun)
     overrides = resume_overrides(task, overrides, multirun)
     register_search_path()
+    # conf/hydra/launcher/<plugin's name>.yaml are complete presets; Hydra warns that it also matches
+    # them against the plugin's schema of the same name, which is what we want.
+    warnings.filterwarnings("ignore", message=".*validated against ConfigStore schema with the same name")
     # Hydra 1.3 rejects overrides after -m: it always goes first.
     hydra_args = (["--multirun"] if multirun else []) + overrides + [f"task={task}"]
 
@@ -209,7 +214,7 @@ def resume_overrides(task: str, overrides: list[str], multirun: bool) -> list[st
         raise LatcoopError(
             f"resume={wanted}: {last} does not exist. Pass resume=<run folder> of a `latcoop fit` run that "
             "saved a checkpoint (callbacks.model_checkpoint with save_last: true; set "
-            "callbacks.model_checkpoint.every_n_train_steps=N to checkpoint inside epochs)."
+            "+callbacks.model_checkpoint.every_n_train_steps=N to checkpoint inside epochs)."
         )
     folder = folder.resolve()
     log.info("resuming %s from %s", folder, last)

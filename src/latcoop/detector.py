@@ -252,7 +252,7 @@ class CollaborativeDetector(L.LightningModule):
             target = teacher.encoder(teacher.fuser(batch.ego_bev, neighbours, mask)).feature
         return F.mse_loss(fused, target)
 
-    def _load_teacher(self) -> "CollaborativeDetector":
+    def _load_teacher(self) -> CollaborativeDetector:
         if not self._teacher:
             from latcoop.build import model_from_checkpoint
 
@@ -326,7 +326,7 @@ class CollaborativeDetector(L.LightningModule):
         usable = {k: v for k, v in state.items() if k in own and own[k].shape == v.shape}
         self.load_state_dict(usable, strict=False)
 
-    def train(self, mode: bool = True) -> "CollaborativeDetector":
+    def train(self, mode: bool = True) -> CollaborativeDetector:
         # Frozen parts stay in eval mode (fixed batch-norm statistics) while the rest trains.
         super().train(mode)
         for part in getattr(self, "frozen", []):

@@ -166,7 +166,7 @@ class BEVAveragePrecision(Metric):
     def compute(self) -> dict[str, Tensor]:
         """AP per threshold over everything seen since the last reset."""
         n_t = len(self.iou_thresholds)
-        if not self.n_gt:
+        if (isinstance(self.n_gt, list) and not self.n_gt) or (torch.is_tensor(self.n_gt) and self.n_gt.numel() == 0):  # a list before DDP sync, a tensor after
             return {self._key(x): torch.zeros((), device=self.device) for x in self.iou_thresholds}
         scores, frame = dim_zero_cat(self.scores), dim_zero_cat(self.frame)
         tp = dim_zero_cat(self.tp).reshape(-1, n_t)

@@ -15,8 +15,9 @@ import inspect
 import pkgutil
 import types
 import typing
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping, Optional, Union
+from typing import Any, Union
 
 from latcoop.errors import ConfigError
 
@@ -57,7 +58,7 @@ class Registry:
     def __init__(self, groups: tuple[str, ...] = GROUPS) -> None:
         self._entries: dict[str, dict[str, Entry]] = {g: {} for g in groups}
         self._builtins_loaded = False
-        self._loaders: list[Callable[["Registry"], None]] = []
+        self._loaders: list[Callable[[Registry], None]] = []
         # Names claimed by two packages: unusable until one is renamed (no silent override).
         self._conflicts: dict[tuple[str, str], str] = {}
 
@@ -90,7 +91,7 @@ class Registry:
         """Make ``group/name`` fail with ``message`` (two packages claim it)."""
         self._conflicts[(group, name)] = message
 
-    def add_loader(self, loader: Callable[["Registry"], None]) -> None:
+    def add_loader(self, loader: Callable[[Registry], None]) -> None:
         """A function run once before the first look-up (e.g. reading entry points)."""
         self._loaders.append(loader)
 

@@ -111,7 +111,7 @@ def plot(rows: list[dict[str, Any]], path: Path) -> Path:
     for row in rows:
         channel = "fixed" if row["channel"] == "ideal" else row["channel"]  # tau = 0 starts the fixed curve
         series.setdefault((row["method"], channel), []).append(row)
-    for ax, key in zip(axes, ("ap@0.5", "ap@0.7")):
+    for ax, key in zip(axes, ("ap@0.5", "ap@0.7"), strict=True):
         for (method, channel), points in sorted(series.items()):
             points = sorted(points, key=lambda r: r["latency"])
             label = method if len({c for _, c in series}) == 1 else f"{method} ({channel})"

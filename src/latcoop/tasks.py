@@ -20,6 +20,7 @@ from lightning.pytorch.utilities.rank_zero import rank_zero_only
 from omegaconf import DictConfig, OmegaConf, open_dict
 
 from latcoop.build import build_datamodule, build_model, build_trainer, make_train_loader_resumable, plain
+from latcoop.callbacks.throughput import Throughput
 from latcoop.checkpoints import load_checkpoint, stored_config
 from latcoop.errors import ConfigError
 from latcoop.io import atomic_torch_save, atomic_write_text
@@ -57,8 +58,6 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     ckpt_path: Optional[str] = cfg.ckpt_path
     if task == "fit":
         trainer.fit(model, datamodule=datamodule, ckpt_path=ckpt_path)
-        if earlier_metrics and trainer.is_global_zero:
-            _merge_metrics(run_dir / "metrics.csv", earlier_metrics)
         metrics.update(_scalars(trainer.callback_metrics, ("val/",)))
         if cfg.get("test_after_fit", True) and not trainer.fast_dev_run:
             best = _best_checkpoint(trainer)
@@ -77,12 +76,15 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         "components": {g: cfg[g].get("name") for g in ("encoder", "compensator", "fuser", "head")},
         "metrics": metrics,
         "protocol": protocol(cfg, model),
+        "speed": next((c.summary() for c in trainer.callbacks if isinstance(c, Throughput)), {}),
         "ckpt_path": ckpt_path,
         "wall_s": round(time.perf_counter() - start, 2),
         "machine": f"{platform.node()} {platform.processor() or platform.machine()}, torch {torch.__version__}",
         "date": time.strftime("%Y-%m-%d %H:%M:%S"),
     }
     if trainer.is_global_zero:
+        if earlier_metrics:  # after fit and test: the CSV logger rewrites the file while it runs
+            _merge_metrics(run_dir / "metrics.csv", earlier_metrics)
         atomic_write_text(run_dir / "results.json", json.dumps(results, indent=2))
         print_results(results)
     return results
@@ -90,7 +92,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
 
 def check_launch(trainer: L.Trainer) -> None:
     """Plain DDP re-runs the command line per GPU: inside a local multirun that would re-run the sweep."""
-    from lightning.fabric.strategies.launchers.subprocess_script import _SubprocessScriptLauncher
+    from lightning.pytorch.strategies.launchers.subprocess_script import _SubprocessScriptLauncher
 
     launcher = getattr(trainer.strategy, "launcher", None)
     if isinstance(launcher, _SubprocessScriptLauncher) and HydraConfig.get().mode == RunMode.MULTIRUN:
@@ -167,6 +169,10 @@ def with_checkpoint_config(cfg: DictConfig, ckpt_path: str, overrides: list[str]
             named_keys.append(key)
         else:
             named_groups.add(key)
+    if "method" in named_groups:  # a method preset chooses the fuser and the compensator
+        named_groups |= {"fuser", "compensator"}
+    if "experiment" in named_groups:  # an experiment may set anything: use the composed config
+        named_groups |= set(STORED_KEYS)
     merged = cfg.copy()
     with open_dict(merged):
         for key in STORED_KEYS:
@@ -201,9 +207,11 @@ def print_results(results: dict[str, Any]) -> None:
 
     if not results["metrics"]:
         return
-    table = Table(title=f"latcoop {results['task']}", caption=results["method"])
+    console = Console()
+    console.print(f"[bold]{results['method']}[/bold]  ({results['task']}, {results['wall_s']:.0f} s)")
+    table = Table()
     table.add_column("metric")
     table.add_column("value", justify="right")
     for key, value in sorted(results["metrics"].items()):
         table.add_row(key, f"{value:.4f}")
-    Console().print(table)
+    console.print(table)

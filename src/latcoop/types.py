@@ -7,8 +7,9 @@ Poses are SE(2) ``(x, y, yaw)`` in metres/radians.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields
-from typing import Callable, Optional
+from typing import Optional
 
 import torch
 from torch import Tensor
@@ -60,7 +61,7 @@ class CollabBatch:
     def history(self) -> int:
         return self.history_bev.shape[2]
 
-    def to(self, device: torch.device | str) -> "CollabBatch":
+    def to(self, device: torch.device | str) -> CollabBatch:
         """Move every tensor to ``device`` (Lightning calls this through transfer_batch_to_device)."""
         moved = {}
         for f in fields(self):

@@ -69,6 +69,8 @@ def test_moving_cars_never_overlap_and_keep_sizes(preset):
     moving = ~traffic.parked
     assert traffic.speed[:, moving].max() <= traffic_cfg.speed[1] + 1e-6
     assert traffic.speed[:, moving].mean() > 3.0  # they do drive
+    turned = np.abs(np.angle(np.exp(1j * (traffic.boxes[-1, moving, 4] - traffic.boxes[0, moving, 4]))))
+    assert (np.abs(turned - np.pi / 2) < 0.2).any()  # some cars turned at an intersection
     assert np.array_equal(traffic.boxes[0, traffic.parked], traffic.boxes[-1, traffic.parked])
     # buildings never overlap cars
     build = town.buildings[:, :5]

@@ -8,9 +8,9 @@ import torch
 from helpers import compose_config
 
 from latcoop import registry
-from latcoop.registry import check_arguments
 from latcoop.build import _instantiate_all, build_datamodule, build_model, build_trainer, plain
 from latcoop.cli import config_groups
+from latcoop.registry import check_arguments
 
 COMPONENTS = ("encoder", "compensator", "fuser", "head", "channel")
 OPTIONS = [(group, option) for group, options in sorted(config_groups().items()) for option in options]

@@ -15,6 +15,8 @@ TINY = [
     "trainer.max_epochs=1",
     "trainer.limit_train_batches=3",
     "trainer.limit_val_batches=2",
+    # A 3-step model scores about 0.01: keep every box so AP is small but not 0 (a real ranking).
+    "head.score_threshold=0.001",
 ]
 
 

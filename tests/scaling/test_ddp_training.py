@@ -34,4 +34,5 @@ def test_ddp_fit_matches_single_process_and_its_test_ap_is_exact(isolated_runs):
     again = results(isolated_runs)[-1]
     for key in ("test/ap@0.3", "test/ap@0.5", "test/ap@0.7"):
         assert ddp["metrics"][key] == again["metrics"][key]
-    assert ddp["metrics"]["test/loss"] == pytest.approx(again["metrics"]["test/loss"], rel=1e-5)
+    # The loss is not a per-sample mean (normalised by each batch's positives): batches differ, so ~.
+    assert ddp["metrics"]["test/loss"] == pytest.approx(again["metrics"]["test/loss"], rel=0.02)

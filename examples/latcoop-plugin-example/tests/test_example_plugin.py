@@ -1,7 +1,6 @@
 """The plugin's own tests: its contract with latcoop, without training anything."""
 
 import torch
-
 from latcoop_plugin_example.gated import GatedMeanFuser
 from latcoop_plugin_example.linear import LinearExtrapolation
 

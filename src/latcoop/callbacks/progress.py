@@ -21,10 +21,24 @@ class EpochLog(Callback):
     def on_train_epoch_start(self, trainer: L.Trainer, module: L.LightningModule) -> None:
         self._start = time.perf_counter()
 
+    def on_train_batch_end(self, trainer: L.Trainer, module: L.LightningModule, outputs, batch, batch_idx: int) -> None:
+        # Ten lines per epoch: enough to see progress and speed in a log file.
+        total = trainer.num_training_batches
+        if not isinstance(total, int) or total < 10 or (batch_idx + 1) % (total // 10):
+            return
+        elapsed = time.perf_counter() - self._start
+        loss = trainer.callback_metrics.get("train/loss")
+        log.info(
+            "epoch %d: %d/%d batches (%.2f batches/s)%s",
+            trainer.current_epoch + 1, batch_idx + 1, total, (batch_idx + 1) / max(elapsed, 1e-9),
+            f"  train/loss={float(loss):.4f}" if loss is not None else "",
+        )
+
     def on_train_epoch_end(self, trainer: L.Trainer, module: L.LightningModule) -> None:
         self._emit(trainer, f"epoch {trainer.current_epoch + 1}/{trainer.max_epochs}", "train/")
 
-    def on_validation_epoch_end(self, trainer: L.Trainer, module: L.LightningModule) -> None:
+    def on_validation_end(self, trainer: L.Trainer, module: L.LightningModule) -> None:
+        # after the module's epoch-end hook, so the epoch's AP is in callback_metrics
         if not trainer.sanity_checking and trainer.state.fn == "fit":
             self._emit(trainer, f"epoch {trainer.current_epoch + 1} validation", "val/")
 

@@ -23,10 +23,12 @@ from latcoop.components.compensators.none import NoCompensation
 from latcoop.components.compensators.syncnet import SyncNet
 from latcoop.components.compensators.ve import VanillaEstimation
 
-PRESETS = {  # name: (channels C, feature map size h = w)
-    "cpu": (64, 16),
-    "paper": (64, 32),  # the release's compressed messages: 64 @ 32 x 32
-    "paper256": (256, 32),  # uncompressed collaboration layer: 256 @ 32 x 32
+_CPU = {"hidden": 16, "scales": 2, "modulation_hidden": 16}  # conf/compensator/*.yaml
+_PAPER = {"hidden": 64, "scales": 3, "modulation_hidden": 32}  # conf/experiment/paper_v2xsim.yaml
+PRESETS = {  # name: (channels C, feature map size h = w, conv-LSTM sizes)
+    "cpu": (64, 16, _CPU),  # the default world with encoder=bev_unet: 64 @ 16 x 16
+    "paper": (64, 32, _PAPER),  # the release's compressed messages: 64 @ 32 x 32
+    "paper256": (256, 32, _PAPER),  # uncompressed collaboration layer: 256 @ 32 x 32
 }
 FEATURE = {
     "none": NoCompensation,
@@ -65,7 +67,7 @@ def measure(
     preset: str, links: int, k: int, tau: int, boxes: int, repeats: int, device: torch.device
 ) -> list[tuple]:
     """Rows (preset, compensator, parameters, ms per ego frame)."""
-    channels, size = PRESETS[preset]
+    channels, size, sizes = PRESETS[preset]
     history = torch.randn(links, k, channels, size, size, device=device)
     ego = torch.randn(links, channels, size, size, device=device)
     latency = torch.full((links,), tau, dtype=torch.long, device=device)
@@ -77,7 +79,8 @@ def measure(
     rows = []
     with torch.no_grad():
         for name, cls in FEATURE.items():
-            module = cls(channels=channels, history=k).to(device).eval()
+            extra = {} if name == "none" else sizes
+            module = cls(channels=channels, history=k, **extra).to(device).eval()
             params = sum(p.numel() for p in module.parameters())
             seconds = _timed(lambda m=module: m(history, latency, ego, attention_fn), repeats, device)
             rows.append((preset, name, params, seconds * 1e3))
@@ -110,7 +113,7 @@ def main(argv: list[str] | None = None) -> None:
     )
     print(f"{'preset':<9} {'C@hxw':<9} {'compensator':<11} {'parameters':>11} {'ms/ego frame':>13}")
     for preset in presets:
-        channels, size = PRESETS[preset]
+        channels, size, _ = PRESETS[preset]
         for _, name, params, ms in measure(
             preset, args.links, args.history, args.tau, args.boxes, args.repeats, device
         ):

@@ -65,11 +65,11 @@ def _place_moving(town: Town, cfg: TrafficConfig, sizes: np.ndarray, occupied: l
     placed = list(occupied)
     edges, starts = [], []
     lane = town.lane_length()
+    if lane < cfg.length[1] + 2:
+        raise ConfigError(f"Lanes of {lane:.1f} m cannot hold cars of {cfg.length[1]:.1f} m: enlarge data.town.block_size.")
     for length, width in sizes:
         for _ in range(200):
             a, b = town.random_edge(rng)
-            if lane < length + 2:
-                break
             s = rng.uniform(length / 2 + 1, lane - length / 2 - 1)
             start, d = town.lane_start(a, b)
             centre = start + d * s
@@ -84,8 +84,6 @@ def _place_moving(town: Town, cfg: TrafficConfig, sizes: np.ndarray, occupied: l
                 f"Cannot fit {len(sizes)} moving cars on the lanes (placed {len(edges)}) with gaps of "
                 f"{cfg.min_gap} m: lower data.traffic.moving or make the town bigger (data.town.blocks / block_size)."
             )
-        if len(edges) < len(starts) or lane < length + 2:
-            raise ConfigError(f"Lanes of {lane:.1f} m cannot hold cars of {length:.1f} m: enlarge data.town.block_size.")
     return edges, np.array(starts)
 
 
@@ -223,9 +221,9 @@ class _Simulation:
             all_boxes = np.concatenate([moving, self.parked])
             hit = overlap_matrix(moving, all_boxes)
             hit[np.arange(self.n), np.arange(self.n)] = False
-            moved = s_new != self.s
-            culprit = hit.any(axis=1) & moved
-            # of two moved cars that collide, only the one behind yields (unless both are behind)
+            # every car whose move causes an overlap stays where it was (and so stops); repeat
+            # until nothing overlaps, which at worst restores the previous, overlap-free state
+            culprit = hit.any(axis=1) & (s_new != self.s)
             if not culprit.any():
                 return s_new
             s_new[culprit] = self.s[culprit]

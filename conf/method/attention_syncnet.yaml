@@ -1,0 +1,5 @@
+# @package _global_
+# Transformer fuser + SyncNet (feature branch only).
+defaults:
+  - override /fuser: attention
+  - override /compensator: syncnet

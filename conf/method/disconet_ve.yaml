@@ -1,0 +1,5 @@
+# @package _global_
+# DiscoNet + vanilla LSTM estimation (VE).
+defaults:
+  - override /fuser: disconet
+  - override /compensator: ve

@@ -1,0 +1,167 @@
+"""`make benchmark`: train what the paper's comparison needs on the default world, sweep latency, write docs/results/.
+
+    python -m latcoop.benchmark --preset full  --out docs/results        (~90 min on 2 CPU cores)
+    python -m latcoop.benchmark --preset quick --out runs/bench-quick     (~15 min)
+
+Every step is one `latcoop` command in its own process (so peak memory is per step), logged to
+``<out>/logs/<step>.log``; the exact commands, wall times, date and machine go to
+``<out>/benchmark.md`` next to the report table, CSV and AP-versus-latency plot.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import shlex
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from latcoop.io import atomic_write_text
+from latcoop.report import collect, write_report
+
+
+@dataclass
+class Preset:
+    """How much training and which latencies one benchmark preset uses."""
+
+    detector: list[str]  # trainer overrides for the latency-free detectors
+    compensator: list[str]  # trainer overrides for the two-stage compensator training
+    test: list[str]  # overrides of every evaluation
+    taus: list[int]  # latencies (frames) of the main sweep
+    ablation_taus: list[int]  # latencies of the VE/FASE ablation
+    compensators: list[str] = field(default_factory=lambda: ["ve", "fase", "syncnet"])
+
+
+COMMON = ["data=default", "data.batch_size=8", "logger=csv", "test_after_fit=false"]
+PRESETS = {
+    "full": Preset(
+        detector=["trainer.max_epochs=3", "model.lr_milestones=[2]", "trainer.limit_val_batches=20"],
+        compensator=["trainer.max_epochs=1", "trainer.limit_train_batches=150", "trainer.limit_val_batches=10"],
+        test=[],
+        taus=[0, 1, 2, 3, 5, 7, 10],
+        ablation_taus=[1, 5],
+    ),
+    "quick": Preset(
+        detector=["trainer.max_epochs=1", "trainer.limit_train_batches=40", "trainer.limit_val_batches=4"],
+        compensator=["trainer.max_epochs=1", "trainer.limit_train_batches=15", "trainer.limit_val_batches=2"],
+        test=["trainer.limit_test_batches=12"],
+        taus=[0, 2, 5],
+        ablation_taus=[5],
+    ),
+}
+
+
+def steps(preset: Preset, runs: Path) -> list[tuple[str, list[str]]]:
+    """(name, latcoop arguments) of every step, in order."""
+    train, evaluate = runs / "train", runs / "eval"
+    ckpt = {name: train / name / "checkpoints" / "last.ckpt" for name in ("single", "disconet", *preset.compensators)}
+    plan: list[tuple[str, list[str]]] = []
+    for name in ("single", "disconet"):
+        plan.append((f"train-{name}", ["fit", f"method={name}", *COMMON, *preset.detector, f"hydra.run.dir={train / name}"]))
+    for comp in preset.compensators:
+        # The release's two-stage recipe: freeze the trained DiscoNet, train the compensator under
+        # random latency (exponential, mean 5 frames, clipped to 10: the paper's test-time model).
+        plan.append((f"train-{comp}", [
+            "fit", f"method=disconet_{comp}", "model=two_stage", f"model.init_from={ckpt['disconet']}",
+            "channel=exponential", *COMMON, *preset.compensator, f"hydra.run.dir={train / comp}",
+        ]))
+    taus = ",".join(str(t) for t in preset.taus)
+    sweeps = [
+        ("single", ckpt["single"], []),
+        ("disconet", ckpt["disconet"], []),
+        ("late", ckpt["single"], ["method=late"]),
+        ("late_kalman", ckpt["single"], ["method=late_kalman"]),
+        ("disconet_syncnet", ckpt["syncnet"], []),
+    ]
+    for name, path, extra in sweeps:
+        plan.append((f"test-{name}", [
+            "test", "-m", f"ckpt_path={path}", *extra, "channel=fixed", f"channel.tau={taus}", "logger=none",
+            *preset.test, f"hydra.sweep.dir={evaluate / name}",
+        ]))
+    ablation = ",".join(str(t) for t in preset.ablation_taus)
+    for comp in (c for c in preset.compensators if c != "syncnet"):
+        plan.append((f"test-disconet_{comp}", [
+            "test", "-m", f"ckpt_path={ckpt[comp]}", "channel=fixed", f"channel.tau={ablation}", "logger=none",
+            *preset.test, f"hydra.sweep.dir={evaluate / ('disconet_' + comp)}",
+        ]))
+    return plan
+
+
+def run_step(name: str, args: list[str], logs: Path) -> float:
+    """Run one latcoop command in a child process; returns its wall time. A failure stops the benchmark."""
+    logs.mkdir(parents=True, exist_ok=True)
+    log = logs / f"{name}.log"
+    start = time.perf_counter()
+    with log.open("w") as out:
+        code = subprocess.call([sys.executable, "-m", "latcoop.cli", *args], stdout=out, stderr=subprocess.STDOUT)
+    wall = time.perf_counter() - start
+    if code != 0:
+        tail = "".join(log.read_text().splitlines(keepends=True)[-15:])
+        raise SystemExit(f"benchmark step {name} failed (exit {code}); see {log}:\n{tail}")
+    return wall
+
+
+def speed_table(runs: Path) -> str:
+    """Training throughput, inference time per ego frame and peak memory of every step, from results.json."""
+    lines = ["| run | method | train samples/s | test ms / ego frame | peak RSS (MB) |", "|---|---|---:|---:|---:|"]
+    for path in sorted(runs.rglob("results.json")):
+        results = json.loads(path.read_text())
+        speed = results.get("speed", {})
+        lines.append(
+            f"| {path.parent.relative_to(runs)} | {results['method']} | {speed.get('train_samples_per_s', '')} | "
+            f"{speed.get('test_ms_per_ego_frame', '')} | {speed.get('peak_rss_mb', '')} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--preset", choices=sorted(PRESETS), default="full")
+    parser.add_argument("--out", type=Path, default=Path("docs/results"))
+    parser.add_argument("--runs", type=Path, default=None, help="run folders (default: runs/benchmark-<preset>)")
+    args = parser.parse_args(argv)
+    runs = (args.runs or Path(os.environ.get("LATCOOP_RUNS", "runs")) / f"benchmark-{args.preset}").resolve()
+    out = args.out.resolve()
+    plan = steps(PRESETS[args.preset], runs)
+    started, walls = time.strftime("%Y-%m-%d %H:%M:%S"), {}
+    begin = time.perf_counter()
+    for number, (name, step_args) in enumerate(plan, 1):
+        print(f"[{number}/{len(plan)}] {name}: latcoop {shlex.join(step_args)}", flush=True)
+        walls[name] = run_step(name, step_args, out / "logs")
+        print(f"        done in {walls[name]:.0f} s", flush=True)
+    total = time.perf_counter() - begin
+    write_report(runs / "eval", out)
+    commands = "\n".join(f"latcoop {shlex.join(a)}   # {walls[n]:.0f} s" for n, a in plan)
+    rows = collect(runs / "eval")
+    machine = f"{platform.node()}, {platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}"
+    text = (
+        f"# latcoop benchmark ({args.preset})\n\n"
+        f"Produced by `python -m latcoop.benchmark --preset {args.preset} --out {args.out}` "
+        f"(`make benchmark{'-quick' if args.preset == 'quick' else ''}`).\n\n"
+        f"- started: {started}; total wall time: {total / 60:.1f} min\n- machine: {machine}\n"
+        f"- world: `data=default` (synthetic); test split; AP protocol: {json.dumps(collect_protocol(runs))}\n"
+        f"- {len(rows)} evaluation runs; table: [report.md](report.md), CSV: [report.csv](report.csv), "
+        "plot: [ap_vs_latency.png](ap_vs_latency.png)\n\n"
+        f"## Results\n\n{(out / 'report.md').read_text()}\n"
+        f"## Speed and memory (same run)\n\n{speed_table(runs)}\n"
+        f"## Commands (in order, with wall times)\n\n```\n{commands}\n```\n"
+    )
+    atomic_write_text(out / "benchmark.md", text)
+    print(f"wrote {out / 'benchmark.md'} ({total / 60:.1f} min)")
+    return 0
+
+
+def collect_protocol(runs: Path) -> dict:
+    """The shared evaluation protocol of the sweep (all runs agree; `collect` checked it)."""
+    first = next((runs / "eval").rglob("results.json"))
+    protocol = json.loads(first.read_text())["protocol"]
+    return {k: protocol.get(k) for k in ("metric", "range_m", "gt_rule", "history")}
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,55 @@
+"""Speed and memory of a run, measured while it runs: training samples/s, inference ms per ego frame, peak memory."""
+
+from __future__ import annotations
+
+import resource
+import sys
+import time
+from typing import Any
+
+import lightning as L
+import torch
+from lightning.pytorch.callbacks import Callback
+
+
+class Throughput(Callback):
+    """Times every train and test batch (forward, backward and optimiser step included for training)."""
+
+    def __init__(self) -> None:
+        self.counts = {"train": [0, 0.0], "test": [0, 0.0]}
+        self._start = 0.0
+
+    def _begin(self) -> None:
+        self._start = time.perf_counter()
+
+    def _end(self, stage: str, batch: Any) -> None:
+        self.counts[stage][0] += int(getattr(batch, "batch_size", 0))
+        self.counts[stage][1] += time.perf_counter() - self._start
+
+    def on_train_batch_start(self, trainer: L.Trainer, module: L.LightningModule, batch: Any, batch_idx: int) -> None:
+        self._begin()
+
+    def on_train_batch_end(self, trainer: L.Trainer, module: L.LightningModule, outputs: Any, batch: Any, batch_idx: int) -> None:
+        self._end("train", batch)
+
+    def on_test_batch_start(self, trainer: L.Trainer, module: L.LightningModule, batch: Any, batch_idx: int, dataloader_idx: int = 0) -> None:
+        self._begin()
+
+    def on_test_batch_end(self, trainer: L.Trainer, module: L.LightningModule, outputs: Any, batch: Any, batch_idx: int, dataloader_idx: int = 0) -> None:
+        self._end("test", batch)
+
+    def summary(self) -> dict[str, float]:
+        """The run's speed and memory figures (absent when a stage did not run)."""
+        out: dict[str, float] = {}
+        samples, seconds = self.counts["train"]
+        if samples:
+            out["train_samples_per_s"] = round(samples / seconds, 2)
+        samples, seconds = self.counts["test"]
+        if samples:
+            # Test batches include the metric update; with batch size B this is time per ego frame.
+            out["test_ms_per_ego_frame"] = round(1000 * seconds / samples, 2)
+        rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        out["peak_rss_mb"] = round(rss / (1024 * 1024 if sys.platform == "darwin" else 1024), 1)
+        if torch.cuda.is_available():
+            out["peak_cuda_mb"] = round(torch.cuda.max_memory_allocated() / 2**20, 1)
+        return out
