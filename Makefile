@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.installed
 RUNS   ?= $(or $(LATCOOP_RUNS),runs)
 
 .DEFAULT_GOAL := help
-.PHONY: help install demo test test-slow lint benchmark benchmark-quick bench-cost world-stats clean
+.PHONY: help install demo test test-slow lint benchmark benchmark-quick benchmark-fusers bench-cost world-stats clean
 
 help: ## List the targets
 	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-12s %s\n", $$1, $$2}'
@@ -33,6 +33,9 @@ benchmark: $(STAMP) ## The paper's comparison on the default world -> docs/resul
 
 benchmark-quick: $(STAMP) ## A small version of `make benchmark` for iterating -> runs/benchmark-quick-report/ (~15 min)
 	$(BIN)/python -m latcoop.benchmark --preset quick --out $(RUNS)/benchmark-quick-report
+
+benchmark-fusers: $(STAMP) ## Issue 4's fuser table at tau = 0 (reuses `make benchmark`'s runs) -> docs/results/fusers/
+	$(BIN)/python -m latcoop.benchmark --preset fusers --out docs/results/fusers
 
 bench-cost: $(STAMP) ## Parameters and forward time per ego frame of every compensator -> docs/results/compensator_cost.txt
 	@mkdir -p docs/results

@@ -35,6 +35,7 @@ class Preset:
     taus: list[int]  # latencies (frames) of the main sweep
     ablation_taus: list[int]  # latencies of the VE/FASE ablation
     compensators: list[str] = field(default_factory=lambda: ["ve", "fase", "syncnet"])
+    fusers: list[str] = field(default_factory=list)  # extra latency-free detectors (issue 4's fuser table)
 
 
 COMMON = ["data=default", "data.batch_size=8", "logger=csv", "test_after_fit=false"]
@@ -46,6 +47,17 @@ PRESETS = {
         taus=[0, 1, 2, 3, 5, 7, 10],
         ablation_taus=[1, 5],
     ),
+    # The fuser comparison at tau = 0 (single, early, late, disconet, v2vnet, attention); it reuses the
+    # single and DiscoNet runs of `full` when they exist (same run folder), so run it after `full`.
+    "fusers": Preset(
+        detector=["trainer.max_epochs=3", "model.lr_milestones=[2]", "trainer.limit_val_batches=20"],
+        compensator=[],
+        test=[],
+        taus=[0],
+        ablation_taus=[],
+        compensators=[],
+        fusers=["early", "v2vnet", "attention"],
+    ),
     "quick": Preset(
         detector=["trainer.max_epochs=1", "trainer.limit_train_batches=40", "trainer.limit_val_batches=4"],
         compensator=["trainer.max_epochs=1", "trainer.limit_train_batches=15", "trainer.limit_val_batches=2"],
@@ -56,12 +68,12 @@ PRESETS = {
 }
 
 
-def steps(preset: Preset, runs: Path) -> list[tuple[str, list[str]]]:
-    """(name, latcoop arguments) of every step, in order."""
-    train, evaluate = runs / "train", runs / "eval"
+def steps(preset: Preset, runs: Path, evaluate: Path) -> list[tuple[str, list[str]]]:
+    """(name, latcoop arguments) of every step, in order; evaluations go under ``evaluate``."""
+    train = runs / "train"
     ckpt = {name: train / name / "checkpoints" / "last.ckpt" for name in ("single", "disconet", *preset.compensators)}
     plan: list[tuple[str, list[str]]] = []
-    for name in ("single", "disconet"):
+    for name in ("single", "disconet", *preset.fusers):
         plan.append((f"train-{name}", ["fit", f"method={name}", *COMMON, *preset.detector, f"hydra.run.dir={train / name}"]))
     for comp in preset.compensators:
         # The release's two-stage recipe: freeze the trained DiscoNet, train the compensator under
@@ -75,21 +87,28 @@ def steps(preset: Preset, runs: Path) -> list[tuple[str, list[str]]]:
         ("single", ckpt["single"], []),
         ("disconet", ckpt["disconet"], []),
         ("late", ckpt["single"], ["method=late"]),
-        ("late_kalman", ckpt["single"], ["method=late_kalman"]),
-        ("disconet_syncnet", ckpt["syncnet"], []),
+        *[(name, train / name / "checkpoints" / "last.ckpt", []) for name in preset.fusers],
     ]
+    if preset.compensators:
+        sweeps += [("late_kalman", ckpt["single"], ["method=late_kalman"]), ("disconet_syncnet", ckpt["syncnet"], [])]
     for name, path, extra in sweeps:
         plan.append((f"test-{name}", [
             "test", "-m", f"ckpt_path={path}", *extra, "channel=fixed", f"channel.tau={taus}", "logger=none",
             *preset.test, f"hydra.sweep.dir={evaluate / name}",
         ]))
     ablation = ",".join(str(t) for t in preset.ablation_taus)
-    for comp in (c for c in preset.compensators if c != "syncnet"):
+    for comp in (c for c in preset.compensators if c != "syncnet" and preset.ablation_taus):
         plan.append((f"test-disconet_{comp}", [
             "test", "-m", f"ckpt_path={ckpt[comp]}", "channel=fixed", f"channel.tau={ablation}", "logger=none",
             *preset.test, f"hydra.sweep.dir={evaluate / ('disconet_' + comp)}",
         ]))
     return plan
+
+
+def finished(args: list[str]) -> bool:
+    """A training step whose run folder already holds its results (a rerun reuses it)."""
+    folder = next((a.split("=", 1)[1] for a in args if a.startswith("hydra.run.dir=")), None)
+    return args[0] == "fit" and folder is not None and (Path(folder) / "results.json").is_file()
 
 
 def run_step(name: str, args: list[str], logs: Path) -> float:
@@ -106,10 +125,10 @@ def run_step(name: str, args: list[str], logs: Path) -> float:
     return wall
 
 
-def speed_table(runs: Path) -> str:
+def speed_table(runs: Path, folders: list[Path]) -> str:
     """Training throughput, inference time per ego frame and peak memory of every step, from results.json."""
     lines = ["| run | method | train samples/s | test ms / ego frame | peak RSS (MB) |", "|---|---|---:|---:|---:|"]
-    for path in sorted(runs.rglob("results.json")):
+    for path in sorted(p for folder in folders for p in folder.rglob("results.json")):
         results = json.loads(path.read_text())
         speed = results.get("speed", {})
         lines.append(
@@ -123,32 +142,39 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--preset", choices=sorted(PRESETS), default="full")
     parser.add_argument("--out", type=Path, default=Path("docs/results"))
-    parser.add_argument("--runs", type=Path, default=None, help="run folders (default: runs/benchmark-<preset>)")
+    parser.add_argument("--runs", type=Path, default=None, help="run folders (default: runs/benchmark, quick: runs/benchmark-quick)")
     args = parser.parse_args(argv)
-    runs = (args.runs or Path(os.environ.get("LATCOOP_RUNS", "runs")) / f"benchmark-{args.preset}").resolve()
+    # full and fusers share one folder so that fusers reuses full's single and DiscoNet training
+    shared = "benchmark" if args.preset in ("full", "fusers") else f"benchmark-{args.preset}"
+    runs = (args.runs or Path(os.environ.get("LATCOOP_RUNS", "runs")) / shared).resolve()
     out = args.out.resolve()
-    plan = steps(PRESETS[args.preset], runs)
+    evaluate = runs / f"eval-{args.preset}"
+    plan = steps(PRESETS[args.preset], runs, evaluate)
     started, walls = time.strftime("%Y-%m-%d %H:%M:%S"), {}
     begin = time.perf_counter()
     for number, (name, step_args) in enumerate(plan, 1):
         print(f"[{number}/{len(plan)}] {name}: latcoop {shlex.join(step_args)}", flush=True)
+        if finished(step_args):
+            print("        reused (its run folder already has results.json)", flush=True)
+            walls[name] = 0.0
+            continue
         walls[name] = run_step(name, step_args, out / "logs")
         print(f"        done in {walls[name]:.0f} s", flush=True)
     total = time.perf_counter() - begin
-    write_report(runs / "eval", out)
+    write_report(evaluate, out)
     commands = "\n".join(f"latcoop {shlex.join(a)}   # {walls[n]:.0f} s" for n, a in plan)
-    rows = collect(runs / "eval")
+    rows = collect(evaluate)
     machine = f"{platform.node()}, {platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}"
     text = (
         f"# latcoop benchmark ({args.preset})\n\n"
         f"Produced by `python -m latcoop.benchmark --preset {args.preset} --out {args.out}` "
-        f"(`make benchmark{'-quick' if args.preset == 'quick' else ''}`).\n\n"
+        f"(`make {'benchmark' if args.preset == 'full' else 'benchmark-' + args.preset}`).\n\n"
         f"- started: {started}; total wall time: {total / 60:.1f} min\n- machine: {machine}\n"
-        f"- world: `data=default` (synthetic); test split; AP protocol: {json.dumps(collect_protocol(runs))}\n"
+        f"- world: `data=default` (synthetic); test split; AP protocol: {json.dumps(collect_protocol(evaluate))}\n"
         f"- {len(rows)} evaluation runs; table: [report.md](report.md), CSV: [report.csv](report.csv), "
         "plot: [ap_vs_latency.png](ap_vs_latency.png)\n\n"
         f"## Results\n\n{(out / 'report.md').read_text()}\n"
-        f"## Speed and memory (same run)\n\n{speed_table(runs)}\n"
+        f"## Speed and memory (same run)\n\n{speed_table(runs, [runs / 'train', evaluate])}\n"
         f"## Commands (in order, with wall times)\n\n```\n{commands}\n```\n"
     )
     atomic_write_text(out / "benchmark.md", text)
@@ -156,9 +182,9 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def collect_protocol(runs: Path) -> dict:
+def collect_protocol(evaluate: Path) -> dict:
     """The shared evaluation protocol of the sweep (all runs agree; `collect` checked it)."""
-    first = next((runs / "eval").rglob("results.json"))
+    first = next(evaluate.rglob("results.json"))
     protocol = json.loads(first.read_text())["protocol"]
     return {k: protocol.get(k) for k in ("metric", "range_m", "gt_rule", "history")}
 

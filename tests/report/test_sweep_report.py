@@ -1,0 +1,58 @@
+"""A tiny-world latency sweep turned into a report: one row per run, a real PNG, refusals."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import pytest
+from PIL import Image
+
+from latcoop.cli import main
+from latcoop.report import collect
+
+TRAIN = ["data=tiny", "logger=none", "trainer.max_epochs=1", "trainer.limit_train_batches=2",
+         "trainer.limit_val_batches=1", "test_after_fit=false"]
+
+
+@pytest.fixture(scope="module")
+def sweep(tmp_path_factory):
+    root = tmp_path_factory.mktemp("sweep")
+    assert main(["fit", *TRAIN, f"hydra.run.dir={root}/fit"]) == 0
+    ckpt = root / "fit" / "checkpoints" / "last.ckpt"
+    assert main(["test", "-m", f"ckpt_path={ckpt}", "channel=fixed", "channel.tau=0,2,4", "logger=none",
+                 "trainer.limit_test_batches=2", f"hydra.sweep.dir={root}/sweep"]) == 0
+    return root / "sweep"
+
+
+def test_report_has_one_row_per_run_and_a_png(sweep, capsys):
+    assert main(["report", str(sweep)]) == 0
+    table = (sweep / "report.md").read_text().strip().splitlines()
+    assert len(table) == 2 + 3  # header, separator, one row per latency
+    assert [float(line.split("|")[3]) for line in table[2:]] == [0, 2, 4]
+    csv_rows = (sweep / "report.csv").read_text().strip().splitlines()
+    assert len(csv_rows) == 1 + 3
+    with Image.open(sweep / "ap_vs_latency.png") as image:
+        assert image.format == "PNG" and image.size[0] > 300
+    for row in collect(sweep):
+        results = json.loads((sweep / row["run"] / "results.json").read_text())
+        assert results["protocol"]["channel"]["name"] == "fixed"
+        assert results["protocol"]["metric"]["iou_thresholds"]
+
+
+def test_report_refuses_a_folder_without_runs(tmp_path, capsys):
+    assert main(["report", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "No runs under" in err and str(tmp_path) in err
+
+
+def test_report_refuses_mismatched_protocols(sweep, tmp_path, capsys):
+    mixed = tmp_path / "mixed"
+    shutil.copytree(sweep, mixed)
+    other = sorted(mixed.rglob("results.json"))[-1]
+    results = json.loads(other.read_text())
+    results["protocol"]["gt_rule"] = "all"
+    other.write_text(json.dumps(results))
+    assert main(["report", str(mixed)]) == 2
+    err = capsys.readouterr().err
+    assert "different protocols" in err and "gt_rule" in err
