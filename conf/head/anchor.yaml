@@ -16,7 +16,7 @@ focal_gamma: 2.0
 loc_loss: corner                     # corner | smooth_l1
 cls_weight: 1.0
 loc_weight: 1.0
-score_threshold: 0.5                 # paper evaluation uses 0.7
+score_threshold: 0.2                 # low so AP sees the whole precision-recall curve (the paper preset uses 0.7)
 nms_iou: 0.1
 max_detections: 64
 pre_nms_top_k: 512

@@ -41,16 +41,16 @@ class Preset:
 COMMON = ["data=default", "data.batch_size=8", "logger=csv", "test_after_fit=false"]
 PRESETS = {
     "full": Preset(
-        detector=["trainer.max_epochs=3", "model.lr_milestones=[2]", "trainer.limit_val_batches=20"],
-        compensator=["trainer.max_epochs=1", "trainer.limit_train_batches=150", "trainer.limit_val_batches=10"],
+        detector=["trainer.max_epochs=2", "model.lr_milestones=[1]", "trainer.limit_val_batches=20"],
+        compensator=["trainer.max_epochs=1", "trainer.limit_train_batches=100", "trainer.limit_val_batches=10"],
         test=[],
-        taus=[0, 1, 2, 3, 5, 7, 10],
+        taus=[0, 1, 3, 5, 7, 10],
         ablation_taus=[1, 5],
     ),
     # The fuser comparison at tau = 0 (single, early, late, disconet, v2vnet, attention); it reuses the
     # single and DiscoNet runs of `full` when they exist (same run folder), so run it after `full`.
     "fusers": Preset(
-        detector=["trainer.max_epochs=3", "model.lr_milestones=[2]", "trainer.limit_val_batches=20"],
+        detector=["trainer.max_epochs=2", "model.lr_milestones=[1]", "trainer.limit_val_batches=20"],
         compensator=[],
         test=[],
         taus=[0],
