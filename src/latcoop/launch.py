@@ -1,0 +1,110 @@
+"""Launch-time checks of the CLI: Hydra launcher plugins that must be installed, and `resume=`."""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+from latcoop.errors import LatcoopError
+
+log = logging.getLogger("latcoop")
+
+
+def print_note(message: str) -> None:
+    from latcoop.cli import print_error
+
+    print_error(message)
+
+
+# hydra/launcher option -> (plugin module, its PyPI package, the latcoop extra that installs it)
+LAUNCHER_EXTRAS = {
+    "joblib": ("hydra_plugins.hydra_joblib_launcher", "hydra-joblib-launcher", "joblib"),
+    "submitit_slurm": ("hydra_plugins.hydra_submitit_launcher", "hydra-submitit-launcher", "slurm"),
+    "submitit_local": ("hydra_plugins.hydra_submitit_launcher", "hydra-submitit-launcher", "slurm"),
+    "ray": ("hydra_plugins.hydra_ray_launcher", "hydra-ray-launcher", "ray"),
+    "ray_aws": ("hydra_plugins.hydra_ray_launcher", "hydra-ray-launcher", "ray"),
+}
+
+
+def check_launcher(overrides: list[str], multirun: bool) -> None:
+    """A launcher whose Hydra plugin is not installed fails here, naming the extra to install
+    (Hydra itself only prints a traceback ending in "Unknown plugin class")."""
+    import importlib.util
+
+    for override in overrides:
+        key, _, value = override.partition("=")
+        if key.lstrip("+~") != "hydra/launcher" or value not in LAUNCHER_EXTRAS:
+            continue
+        module, package, extra = LAUNCHER_EXTRAS[value]
+        try:
+            found = importlib.util.find_spec(module) is not None
+        except ImportError:
+            found = False
+        if not found:
+            raise LatcoopError(
+                f"hydra/launcher={value} needs the Hydra plugin {package}, which is not installed. Install it "
+                f"with `pip install 'latcoop[{extra}]'` (or `pip install {package}`), or drop hydra/launcher "
+                "to run the sweep points one after another."
+            )
+        if not multirun:
+            print_note(f"note: hydra/launcher={value} only takes effect in a multirun; add -m to sweep.")
+
+
+def resume_overrides(task: str, overrides: list[str], multirun: bool) -> list[str]:
+    """Turn ``resume=true|<run folder>`` (also ``+resume=...`` and ``ckpt_path=last``) into overrides that
+    continue that run in its own folder: ``hydra.run.dir=<folder>`` and its ``checkpoints/last.ckpt``.
+
+    ``resume=true`` (or ``ckpt_path=last``) picks the fit run folder under ``runs_dir`` whose
+    last.ckpt is newest; ``resume=false`` (or no resume) changes nothing.
+    """
+    kept, wanted = [], None
+    for override in overrides:
+        key, _, value = override.partition("=")
+        if key.lstrip("+") == "resume":
+            wanted = value
+        elif key == "ckpt_path" and value == "last":
+            wanted = "true"
+        else:
+            kept.append(override)
+    if wanted is None or wanted.lower() in ("false", "null", "none", ""):
+        return kept
+    if task != "fit" or multirun:
+        raise LatcoopError(
+            "resume continues one `latcoop fit` run in its own folder (no -m). To evaluate a checkpoint "
+            "use ckpt_path=<run folder>/checkpoints/last.ckpt."
+        )
+    folder = _latest_run(kept) if wanted.lower() == "true" else Path(wanted).expanduser()
+    last = folder / "checkpoints" / "last.ckpt"
+    if not last.is_file():
+        raise LatcoopError(
+            f"resume={wanted}: {last} does not exist. Pass resume=<run folder> of a `latcoop fit` run that "
+            "saved a checkpoint (callbacks.model_checkpoint with save_last: true; set "
+            "+callbacks.model_checkpoint.every_n_train_steps=N to checkpoint inside epochs)."
+        )
+    folder = folder.resolve()
+    log.info("resuming %s from %s", folder, last)
+    return [*kept, f"hydra.run.dir={_quoted(str(folder))}", f"ckpt_path={_quoted(str(folder / 'checkpoints' / 'last.ckpt'))}"]
+
+
+def _latest_run(overrides: list[str]) -> Path:
+    """The fit run folder (under runs_dir) whose checkpoints/last.ckpt was written last."""
+    import os
+
+    runs_dir = os.environ.get("LATCOOP_RUNS", "runs")
+    for override in overrides:
+        key, _, value = override.partition("=")
+        if key == "runs_dir":
+            runs_dir = value
+    candidates = sorted(Path(runs_dir).glob("fit/*/checkpoints/last.ckpt"), key=lambda p: p.stat().st_mtime)
+    if not candidates:
+        raise LatcoopError(
+            f"resume=true found no fit run with checkpoints/last.ckpt under {Path(runs_dir) / 'fit'}; pass "
+            "resume=<run folder> (e.g. a multirun point's folder)."
+        )
+    return candidates[-1].parent.parent
+
+
+def _quoted(value: str) -> str:
+    """A Hydra override value quoted, so folder names with '=' or ',' (multirun points) stay one string."""
+    quote = "'" if "'" not in value else '"'
+    return f"{quote}{value}{quote}"
