@@ -105,10 +105,21 @@ def steps(preset: Preset, runs: Path, evaluate: Path) -> list[tuple[str, list[st
     return plan
 
 
+def _value(args: list[str], key: str) -> str | None:
+    return next((a.split("=", 1)[1] for a in args if a.startswith(f"{key}=")), None)
+
+
 def finished(args: list[str]) -> bool:
-    """A training step whose run folder already holds its results (a rerun reuses it)."""
-    folder = next((a.split("=", 1)[1] for a in args if a.startswith("hydra.run.dir=")), None)
-    return args[0] == "fit" and folder is not None and (Path(folder) / "results.json").is_file()
+    """A step whose outputs already exist, so that a rerun (after an interruption, or after deleting
+    one sweep's folder to re-evaluate it) reuses it: a training run folder with its results.json,
+    or a sweep folder with one results.json per swept latency."""
+    if args[0] == "fit":
+        folder = _value(args, "hydra.run.dir")
+        return folder is not None and (Path(folder) / "results.json").is_file()
+    folder, taus = _value(args, "hydra.sweep.dir"), _value(args, "channel.tau")
+    if folder is None or taus is None:
+        return False
+    return len(list(Path(folder).rglob("results.json"))) == len(taus.split(","))
 
 
 def run_step(name: str, args: list[str], logs: Path) -> float:
@@ -155,7 +166,7 @@ def main(argv: list[str] | None = None) -> int:
     for number, (name, step_args) in enumerate(plan, 1):
         print(f"[{number}/{len(plan)}] {name}: latcoop {shlex.join(step_args)}", flush=True)
         if finished(step_args):
-            print("        reused (its run folder already has results.json)", flush=True)
+            print("        reused (its outputs exist from an earlier invocation)", flush=True)
             walls[name] = 0.0
             continue
         walls[name] = run_step(name, step_args, out / "logs")

@@ -197,7 +197,7 @@ class CollaborativeDetector(L.LightningModule):
             boxes = _pad_dim(boxes, 2, d).index_put((mask,), _pad_dim(in_ego, 1, d))
             scores = _pad_dim(scores, 2, d).index_put((mask,), _pad_dim(s, 1, d))
             present = _pad_dim(present, 2, d).index_put((mask,), _pad_dim(m, 1, d))
-        return self.fuser(ego, boxes, scores, present)
+        return self.fuser(ego, boxes, scores, _in_ego_view(boxes, present, self.range_m))
 
     # -- losses -----------------------------------------------------------------------------------
     def _losses(self, batch: CollabBatch, out: dict[str, Any]) -> dict[str, Tensor]:
@@ -340,6 +340,20 @@ class CollaborativeDetector(L.LightningModule):
         module = getattr(self, part)
         module.requires_grad_(False)
         module.eval()
+
+
+# A neighbour's box centred this close to the ego's sensor is the ego car itself (no other car can
+# be there), which is never the ego's own ground truth.
+EGO_RADIUS_M = 1.5
+
+
+def _in_ego_view(boxes: Tensor, mask: Tensor, range_m: float) -> Tensor:
+    """Keep neighbours' boxes that the ego's evaluation can count: centred inside the ego's grid
+    square (the ground-truth range; detections beyond it are false positives by construction, the
+    range mismatch that makes late fusion look worse in OpenCOOD) and not on the ego car itself."""
+    centre = boxes[..., :2]
+    inside = (centre.abs() < range_m).all(dim=-1)
+    return mask & inside & (centre.norm(dim=-1) > EGO_RADIUS_M)
 
 
 def _pad_dim(x: Tensor, dim: int, size: int) -> Tensor:

@@ -85,3 +85,15 @@ def test_absent_neighbours_do_not_change_the_output(tmp_path):
         batch.history_bev[:, -1] = torch.rand_like(batch.history_bev[:, -1])
         after = model(batch)["fused"]
     torch.testing.assert_close(before, after)
+
+
+def test_late_fusion_drops_boxes_outside_the_ego_view():
+    """Neighbour boxes beyond the ego's grid square or on the ego car are not kept."""
+    from latcoop.detector import _in_ego_view
+
+    boxes = torch.tensor([[[[10.0, 5.0, 4.5, 2.0, 0.0], [40.0, 0.0, 4.5, 2.0, 0.0], [0.3, -0.2, 4.5, 2.0, 0.1],
+                            [-31.0, 31.5, 4.5, 2.0, 0.0], [0.0, -33.0, 4.5, 2.0, 0.0]]]])
+    mask = torch.ones(boxes.shape[:-1], dtype=torch.bool)
+    kept = _in_ego_view(boxes, mask, range_m=32.0)
+    assert kept.tolist() == [[[True, False, False, True, False]]]
+    assert not _in_ego_view(boxes, torch.zeros_like(mask), 32.0).any()
