@@ -122,6 +122,12 @@ def finished(args: list[str]) -> bool:
     return len(list(Path(folder).rglob("results.json"))) == len(taus.split(","))
 
 
+def recorded_wall(args: list[str]) -> float:
+    """Wall seconds a finished step took when it ran (from its results.json files)."""
+    folder = _value(args, "hydra.run.dir") or _value(args, "hydra.sweep.dir")
+    return sum(json.loads(p.read_text()).get("wall_s", 0.0) for p in Path(folder).rglob("results.json"))
+
+
 def run_step(name: str, args: list[str], logs: Path) -> float:
     """Run one latcoop command in a child process; returns its wall time. A failure stops the benchmark."""
     logs.mkdir(parents=True, exist_ok=True)
@@ -161,26 +167,31 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out.resolve()
     evaluate = runs / f"eval-{args.preset}"
     plan = steps(PRESETS[args.preset], runs, evaluate)
-    started, walls = time.strftime("%Y-%m-%d %H:%M:%S"), {}
+    started, walls, reused = time.strftime("%Y-%m-%d %H:%M:%S"), {}, set()
     begin = time.perf_counter()
     for number, (name, step_args) in enumerate(plan, 1):
         print(f"[{number}/{len(plan)}] {name}: latcoop {shlex.join(step_args)}", flush=True)
         if finished(step_args):
-            print("        reused (its outputs exist from an earlier invocation)", flush=True)
-            walls[name] = 0.0
+            walls[name] = recorded_wall(step_args)
+            reused.add(name)
+            print(f"        reused: its outputs exist from an earlier invocation ({walls[name]:.0f} s then)", flush=True)
             continue
         walls[name] = run_step(name, step_args, out / "logs")
         print(f"        done in {walls[name]:.0f} s", flush=True)
     total = time.perf_counter() - begin
     write_report(evaluate, out)
-    commands = "\n".join(f"latcoop {shlex.join(a)}   # {walls[n]:.0f} s" for n, a in plan)
+    commands = "\n".join(
+        f"latcoop {shlex.join(a)}   # {walls[n]:.0f} s{' (reused from an earlier invocation)' if n in reused else ''}"
+        for n, a in plan
+    )
     rows = collect(evaluate)
     machine = f"{platform.node()}, {platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}"
     text = (
         f"# latcoop benchmark ({args.preset})\n\n"
         f"Produced by `python -m latcoop.benchmark --preset {args.preset} --out {args.out}` "
         f"(`make {'benchmark' if args.preset == 'full' else 'benchmark-' + args.preset}`).\n\n"
-        f"- started: {started}; total wall time: {total / 60:.1f} min\n- machine: {machine}\n"
+        f"- started: {started}; wall time of this invocation: {total / 60:.1f} min; sum of all steps' "
+        f"wall times (reused steps as first measured): {sum(walls.values()) / 60:.1f} min\n- machine: {machine}\n"
         f"- world: `data=default` (synthetic); test split; AP protocol: {json.dumps(collect_protocol(evaluate))}\n"
         f"- {len(rows)} evaluation runs; table: [report.md](report.md), CSV: [report.csv](report.csv), "
         "plot: [ap_vs_latency.png](ap_vs_latency.png)\n\n"
