@@ -4,7 +4,7 @@ from latcoop.components.compensators import cost
 
 
 def test_cost_command_prints_every_compensator(monkeypatch, capsys):
-    monkeypatch.setitem(cost.PRESETS, "cpu", (8, 8))
+    monkeypatch.setitem(cost.PRESETS, "cpu", (8, 8, {"hidden": 4, "scales": 2, "modulation_hidden": 4}))
     cost.main(["--preset", "cpu", "--repeats", "1", "--links", "2", "--tau", "2", "--boxes", "4"])
     lines = capsys.readouterr().out.splitlines()
     names = [line.split()[2] for line in lines[2:]]
