@@ -12,6 +12,7 @@ timings (FASE calls it on every received frame). ``kalman`` gets ``boxes`` detec
 from __future__ import annotations
 
 import argparse
+import platform
 import time
 
 import torch
@@ -109,7 +110,8 @@ def main(argv: list[str] | None = None) -> None:
     device = torch.device(args.device)
     presets = list(PRESETS) if args.preset == "all" else [args.preset]
     print(
-        f"links={args.links} k={args.history} tau={args.tau} device={device} threads={torch.get_num_threads()}"
+        f"links={args.links} k={args.history} tau={args.tau} device={device} threads={torch.get_num_threads()} "
+        f"| {time.strftime('%Y-%m-%d %H:%M')} {platform.node()} {platform.machine()} torch {torch.__version__}"
     )
     print(f"{'preset':<9} {'C@hxw':<9} {'compensator':<11} {'parameters':>11} {'ms/ego frame':>13}")
     for preset in presets:
