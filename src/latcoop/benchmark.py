@@ -34,6 +34,7 @@ class Preset:
     test: list[str]  # overrides of every evaluation
     taus: list[int]  # latencies (frames) of the main sweep
     ablation_taus: list[int]  # latencies of the VE/FASE ablation
+    kalman_taus: list[int] = field(default_factory=list)  # late + Kalman is slow on a CPU: fewer points
     compensators: list[str] = field(default_factory=lambda: ["ve", "fase", "syncnet"])
     fusers: list[str] = field(default_factory=list)  # extra latency-free detectors (issue 4's fuser table)
 
@@ -46,6 +47,7 @@ PRESETS = {
         test=[],
         taus=[0, 1, 3, 5, 7, 10],
         ablation_taus=[1, 5],
+        kalman_taus=[0, 5, 10],
     ),
     # The fuser comparison at tau = 0 (single, early, late, disconet, v2vnet, attention); it reuses the
     # single and DiscoNet runs of `full` when they exist (same run folder), so run it after `full`.
@@ -92,8 +94,11 @@ def steps(preset: Preset, runs: Path, evaluate: Path) -> list[tuple[str, list[st
     if preset.compensators:
         sweeps += [("late_kalman", ckpt["single"], ["method=late_kalman"]), ("disconet_syncnet", ckpt["syncnet"], [])]
     for name, path, extra in sweeps:
+        swept = taus
+        if name == "late_kalman" and preset.kalman_taus:
+            swept = ",".join(str(t) for t in preset.kalman_taus)
         plan.append((f"test-{name}", [
-            "test", "-m", f"ckpt_path={path}", *extra, "channel=fixed", f"channel.tau={taus}", "logger=none",
+            "test", "-m", f"ckpt_path={path}", *extra, "channel=fixed", f"channel.tau={swept}", "logger=none",
             *preset.test, f"hydra.sweep.dir={evaluate / name}",
         ]))
     ablation = ",".join(str(t) for t in preset.ablation_taus)
