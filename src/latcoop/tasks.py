@@ -132,7 +132,7 @@ def _merge_metrics(metrics_file: Path, earlier: list[dict[str, str]]) -> None:
 
 def _quiet_duplicate_logs() -> None:
     """Lightning adds its own console handler at import; Hydra's root handlers already print."""
-    for name in ("lightning.pytorch", "lightning.fabric"):
+    for name in ("lightning", "lightning.pytorch", "lightning.fabric"):
         logger = logging.getLogger(name)
         for handler in list(logger.handlers):
             if isinstance(handler, logging.StreamHandler) and not isinstance(handler, logging.FileHandler):
