@@ -22,13 +22,13 @@ $(STAMP): pyproject.toml setup.py
 install: $(STAMP) ## Create .venv (if missing) and install latcoop with dev tools; TORCH=... picks the torch build
 	@echo "latcoop installed in $(VENV) ($$($(BIN)/python -c 'import torch; print("torch", torch.__version__)'))"
 
-demo: $(STAMP) ## Train DiscoNet on the synthetic world, test it at latency 0 and 5 frames, print the table (~10 min on 2 CPUs)
+demo: $(STAMP) ## Train DiscoNet on the synthetic world, test it at latency 0 and 5 frames, print the table (14.5 min measured on 2 busy CPUs)
 	$(BIN)/latcoop fit experiment=demo
 	$(BIN)/latcoop test -m ckpt_path=$(RUNS)/demo/fit/checkpoints/last.ckpt channel=fixed channel.tau=0,5 \
 		logger=none hydra.sweep.dir=$(RUNS)/demo/latency
 	$(BIN)/latcoop report $(RUNS)/demo/latency
 
-benchmark: $(STAMP) ## The paper's comparison on the default world -> docs/results/ (~90 min on 2 CPUs)
+benchmark: $(STAMP) ## The paper's comparison on the default world -> docs/results/ (about 1 h on 2 CPUs; see docs/results/benchmark.md)
 	$(BIN)/python -m latcoop.benchmark --preset full --out docs/results
 
 benchmark-quick: $(STAMP) ## A small version of `make benchmark` for iterating -> runs/benchmark-quick-report/ (~15 min)
