@@ -31,7 +31,7 @@ demo: $(STAMP) ## Train DiscoNet on the synthetic world, test it at latency 0 an
 benchmark: $(STAMP) ## The paper's comparison on the default world -> docs/results/ (about 1 h on 2 CPUs; see docs/results/benchmark.md)
 	$(BIN)/python -m latcoop.benchmark --preset full --out docs/results
 
-benchmark-quick: $(STAMP) ## A small version of `make benchmark` for iterating -> runs/benchmark-quick-report/ (~15 min)
+benchmark-quick: $(STAMP) ## A small version of `make benchmark` for iterating -> runs/benchmark-quick-report/ (7 min measured)
 	$(BIN)/python -m latcoop.benchmark --preset quick --out $(RUNS)/benchmark-quick-report
 
 benchmark-fusers: $(STAMP) ## Issue 4's fuser table at tau = 0 (reuses `make benchmark`'s runs) -> docs/results/fusers/
