@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Optional
 
 import torch
-from torch import Tensor
+from torch import Tensor, nn
 
 from latcoop.errors import ConfigError
 
@@ -68,3 +68,28 @@ def masked_neighbour_mean(neighbours: Tensor, mask: Tensor) -> Tensor:
     total = zero_absent(neighbours, mask).sum(dim=1)
     count = mask.sum(dim=1).clamp(min=1).to(neighbours.dtype)
     return total / count[:, None, None, None]
+
+
+class ParameterFreeFuser(nn.Module):
+    """Shared frame of the fusers without weights (single, max, mean, sum): the contract's input
+    checks, then ``fuse``. Subclasses set ``name`` and implement ``fuse``.
+
+    Args:
+        channels: C of the collaboration layer (``${encoder.channels}``), checked against the input.
+    """
+
+    stage = "feature"
+    has_attention = False
+    name = "fuser"
+
+    def __init__(self, channels: int) -> None:
+        super().__init__()
+        self.channels = channels
+
+    def forward(self, ego: Tensor, neighbours: Tensor, mask: Tensor, attention: Optional[Tensor] = None) -> Tensor:
+        """ego [B, C, h, w], neighbours [B, J, C, h, w], mask [B, J] -> fused [B, C, h, w]."""
+        check_feature_inputs(self.name, self.channels, ego, neighbours, mask, attention)
+        return self.fuse(ego, neighbours, mask)
+
+    def fuse(self, ego: Tensor, neighbours: Tensor, mask: Tensor) -> Tensor:
+        raise NotImplementedError

@@ -2,34 +2,19 @@
 
 from __future__ import annotations
 
-from typing import Optional
+from torch import Tensor
 
-from torch import Tensor, nn
-
-from latcoop.components.fusers._common import check_feature_inputs, stack_agents
+from latcoop.components.fusers._common import ParameterFreeFuser, stack_agents
 from latcoop.registry import register
 
 
 @register("fuser", "max")
-class MaxFuser(nn.Module):
-    """fused = max over {ego} + present neighbours, per channel and pixel (absent slots excluded).
+class MaxFuser(ParameterFreeFuser):
+    """fused = max over {ego} + present neighbours, per channel and pixel (absent slots excluded)."""
 
-    Args:
-        channels: C of the collaboration layer (``${encoder.channels}``).
-    """
+    name = "max"
 
-    stage = "feature"
-    has_attention = False
-
-    def __init__(self, channels: int) -> None:
-        super().__init__()
-        self.channels = channels
-
-    def forward(
-        self, ego: Tensor, neighbours: Tensor, mask: Tensor, attention: Optional[Tensor] = None
-    ) -> Tensor:
-        """ego [B, C, h, w], neighbours [B, J, C, h, w], mask [B, J] -> fused [B, C, h, w]."""
-        check_feature_inputs("max", self.channels, ego, neighbours, mask, attention)
+    def fuse(self, ego: Tensor, neighbours: Tensor, mask: Tensor) -> Tensor:
         agents, present = stack_agents(ego, neighbours, mask)
         # -inf for absent slots: the ego is always present, so every pixel keeps a finite maximum
         agents = agents.masked_fill(~present[:, :, None, None, None], float("-inf"))

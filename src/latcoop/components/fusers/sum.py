@@ -2,32 +2,17 @@
 
 from __future__ import annotations
 
-from typing import Optional
+from torch import Tensor
 
-from torch import Tensor, nn
-
-from latcoop.components.fusers._common import check_feature_inputs, zero_absent
+from latcoop.components.fusers._common import ParameterFreeFuser, zero_absent
 from latcoop.registry import register
 
 
 @register("fuser", "sum")
-class SumFuser(nn.Module):
-    """fused = ego + sum of present neighbours (absent slots contribute exactly nothing).
+class SumFuser(ParameterFreeFuser):
+    """fused = ego + sum of present neighbours (absent slots contribute exactly nothing)."""
 
-    Args:
-        channels: C of the collaboration layer (``${encoder.channels}``).
-    """
+    name = "sum"
 
-    stage = "feature"
-    has_attention = False
-
-    def __init__(self, channels: int) -> None:
-        super().__init__()
-        self.channels = channels
-
-    def forward(
-        self, ego: Tensor, neighbours: Tensor, mask: Tensor, attention: Optional[Tensor] = None
-    ) -> Tensor:
-        """ego [B, C, h, w], neighbours [B, J, C, h, w], mask [B, J] -> fused [B, C, h, w]."""
-        check_feature_inputs("sum", self.channels, ego, neighbours, mask, attention)
+    def fuse(self, ego: Tensor, neighbours: Tensor, mask: Tensor) -> Tensor:
         return ego + zero_absent(neighbours, mask).sum(dim=1)
