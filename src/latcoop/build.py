@@ -2,16 +2,13 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from itertools import islice
-from typing import Any, Optional
+from typing import Any
 
 import lightning as L
 from hydra.utils import instantiate
 from lightning.fabric.utilities.exceptions import MisconfigurationException
 from lightning.pytorch.callbacks import LearningRateMonitor
 from omegaconf import DictConfig, OmegaConf, open_dict
-from torch.utils.data import DataLoader
 
 from latcoop import registry
 from latcoop.callbacks.progress import progress_callbacks
@@ -100,87 +97,3 @@ def build_trainer(cfg: DictConfig) -> L.Trainer:
             f"The trainer cannot be built: {err} Check the trainer options (trainer=default picks the "
             "device automatically; trainer=cpu forces the CPU)."
         ) from err
-
-
-class ResumableDataLoader(DataLoader):
-    """A DataLoader whose position inside an epoch travels in checkpoints.
-
-    Lightning saves ``state_dict()`` of every train loader that has one and calls ``load_state_dict``
-    on resume; the first epoch after a mid-epoch resume then skips the batches the killed run already
-    trained on, by index only (no sample is loaded), so the data order matches an uninterrupted run.
-    Works with DDP: Lightning rebuilds this class around its distributed sampler, and each rank skips
-    its own shard's batches. The skip applies only if the sampler resumes in the saved epoch.
-    """
-
-    _yielded = 0  # batches handed out by the current iterator (batch index + 1 at a save)
-    _resume: Optional[dict] = None
-    _skip = 0
-
-    def state_dict(self) -> dict[str, Any]:
-        return {"epoch": _sampler_epoch(self), "batches": int(self._yielded)}
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        self._resume = dict(state)
-
-    @property
-    def _index_sampler(self) -> Any:
-        sampler = super()._index_sampler
-        return _SkipFirst(sampler, self._skip) if self._skip else sampler
-
-    def __iter__(self) -> Iterator[Any]:
-        # A generator: its body runs at the first batch, after Lightning has set the sampler's epoch.
-        resume, self._resume = self._resume, None
-        skip = 0
-        if resume and resume.get("epoch") is not None and resume.get("epoch") == _sampler_epoch(self):
-            skip = int(resume.get("batches", 0))
-        self._skip = skip
-        try:
-            iterator = super().__iter__()  # the index sampler is read (with the skip) right here
-        finally:
-            self._skip = 0
-        self._yielded = skip
-        for batch in iterator:
-            self._yielded += 1
-            yield batch
-
-
-class _SkipFirst:
-    """The first ``count`` batches of a batch sampler left out."""
-
-    def __init__(self, sampler: Any, count: int) -> None:
-        self.sampler, self.count = sampler, int(count)
-
-    def __iter__(self) -> Iterator[Any]:
-        return islice(iter(self.sampler), self.count, None)
-
-    def __len__(self) -> int:
-        return max(len(self.sampler) - self.count, 0)
-
-
-def _sampler_epoch(loader: DataLoader) -> Optional[int]:
-    epoch = getattr(loader.sampler, "epoch", None)
-    return int(epoch) if epoch is not None else None
-
-
-def make_train_loader_resumable(datamodule: L.LightningDataModule) -> L.LightningDataModule:
-    """Make ``datamodule.train_dataloader()`` return a ResumableDataLoader (in place; returned too).
-
-    A loader that is already resumable (has ``state_dict``/``load_state_dict``) is left as it is.
-    """
-    datamodule.train_dataloader = _ResumableTrainLoader(datamodule)
-    return datamodule
-
-
-class _ResumableTrainLoader:
-    """The data module's own train_dataloader, its loader made resumable (picklable for ddp_spawn)."""
-
-    def __init__(self, datamodule: L.LightningDataModule) -> None:
-        self.datamodule = datamodule
-
-    def __call__(self) -> Any:
-        loader = type(self.datamodule).train_dataloader(self.datamodule)
-        if type(loader) is DataLoader:
-            # Same object and arguments, new class: Lightning's saved init arguments (used to rebuild
-            # the loader around a distributed sampler) stay valid.
-            loader.__class__ = ResumableDataLoader
-        return loader

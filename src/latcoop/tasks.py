@@ -19,7 +19,7 @@ from hydra.types import RunMode
 from lightning.pytorch.utilities.rank_zero import rank_zero_only
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from latcoop.build import build_datamodule, build_model, build_trainer, make_train_loader_resumable, plain
+from latcoop.build import build_datamodule, build_model, build_trainer, plain
 from latcoop.callbacks.throughput import Throughput
 from latcoop.checkpoints import load_checkpoint, stored_config
 from latcoop.errors import ConfigError
@@ -46,8 +46,6 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         atomic_write_text(run_dir / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
 
     datamodule = build_datamodule(cfg)
-    if task == "fit":  # a mid-epoch resume continues the epoch's data order where it stopped
-        make_train_loader_resumable(datamodule)
     model = build_model(cfg)
     earlier_metrics = _metrics_before_resume(run_dir, cfg.ckpt_path) if task == "fit" else None
     trainer = build_trainer(cfg)

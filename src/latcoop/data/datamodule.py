@@ -20,6 +20,7 @@ from latcoop.data.channel.base import Channel
 from latcoop.data.collate import collate
 from latcoop.data.dataset import EpochSampler, SyntheticCollabDataset
 from latcoop.data.groundtruth import check_rule
+from latcoop.data.resumable import ResumableDataLoader
 from latcoop.data.world.cache import cache_root, ensure_scene
 from latcoop.data.world.config import WorldConfig, _plain, world_config
 from latcoop.errors import ConfigError
@@ -140,7 +141,9 @@ class SyntheticDataModule(L.LightningDataModule):
         return self.datasets[split]
 
     def _loader(self, split: str, sampler=None) -> DataLoader:
-        return DataLoader(
+        # the train loader's position inside an epoch travels in checkpoints (exact mid-epoch resume)
+        kind = ResumableDataLoader if split == "train" else DataLoader
+        return kind(
             self._dataset(split),
             batch_size=self.batch_size,
             sampler=sampler,

@@ -10,6 +10,7 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, Dataset
 
+from latcoop.data.resumable import ResumableDataLoader
 from latcoop.registry import register
 from latcoop.types import CollabBatch
 
@@ -79,7 +80,8 @@ class RandomDataModule(L.LightningDataModule):
 
     def _loader(self, offset: int, shuffle: bool = False) -> DataLoader:
         dataset = RandomCollabDataset(self.samples, self.grid, self.agents, self.history, self.max_boxes, self.seed + offset, self.channel)
-        return DataLoader(dataset, batch_size=self.batch_size, shuffle=shuffle, num_workers=self.num_workers, collate_fn=collate_random)
+        kind = ResumableDataLoader if shuffle else DataLoader  # shuffle: the train loader
+        return kind(dataset, batch_size=self.batch_size, shuffle=shuffle, num_workers=self.num_workers, collate_fn=collate_random)
 
     def train_dataloader(self) -> DataLoader:
         return self._loader(0, shuffle=True)
