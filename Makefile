@@ -34,7 +34,7 @@ benchmark: $(STAMP) ## The paper's comparison on the default world -> docs/resul
 benchmark-quick: $(STAMP) ## A small version of `make benchmark` for iterating -> runs/benchmark-quick-report/ (7 min measured)
 	$(BIN)/python -m latcoop.benchmark --preset quick --out $(RUNS)/benchmark-quick-report
 
-benchmark-fusers: $(STAMP) ## Issue 4's fuser table at tau = 0 (reuses `make benchmark`'s runs) -> docs/results/fusers/
+benchmark-fusers: $(STAMP) ## The fuser table at tau = 0, plus DiscoNet distilled from early fusion (reuses `make benchmark`'s runs) -> docs/results/fusers/
 	$(BIN)/python -m latcoop.benchmark --preset fusers --out docs/results/fusers
 
 bench-cost: $(STAMP) ## Parameters and forward time per ego frame of every compensator -> docs/results/compensator_cost.txt

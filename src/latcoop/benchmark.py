@@ -37,6 +37,7 @@ class Preset:
     kalman_taus: list[int] = field(default_factory=list)  # late + Kalman is slow on a CPU: fewer points
     compensators: list[str] = field(default_factory=lambda: ["ve", "fase", "syncnet"])
     fusers: list[str] = field(default_factory=list)  # extra latency-free detectors (issue 4's fuser table)
+    distill: bool = False  # also train DiscoNet distilled from the early-fusion detector (needs "early" in fusers)
 
 
 COMMON = ["data=default", "data.batch_size=8", "logger=csv", "test_after_fit=false"]
@@ -59,6 +60,7 @@ PRESETS = {
         ablation_taus=[],
         compensators=[],
         fusers=["early", "v2vnet", "attention"],
+        distill=True,
     ),
     "quick": Preset(
         detector=["trainer.max_epochs=1", "trainer.limit_train_batches=40", "trainer.limit_val_batches=4"],
@@ -77,6 +79,17 @@ def steps(preset: Preset, runs: Path, evaluate: Path) -> list[tuple[str, list[st
     plan: list[tuple[str, list[str]]] = []
     for name in ("single", "disconet", *preset.fusers):
         plan.append((f"train-{name}", ["fit", f"method={name}", *COMMON, *preset.detector, f"hydra.run.dir={train / name}"]))
+    distilled = []
+    if preset.distill:
+        if "early" not in preset.fusers:
+            raise ValueError("Preset.distill needs 'early' in Preset.fusers: the early-fusion detector is the teacher.")
+        # DiscoNet's recipe: the frozen early-fusion detector's feature supervises the fused map
+        teacher = train / "early" / "checkpoints" / "last.ckpt"
+        plan.append(("train-disconet_kd", [
+            "fit", "method=disconet", f"model.teacher={teacher}", *COMMON, *preset.detector,
+            f"hydra.run.dir={train / 'disconet_kd'}",
+        ]))
+        distilled = ["disconet_kd"]
     for comp in preset.compensators:
         # The release's two-stage recipe: freeze the trained DiscoNet, train the compensator under
         # random latency (exponential, mean 5 frames, clipped to 10: the paper's test-time model).
@@ -89,7 +102,7 @@ def steps(preset: Preset, runs: Path, evaluate: Path) -> list[tuple[str, list[st
         ("single", ckpt["single"], []),
         ("disconet", ckpt["disconet"], []),
         ("late", ckpt["single"], ["method=late"]),
-        *[(name, train / name / "checkpoints" / "last.ckpt", []) for name in preset.fusers],
+        *[(name, train / name / "checkpoints" / "last.ckpt", []) for name in (*preset.fusers, *distilled)],
     ]
     if preset.compensators:
         sweeps += [("late_kalman", ckpt["single"], ["method=late_kalman"]), ("disconet_syncnet", ckpt["syncnet"], [])]

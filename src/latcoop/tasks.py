@@ -138,8 +138,9 @@ def _quiet_duplicate_logs() -> None:
 
 
 def describe(cfg: DictConfig) -> str:
-    """A method's full component set, e.g. ``bev_unet/disconet+syncnet/anchor``."""
-    return f"{cfg.encoder.name}/{cfg.fuser.name}+{cfg.compensator.name}/{cfg.head.name}"
+    """A method's full component set, e.g. ``bev_unet/disconet+syncnet/anchor`` (``+kd``: distilled from a teacher)."""
+    distilled = "+kd" if cfg.model.get("teacher") else ""
+    return f"{cfg.encoder.name}/{cfg.fuser.name}+{cfg.compensator.name}/{cfg.head.name}{distilled}"
 
 
 def protocol(cfg: DictConfig, model: Any) -> dict[str, Any]:

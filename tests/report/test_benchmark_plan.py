@@ -1,0 +1,71 @@
+"""The benchmark's step plan: every step composes as a real config, dependencies come first, and
+finished steps are recognised for reuse."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from hydra import compose, initialize_config_module
+from hydra.core.global_hydra import GlobalHydra
+
+from latcoop.benchmark import PRESETS, Preset, finished, steps
+from latcoop.searchpath import register_search_path
+
+
+def _composable(args: list[str]) -> tuple[str, ...]:
+    """A step's overrides as one composable point: no task word, no -m, no hydra keys, first sweep value."""
+    overrides = [a for a in args[1:] if a != "-m" and not a.startswith("hydra.")]
+    return tuple(o.split(",")[0] if "=" in o and "[" not in o else o for o in overrides)
+
+
+def test_every_step_of_every_preset_composes(tmp_path):
+    # Composing is slow: each distinct set of group choices and key names once (values vary freely)
+    points = {}
+    for preset in PRESETS.values():
+        for step, args in steps(preset, tmp_path, tmp_path / "eval"):
+            shape = tuple(o.split("=")[0] if "." in o.split("=")[0] else o for o in _composable(args))
+            points.setdefault(shape, (step, args))
+    register_search_path()
+    GlobalHydra.instance().clear()
+    with initialize_config_module("latcoop.conf", version_base="1.3"):
+        for step, args in points.values():
+            cfg = compose("config", overrides=list(_composable(args)))
+            method = next((a.split("=", 1)[1] for a in args if a.startswith("method=")), None)
+            if method in ("single", "early", "late", "disconet", "v2vnet", "attention"):
+                assert cfg.fuser.name == method, step
+            if method and method.startswith("disconet_"):  # a compensator on top of DiscoNet
+                assert (cfg.fuser.name, cfg.compensator.name) == ("disconet", method.split("_", 1)[1]), step
+
+
+def test_fusers_preset_trains_the_teacher_before_the_distilled_disconet(tmp_path):
+    plan = dict(steps(PRESETS["fusers"], tmp_path, tmp_path / "eval"))
+    names = list(plan)
+    assert {"train-early", "train-v2vnet", "train-attention", "train-disconet_kd"} <= set(names)
+    assert names.index("train-early") < names.index("train-disconet_kd")
+    teacher = tmp_path / "train" / "early" / "checkpoints" / "last.ckpt"
+    assert f"model.teacher={teacher}" in plan["train-disconet_kd"]
+    sweep = plan["test-disconet_kd"]
+    assert f"ckpt_path={tmp_path / 'train' / 'disconet_kd' / 'checkpoints' / 'last.ckpt'}" in sweep
+    assert "channel.tau=0" in sweep
+
+
+def test_distillation_needs_the_early_fusion_teacher(tmp_path):
+    with pytest.raises(ValueError, match="early"):
+        steps(Preset(detector=[], compensator=[], test=[], taus=[0], ablation_taus=[], compensators=[], distill=True),
+              tmp_path, tmp_path / "eval")
+
+
+def test_finished_steps_are_recognised(tmp_path):
+    fit = ["fit", "method=single", f"hydra.run.dir={tmp_path / 'train'}"]
+    sweep = ["test", "-m", "channel=fixed", "channel.tau=0,5", f"hydra.sweep.dir={tmp_path / 'eval'}"]
+    assert not finished(fit) and not finished(sweep)
+    (tmp_path / "train").mkdir()
+    (tmp_path / "train" / "results.json").write_text(json.dumps({"wall_s": 1.0}))
+    (tmp_path / "eval" / "0").mkdir(parents=True)
+    (tmp_path / "eval" / "0" / "results.json").write_text("{}")
+    assert finished(fit)
+    assert not finished(sweep)  # one of two latencies done: the sweep runs again
+    (tmp_path / "eval" / "1").mkdir()
+    (tmp_path / "eval" / "1" / "results.json").write_text("{}")
+    assert finished(sweep)
