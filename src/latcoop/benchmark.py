@@ -1,7 +1,10 @@
 """`make benchmark`: train what the paper's comparison needs on the default world, sweep latency, write docs/results/.
 
-    python -m latcoop.benchmark --preset full  --out docs/results        (~90 min on 2 CPU cores)
-    python -m latcoop.benchmark --preset quick --out runs/bench-quick     (~15 min)
+    python -m latcoop.benchmark --preset full   --out docs/results          (the paper's comparison)
+    python -m latcoop.benchmark --preset fusers --out docs/results/fusers   (fusers at tau = 0, after full)
+    python -m latcoop.benchmark --preset quick  --out runs/bench-quick      (small budgets, for iterating)
+
+Measured durations are in docs/results/benchmark.md and docs/experiments.md.
 
 Every step is one `latcoop` command in its own process (so peak memory is per step), logged to
 ``<out>/logs/<step>.log``; the exact commands, wall times, date and machine go to
