@@ -2,6 +2,7 @@
 
     python -m latcoop.benchmark --preset full   --out docs/results          (the paper's comparison)
     python -m latcoop.benchmark --preset fusers --out docs/results/fusers   (fusers at tau = 0, after full)
+    python -m latcoop.benchmark --preset fine   --out docs/results/fine     (collaboration layer at 1/4)
     python -m latcoop.benchmark --preset quick  --out runs/bench-quick      (small budgets, for iterating)
 
 Measured durations are in docs/results/benchmark.md and docs/experiments.md.
@@ -64,6 +65,18 @@ PRESETS = {
         compensators=[],
         fusers=["early", "v2vnet", "attention"],
         distill=True,
+    ),
+    # DiscoNet and the single agent with the collaboration layer at 1/4 (32 x 32 cells of 2 m, the
+    # paper's cell size) instead of 1/8 (16 x 16 cells of 4 m, about a car's length): issue 4's check
+    # of what limits intermediate fusion on the CPU preset.
+    "fine": Preset(
+        detector=["trainer.max_epochs=2", "model.lr_milestones=[1]", "trainer.limit_val_batches=20",
+                  "encoder.stride=4", "encoder.widths=[8,16]"],
+        compensator=[],
+        test=[],
+        taus=[0],
+        ablation_taus=[],
+        compensators=[],
     ),
     "quick": Preset(
         detector=["trainer.max_epochs=1", "trainer.limit_train_batches=40", "trainer.limit_val_batches=4"],

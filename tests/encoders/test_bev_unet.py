@@ -32,6 +32,26 @@ def test_feature_and_skip_shapes():
     assert (encoder.in_channels, encoder.channels, encoder.widths, encoder.stride) == (3, 16, [4, 8, 8], 8)
 
 
+@pytest.mark.parametrize("stride, widths", [(2, [4]), (4, [4, 8]), (16, [4, 8, 8, 16])])
+def test_other_strides_add_or_remove_stages(stride, widths):
+    encoder = tiny(stride=stride, widths=widths)
+    out = encoder(torch.rand(2, 3, 32, 64))
+    assert out.feature.shape == (2, 16, 32 // stride, 64 // stride)
+    assert [tuple(s.shape) for s in out.skips] == [(2, w, 32 >> i, 64 >> i) for i, w in enumerate(widths)]
+    with pytest.raises(ConfigError, match=f"divisible by encoder.stride = {stride}"):
+        encoder(torch.rand(1, 3, 32 + stride // 2, 64))
+
+
+def test_anchor_head_decodes_a_stride_4_collaboration_layer():
+    from latcoop.components.heads.anchor import AnchorHead
+
+    encoder = tiny(stride=4, widths=[4, 8])
+    head = AnchorHead(channels=16, skip_channels=[4, 8], stride=4, range_m=16.0, cell=1.0, output_stride=1)
+    out = encoder(torch.rand(2, 3, 32, 32))
+    raw = head(out.feature, out.skips)
+    assert raw["cls"].shape[-1] == 32  # anchors at every one of the 32 cells
+
+
 def test_every_layer_is_conv_bn_relu():
     encoder = tiny(compression=1)
     convs = [m for m in encoder.modules() if isinstance(m, torch.nn.Conv2d)]
@@ -96,8 +116,10 @@ def test_bad_input_shape_names_both_shapes(shape, pattern):
 @pytest.mark.parametrize(
     "overrides, pattern",
     [
-        ({"stride": 4}, "stride"),
-        ({"widths": [4, 8]}, "widths"),
+        ({"stride": 6}, "power-of-2 stride"),
+        ({"stride": 1}, "power-of-2 stride"),
+        ({"widths": [4, 8]}, "3 positive widths"),
+        ({"stride": 4}, "2 positive widths"),  # stride 4 with the 3 widths of stride 8
         ({"compression": 5}, "compression=5"),
         ({"compression": -1}, "compression=-1"),
         ({"channels": 0}, "channels"),

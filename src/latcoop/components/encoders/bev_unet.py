@@ -29,14 +29,17 @@ def conv_stage(in_channels: int, out_channels: int, stride: int, convs: int) -> 
 
 @register("encoder", "bev_unet")
 class BevUNetEncoder(nn.Module):
-    """BEV occupancy grid -> collaboration-layer feature at 1/8 resolution, plus decoder skips.
+    """BEV occupancy grid -> collaboration-layer feature at 1/stride resolution, plus decoder skips.
 
-    Layout (all conv + BN + ReLU, ``convs_per_stage`` 3x3 convs per stage):
+    Layout for the default stride 8 (all conv + BN + ReLU, ``convs_per_stage`` 3x3 convs per stage):
 
     - stem: ``in_channels -> widths[0]`` at full resolution (stride 1),
     - stage 1: ``widths[0] -> widths[1]`` at 1/2 (stride 2),
     - stage 2: ``widths[1] -> widths[2]`` at 1/4 (stride 4),
     - collaboration stage: ``widths[2] -> channels`` at 1/8 (stride 8).
+
+    Another power-of-2 stride adds or removes 1/2-stages: ``widths`` holds ``log2(stride)`` values
+    (stride 4: stem and 1/2 stage, collaboration at 1/4; stride 16: four widths).
 
     Message compression (``compression = c > 0``): the collaboration feature is squeezed by a
     1x1 conv+BN+ReLU to ``channels / 2**c`` channels (:meth:`compress`, the message that goes on
@@ -46,12 +49,12 @@ class BevUNetEncoder(nn.Module):
 
     Args:
         in_channels: Z, the BEV grid's height channels (``${data.grid.z_cells}``).
-        widths: stem width then the widths of the 1/2 and 1/4 stages (exactly 3 values),
-            e.g. CPU ``[16, 32, 64]``, paper ``[32, 64, 128]``.
+        widths: stem width then the widths of the stages above the collaboration layer
+            (``log2(stride)`` values: 3 for stride 8, e.g. CPU ``[8, 16, 32]``, paper ``[32, 64, 128]``).
         channels: C of the collaboration layer (CPU e.g. 64, paper 256).
         compression: c, messages carry ``channels / 2**c`` channels; 0 = none.
-        stride: the collaboration layer's stride; only 8 is supported (kept as an argument so the
-            config key ``encoder.stride`` is validated).
+        stride: the collaboration layer's stride in grid cells, a power of 2 from 2 to 32
+            (paper: 8; the fused map of a 128-cell grid is 16 x 16 at 8, 32 x 32 at 4).
         convs_per_stage: 3x3 convs per stage (>= 1).
     """
 
@@ -66,15 +69,17 @@ class BevUNetEncoder(nn.Module):
     ) -> None:
         super().__init__()
         widths = [int(w) for w in widths]
-        if stride != 8:
+        if stride not in (2, 4, 8, 16, 32):
             raise ConfigError(
-                f"encoder bev_unet supports only stride 8 (the collaboration layer at 1/8 resolution), "
-                f"got encoder.stride={stride}. Set encoder.stride=8."
+                f"encoder bev_unet needs a power-of-2 stride between 2 and 32 (the collaboration layer at "
+                f"1/stride resolution), got encoder.stride={stride}. The paper uses 8."
             )
-        if len(widths) != 3 or min(widths) < 1:
+        stages = stride.bit_length() - 1  # log2(stride): the stem plus stages - 1 halvings before the last
+        if len(widths) != stages or min(widths) < 1:
             raise ConfigError(
-                f"encoder.widths must hold 3 positive widths (stem, 1/2 stage, 1/4 stage) for stride 8, "
-                f"got {widths}. Example: [16, 32, 64] (CPU) or [32, 64, 128] (paper)."
+                f"encoder.widths must hold {stages} positive widths (the stem, then every stage above the "
+                f"collaboration layer) for encoder.stride={stride}, got {widths}. Example for stride 8: "
+                "[8, 16, 32] (CPU) or [32, 64, 128] (paper); for stride 4: [8, 16]."
             )
         if in_channels < 1 or channels < 1 or convs_per_stage < 1:
             raise ConfigError(
@@ -95,12 +100,9 @@ class BevUNetEncoder(nn.Module):
         self.message_channels = channels // 2**compression
 
         self.stem = conv_stage(in_channels, widths[0], 1, convs_per_stage)
+        outputs = [*widths[1:], channels]
         self.stages = nn.ModuleList(
-            [
-                conv_stage(widths[0], widths[1], 2, convs_per_stage),
-                conv_stage(widths[1], widths[2], 2, convs_per_stage),
-                conv_stage(widths[2], channels, 2, convs_per_stage),
-            ]
+            [conv_stage(a, b, 2, convs_per_stage) for a, b in zip(widths, outputs, strict=True)]
         )
         if compression > 0:
             self.compressor = conv_bn_relu(channels, self.message_channels, kernel_size=1)
@@ -121,13 +123,12 @@ class BevUNetEncoder(nn.Module):
         """Encode BEV grids.
 
         Args:
-            bev: [N, Z, H, W] occupancy, Z == ``in_channels``, H and W divisible by 8.
+            bev: [N, Z, H, W] occupancy, Z == ``in_channels``, H and W divisible by ``stride``.
 
         Returns:
-            ``EncoderOutput(feature [N, C, H/8, W/8], skips)`` with exactly three skips, highest
-            resolution first: ``skips[0]`` = stem output ``[N, widths[0], H, W]`` (stride 1),
-            ``skips[1]`` = ``[N, widths[1], H/2, W/2]`` (stride 2), ``skips[2]`` =
-            ``[N, widths[2], H/4, W/4]`` (stride 4). ``feature`` has passed through the message
+            ``EncoderOutput(feature [N, C, H/stride, W/stride], skips)`` with one skip per width,
+            highest resolution first: ``skips[i]`` = ``[N, widths[i], H/2**i, W/2**i]`` (for stride 8:
+            the stem at stride 1, then strides 2 and 4). ``feature`` has passed through the message
             bottleneck (compress then decompress) when ``compression > 0``.
         """
         self.check_input(bev)
@@ -143,9 +144,10 @@ class BevUNetEncoder(nn.Module):
     def check_input(self, bev: Tensor) -> None:
         """Raise a ConfigError naming the expected and the actual shape if ``bev`` does not fit."""
         shape = list(bev.shape)
-        if bev.dim() != 4 or shape[1] != self.in_channels or shape[2] % 8 or shape[3] % 8:
+        if bev.dim() != 4 or shape[1] != self.in_channels or shape[2] % self.stride or shape[3] % self.stride:
             raise ConfigError(
                 f"encoder bev_unet expects a BEV of shape [N, {self.in_channels}, H, W] (Z = "
-                f"encoder.in_channels = {self.in_channels}, H and W divisible by 8), got {shape}. "
+                f"encoder.in_channels = {self.in_channels}, H and W divisible by encoder.stride = "
+                f"{self.stride}), got {shape}. "
                 "Make data.grid (z_cells, range/cell) and encoder.in_channels agree."
             )
