@@ -213,7 +213,7 @@ def main(argv: list[str] | None = None) -> int:
         walls[name] = run_step(name, step_args, out / "logs")
         print(f"        done in {walls[name]:.0f} s", flush=True)
     total = time.perf_counter() - begin
-    write_report(evaluate, out)
+    figure = write_report(evaluate, out)["plot"].name
     commands = "\n".join(
         f"latcoop {shlex.join(a)}   # {walls[n]:.0f} s{' (reused from an earlier invocation)' if n in reused else ''}"
         for n, a in plan
@@ -228,7 +228,7 @@ def main(argv: list[str] | None = None) -> int:
         f"wall times (reused steps as first measured): {sum(walls.values()) / 60:.1f} min\n- machine: {machine}\n"
         f"- world: `data=default` (synthetic); test split; AP protocol: {json.dumps(collect_protocol(evaluate))}\n"
         f"- {len(rows)} evaluation runs; table: [report.md](report.md), CSV: [report.csv](report.csv), "
-        "plot: [ap_vs_latency.png](ap_vs_latency.png)\n\n"
+        f"plot: [{figure}]({figure})\n\n"
         f"## Results\n\n{(out / 'report.md').read_text()}\n"
         f"## Speed and memory (same run)\n\n{speed_table(runs, [runs / 'train', evaluate])}\n"
         f"## Commands (in order, with wall times)\n\n```\n{commands}\n```\n"

@@ -1,4 +1,7 @@
-"""`latcoop report <folder>`: runs -> a markdown table, a CSV and AP-versus-latency plots.
+"""`latcoop report <folder>`: runs -> a markdown table, a CSV and a plot.
+
+The plot is AP versus latency (``ap_vs_latency.png``), or, when every run was evaluated at the same
+latency, AP per method as bars (``ap_by_method.png``).
 
 Every run folder holds a ``results.json`` (written by fit/test). The report refuses folders with no
 runs, and runs whose evaluation protocols differ (AP thresholds, sort mode, range, ground-truth
@@ -127,14 +130,40 @@ def plot(rows: list[dict[str, Any]], path: Path) -> Path:
     return path
 
 
+def bars(rows: list[dict[str, Any]], path: Path) -> Path:
+    """AP@0.5 and AP@0.7 per method as horizontal bars (all rows at one latency), values written on the bars."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = sorted(rows, key=lambda r: r["ap@0.5"])
+    names = [r["method"] for r in rows]
+    fig, axes = plt.subplots(1, 2, figsize=(11, 0.45 * len(rows) + 1.6), sharey=True)
+    for ax, key in zip(axes, ("ap@0.5", "ap@0.7"), strict=True):
+        values = [100 * r[key] for r in rows]
+        ax.barh(names, values, color="tab:blue")
+        for y, value in enumerate(values):
+            ax.text(value + 0.5, y, f"{value:.1f}", va="center", fontsize=8)
+        ax.set_title(f"{key.upper()} at latency {rows[0]['latency']:g} frames")
+        ax.set_xlabel("AP (%)")
+        ax.set_xlim(0, 105)
+        ax.grid(axis="x", alpha=0.3)
+    fig.tight_layout()
+    atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=120))
+    plt.close(fig)
+    return path
+
+
 def write_report(folder: Path, out: Optional[Path] = None) -> dict[str, Path]:
-    """Write report.md, report.csv and ap_vs_latency.png into ``out`` (default: ``folder``)."""
+    """Write report.md, report.csv and the plot (see the module docstring) into ``out`` (default: ``folder``)."""
     rows = collect(folder)
     out = Path(out or folder)
+    one_latency = len({r["latency"] for r in rows}) == 1
     paths = {
         "markdown": atomic_write_text(out / "report.md", markdown(rows)),
         "csv": atomic_write_text(out / "report.csv", to_csv(rows)),
-        "plot": plot(rows, out / "ap_vs_latency.png"),
+        "plot": bars(rows, out / "ap_by_method.png") if one_latency else plot(rows, out / "ap_vs_latency.png"),
     }
     return paths
 

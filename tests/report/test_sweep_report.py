@@ -56,3 +56,18 @@ def test_report_refuses_mismatched_protocols(sweep, tmp_path, capsys):
     assert main(["report", str(mixed)]) == 2
     err = capsys.readouterr().err
     assert "different protocols" in err and "gt_rule" in err
+
+
+def test_a_single_latency_report_draws_bars(sweep, tmp_path):
+    one = tmp_path / "one"
+    first = sorted(sweep.rglob("results.json"))[0]
+    for name, ap in (("a", 0.25), ("b", 0.5)):  # two methods at the same latency
+        results = json.loads(first.read_text())
+        results["method"], results["metrics"]["test/ap@0.5"] = name, ap
+        (one / name).mkdir(parents=True)
+        (one / name / "results.json").write_text(json.dumps(results))
+    assert main(["report", str(one)]) == 0
+    assert not (one / "ap_vs_latency.png").exists()
+    with Image.open(one / "ap_by_method.png") as image:
+        assert image.format == "PNG" and image.size[0] > 300
+    assert [r["method"] for r in collect(one)] == ["a", "b"]
