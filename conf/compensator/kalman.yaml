@@ -6,3 +6,4 @@ measurement_noise: 0.25  # variance r of a detected box centre (m^2)
 velocity_variance: 100.0 # initial variance of a new track's velocity (m^2/s^2); it starts at 0
 gate: 4.0                # largest centre distance (m) for associating a detection with a track
 max_coast: 0             # also output tracks missed for up to this many of the newest frames
+min_speed: 3.0           # static prior: tracks slower than this (m/s) are not moved; 0 = off

@@ -5,6 +5,7 @@ import pytest
 import torch
 from filterpy.common import Q_discrete_white_noise
 from filterpy.kalman import KalmanFilter
+from torch import Tensor
 
 from latcoop.components.compensators.kalman import KalmanCompensator, greedy_match
 from latcoop.errors import ConfigError, DataError
@@ -71,7 +72,8 @@ def random_scene(seed, E=3, k=4, D=4):
 def test_matches_filterpy_on_random_tracks(seed):
     boxes, scores, mask, truth = random_scene(seed)
     tau = torch.tensor([0, 1, 5])
-    compensator = KalmanCompensator(process_noise=Q, measurement_noise=R, velocity_variance=V0, gate=4.0)
+    # filterpy has no static prior: min_speed=0
+    compensator = KalmanCompensator(process_noise=Q, measurement_noise=R, velocity_variance=V0, gate=4.0, min_speed=0.0)
     out_boxes, out_scores, out_mask = compensator(boxes, scores, mask, tau, DT)
     assert out_boxes.shape == (3, 16, 5) and out_scores.shape == (3, 16) and out_mask.shape == (3, 16)
     assert out_boxes.dtype == boxes.dtype
@@ -107,6 +109,36 @@ def test_constant_velocity_object_lands_on_its_true_position():
     torch.testing.assert_close(out[0][m[0]][0, :2], truth, atol=1e-3, rtol=0)
 
 
+def test_static_prior_keeps_noisy_parked_cars_still_and_moves_moving_ones():
+    # 200 links, each with one parked car (true centre 0) and one moving at 8 m/s, detected with 0.5 m noise
+    gen = torch.Generator().manual_seed(0)
+    E, k, tau = 200, 3, torch.full((200,), 5)
+    times = torch.arange(k, dtype=torch.float64) * DT
+    parked = torch.zeros(E, k, 2, dtype=torch.float64)
+    moving = torch.stack([20.0 + 8.0 * times, torch.zeros(k, dtype=torch.float64)], -1).expand(E, k, 2)
+    boxes = torch.zeros(E, k, 2, 5, dtype=torch.float64)
+    boxes[:, :, 0, :2], boxes[:, :, 1, :2] = parked, moving
+    boxes[..., :2] += 0.5 * torch.randn(E, k, 2, 2, generator=gen, dtype=torch.float64)
+    boxes[..., 2:4] = torch.tensor([4.5, 1.8], dtype=torch.float64)
+    scores, mask = torch.ones(E, k, 2, dtype=torch.float64), torch.ones(E, k, 2, dtype=torch.bool)
+
+    def errors(min_speed: float) -> tuple[Tensor, Tensor]:
+        out, _, m = KalmanCompensator(min_speed=min_speed)(boxes, scores, mask, tau, DT)
+        assert bool((m.sum(1) == 2).all())  # both tracks survive on every link
+        centres = out[m].view(E, 2, 5)[..., :2]  # slots keep the order parked, moving
+        truth_moving = torch.tensor([20.0 + 8.0 * (k - 1 + 5) * DT, 0.0], dtype=torch.float64)
+        return centres[:, 0].norm(dim=-1), (centres[:, 1] - truth_moving).norm(dim=-1)
+
+    parked_free, moving_free = errors(0.0)
+    parked_prior, moving_prior = errors(3.0)
+    # without the prior the noisy velocity throws parked cars metres away after tau = 1 s
+    assert parked_free.median() > 1.0
+    assert parked_prior.median() < 0.5 * parked_free.median()
+    # the moving car (8 m/s) is still extrapolated: same predictions as without the prior
+    torch.testing.assert_close(moving_prior, moving_free)
+    assert moving_prior.median() < 3.0  # versus 8 m if it were left at its last detection
+
+
 def test_greedy_match_takes_cheapest_pairs_first():
     inf = float("inf")
     cost = torch.tensor([[[1.0, 0.5, inf], [0.4, 2.0, inf]]])  # tracks x detections
@@ -140,3 +172,5 @@ def test_bad_inputs_and_config():
         compensator(boxes, scores, mask, tau, 0.0)
     with pytest.raises(ConfigError, match="gate"):
         KalmanCompensator(gate=0.0)
+    with pytest.raises(ConfigError, match="min_speed"):
+        KalmanCompensator(min_speed=-1.0)

@@ -64,6 +64,10 @@ class KalmanCompensator(nn.Module):
         gate: largest centre distance (m) between a predicted track and a detection to associate them.
         max_coast: output tracks last detected at most this many frames before the newest received
             frame (0 = only tracks seen in the newest frame).
+        min_speed: a static prior (m/s): tracks whose filtered speed is below it are predicted not to
+            move. Over k = 3 frames of 0.2 s with r = 0.25 m^2 a parked car's velocity estimate has a
+            standard deviation of about 1.8 m/s, so without the prior parked cars drift at prediction
+            time. 0 disables it.
     """
 
     level = "detection"
@@ -77,6 +81,7 @@ class KalmanCompensator(nn.Module):
         velocity_variance: float = 100.0,
         gate: float = 4.0,
         max_coast: int = 0,
+        min_speed: float = 3.0,
     ) -> None:
         super().__init__()
         for key, value in (
@@ -89,6 +94,9 @@ class KalmanCompensator(nn.Module):
                 raise ConfigError(f"compensator.{key}={value}: it must be a positive number.")
         if max_coast < 0:
             raise ConfigError(f"compensator.max_coast={max_coast}: it must be >= 0 frames.")
+        if min_speed < 0:
+            raise ConfigError(f"compensator.min_speed={min_speed}: it must be >= 0 m/s (0 disables the static prior).")
+        self.min_speed = float(min_speed)
         self.process_noise, self.measurement_noise = float(process_noise), float(measurement_noise)
         self.velocity_variance, self.gate, self.max_coast = (
             float(velocity_variance),
@@ -152,9 +160,12 @@ class KalmanCompensator(nn.Module):
             alive = alive | seen
             last_seen = torch.where(seen, torch.full_like(last_seen, q), last_seen)
 
-        # Predict tau frames past the newest received frame (constant velocity: x + v * tau * dt).
+        # Predict tau frames past the newest received frame (constant velocity: x + v * tau * dt);
+        # the static prior keeps slow tracks (parked cars, within velocity noise) where they are.
         horizon = (tau.to(f64) * dt).view(E, 1, 1)
-        centre_now = state[..., :2] + state[..., 2:] * horizon
+        velocity = state[..., 2:]
+        velocity = torch.where(velocity.norm(dim=-1, keepdim=True) < self.min_speed, torch.zeros_like(velocity), velocity)
+        centre_now = state[..., :2] + velocity * horizon
         out_boxes = torch.cat([centre_now, carried[..., :3]], dim=-1).to(out_dtype)
         out_mask = alive & (k - 1 - last_seen <= self.max_coast)
         out_scores = torch.where(out_mask, carried[..., 3], torch.zeros_like(carried[..., 3])).to(out_dtype)
