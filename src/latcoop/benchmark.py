@@ -3,6 +3,7 @@
     python -m latcoop.benchmark --preset full   --out docs/results          (the paper's comparison)
     python -m latcoop.benchmark --preset fusers --out docs/results/fusers   (fusers at tau = 0, after full)
     python -m latcoop.benchmark --preset fine   --out docs/results/fine     (collaboration layer at 1/4)
+    python -m latcoop.benchmark --preset long   --out docs/results/long     (4 training epochs instead of 2)
     python -m latcoop.benchmark --preset quick  --out runs/bench-quick      (small budgets, for iterating)
 
 Measured durations are in docs/results/benchmark.md and docs/experiments.md.
@@ -72,6 +73,16 @@ PRESETS = {
     "fine": Preset(
         detector=["trainer.max_epochs=2", "model.lr_milestones=[1]", "trainer.limit_val_batches=20",
                   "encoder.stride=4", "encoder.widths=[8,16]"],
+        compensator=[],
+        test=[],
+        taus=[0],
+        ablation_taus=[],
+        compensators=[],
+    ),
+    # Single agent and DiscoNet with twice the training budget of `full` (4 epochs): does DiscoNet's
+    # gain over the single agent grow with training?
+    "long": Preset(
+        detector=["trainer.max_epochs=4", "model.lr_milestones=[3]", "trainer.limit_val_batches=20"],
         compensator=[],
         test=[],
         taus=[0],
