@@ -278,7 +278,10 @@ class CollaborativeDetector(L.LightningModule):
         out = self(batch)
         losses = self._losses(batch, out)
         self.log(f"{stage}/loss", losses["loss"], batch_size=batch.batch_size, sync_dist=True)
-        self.metrics[stage].update(self.detect(batch, out), batch.gt_boxes, batch.gt_mask)
+        # the dataset's sample indices key the frames, so frame-sorted AP does not depend on DDP sharding
+        index = batch.meta.get("index") if isinstance(batch.meta, dict) else None
+        frame_ids = torch.as_tensor(index) if index is not None else None
+        self.metrics[stage].update(self.detect(batch, out), batch.gt_boxes, batch.gt_mask, frame_ids)
 
     def validation_step(self, batch: CollabBatch, batch_idx: int) -> None:
         self._evaluate(batch, "val")

@@ -11,7 +11,7 @@ count their ground truth as misses.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Literal
+from typing import Literal, Optional
 
 import torch
 import torch.distributed as dist
@@ -130,8 +130,13 @@ class BEVAveragePrecision(Metric):
         rank = dist.get_rank() if dist.is_available() and dist.is_initialized() else 0
         return rank << 40
 
-    def update(self, det: Detections, gt_boxes: Tensor, gt_mask: Tensor) -> None:
-        """Match one batch of detections against its ground truth and store the ranked flags."""
+    def update(self, det: Detections, gt_boxes: Tensor, gt_mask: Tensor, frame_ids: Optional[Tensor] = None) -> None:
+        """Match one batch of detections against its ground truth and store the ranked flags.
+
+        ``frame_ids`` [B] (optional, e.g. the dataset's sample indices) key the frames for
+        ``sort="frame"``; with them the frame order, and so the AP, is the same however the split is
+        sharded over DDP ranks. Without them frames are keyed by arrival order on each rank.
+        """
         boxes, scores, mask = det.boxes, det.scores, det.mask.bool()
         b = gt_boxes.shape[0]
         if (
@@ -156,7 +161,12 @@ class BEVAveragePrecision(Metric):
         order, valid, tp = match_detections(
             boxes.detach(), scores.detach(), mask, gt_boxes, gt_mask, thresholds
         )
-        frame = self._frame_offset() + self._frames_seen + torch.arange(b, device=scores.device)
+        if frame_ids is None:
+            frame = self._frame_offset() + self._frames_seen + torch.arange(b, device=scores.device)
+        elif tuple(frame_ids.shape) == (b,):
+            frame = frame_ids.to(device=scores.device, dtype=torch.long)
+        else:
+            raise DataError(f"BEVAveragePrecision.update needs frame_ids [B] = [{b}], got {tuple(frame_ids.shape)}.")
         self._frames_seen += b
         self.scores.append(torch.gather(scores.detach(), 1, order)[valid].to(torch.float64))
         self.tp.append(tp[valid].to(torch.uint8))

@@ -2,7 +2,8 @@
 
 Every rank builds the same synthetic detections (``frames()``), updates a BEVAveragePrecision with
 its shard only (``interleaved``: samples rank::world, as Lightning's DistributedSampler; ``blocks``:
-one contiguous block per rank), and computes it; torchmetrics gathers the "cat" states over gloo.
+one contiguous block per rank; ``interleaved-ids``: interleaved, each frame keyed by its index in
+the whole split, as the detector does), and computes it; torchmetrics gathers the "cat" states over gloo.
 Rank 0 writes the computed values as JSON.
 """
 
@@ -38,11 +39,12 @@ def frames(seed: int = 7) -> list[tuple[torch.Tensor, torch.Tensor, torch.Tensor
     return out
 
 
-def batches(items: list) -> list[tuple[Detections, torch.Tensor, torch.Tensor]]:
-    """Padded batches of BATCH frames, in order."""
+def batches(items: list) -> list[tuple[Detections, torch.Tensor, torch.Tensor, torch.Tensor]]:
+    """Padded batches of BATCH frames, in order, with the frames' indices in the whole split."""
     result = []
     for start in range(0, len(items), BATCH):
-        chunk = items[start : start + BATCH]
+        chunk = [frame for _, frame in items[start : start + BATCH]]
+        ids = torch.tensor([index for index, _ in items[start : start + BATCH]])
         d = max(1, max(b.shape[0] for b, _, _ in chunk))
         m = max(1, max(g.shape[0] for _, _, g in chunk))
         boxes, scores, mask = torch.zeros(len(chunk), d, 5), torch.zeros(len(chunk), d), torch.zeros(len(chunk), d, dtype=torch.bool)
@@ -50,28 +52,32 @@ def batches(items: list) -> list[tuple[Detections, torch.Tensor, torch.Tensor]]:
         for i, (b, s, g) in enumerate(chunk):
             boxes[i, : len(b)], scores[i, : len(s)], mask[i, : len(s)] = b, s, True
             gt[i, : len(g)], gt_mask[i, : len(g)] = g, True
-        result.append((Detections(boxes, scores, mask), gt, gt_mask))
+        result.append((Detections(boxes, scores, mask), gt, gt_mask, ids))
     return result
 
 
 def shard(items: list, rank: int, world: int, sharding: str) -> list:
-    if sharding == "interleaved":
+    """This rank's (index, frame) pairs."""
+    items = list(enumerate(items))
+    if sharding.startswith("interleaved"):
         return items[rank::world]
     size = -(-len(items) // world)
     return items[rank * size : (rank + 1) * size]
 
 
-def compute(sort: str, items: list) -> dict[str, float]:
+def compute(sort: str, items: list, with_ids: bool = False) -> dict[str, float]:
+    """AP of (index, frame) pairs; ``with_ids`` passes the indices as frame keys."""
     metric = BEVAveragePrecision(sort=sort)
-    for det, gt, gt_mask in batches(items):
-        metric.update(det, gt, gt_mask)
+    for det, gt, gt_mask, ids in batches(items):
+        metric.update(det, gt, gt_mask, ids if with_ids else None)
     return {k: float(v) for k, v in metric.compute().items()}
 
 
 def main(rank: int, world: int, init_file: str, out: str, sharding: str) -> None:
     dist.init_process_group("gloo", init_method=f"file://{init_file}", rank=rank, world_size=world)
     try:
-        values = {sort: compute(sort, shard(frames(), rank, world, sharding)) for sort in SORTS}
+        mine = shard(frames(), rank, world, sharding)
+        values = {sort: compute(sort, mine, with_ids=sharding.endswith("-ids")) for sort in SORTS}
         if rank == 0:
             with open(out, "w") as file:
                 json.dump(values, file)

@@ -31,7 +31,7 @@ def run_ddp(tmp_path: Path, sharding: str, world: int = 2) -> dict:
 
 @pytest.fixture(scope="module")
 def single() -> dict:
-    return {sort: worker.compute(sort, worker.frames()) for sort in worker.SORTS}
+    return {sort: worker.compute(sort, list(enumerate(worker.frames()))) for sort in worker.SORTS}
 
 
 def test_frames_are_a_real_case(single):
@@ -49,3 +49,15 @@ def test_global_ap_under_ddp_equals_single_process_exactly(tmp_path, single):
 def test_frame_sorted_ap_under_ddp_equals_single_process_with_block_shards(tmp_path, single):
     ddp = run_ddp(tmp_path, "blocks")
     assert ddp == single
+
+
+def test_frame_sorted_ap_under_ddp_equals_single_process_with_frame_ids(tmp_path, single):
+    """Keyed by their index in the split (as the detector does), frames sort the same however sharded."""
+    assert worker.compute("frame", list(enumerate(worker.frames())), with_ids=True) == single["frame"]
+    ddp = run_ddp(tmp_path, "interleaved-ids")
+    assert ddp == single
+
+
+def test_frame_sorted_ap_without_ids_depends_on_the_sharding(tmp_path, single):
+    # what the frame ids fix: keyed by arrival order, interleaved shards reorder the frames
+    assert run_ddp(tmp_path, "interleaved")["frame"] != single["frame"]
