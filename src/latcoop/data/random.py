@@ -50,12 +50,14 @@ class RandomCollabDataset(Dataset):
             "neighbour_mask": torch.as_tensor(delivered, dtype=torch.bool),
             "gt_boxes": torch.from_numpy(boxes),
             "gt_mask": torch.arange(self.max_boxes) < n_boxes,
+            "index": torch.tensor(index),
         }
 
 
 def collate_random(samples: list[dict[str, torch.Tensor]]) -> CollabBatch:
     stacked = {key: torch.stack([s[key] for s in samples]) for key in samples[0]}
-    return CollabBatch(**stacked, meta={"index": list(range(len(samples)))})
+    index = stacked.pop("index")  # the sample's index in the dataset, as the synthetic world's meta
+    return CollabBatch(**stacked, meta={"index": index})
 
 
 @register("dataset", "random")

@@ -74,7 +74,7 @@ class BevUNetEncoder(nn.Module):
                 f"encoder bev_unet needs a power-of-2 stride between 2 and 32 (the collaboration layer at "
                 f"1/stride resolution), got encoder.stride={stride}. The paper uses 8."
             )
-        stages = stride.bit_length() - 1  # log2(stride): the stem plus stages - 1 halvings before the last
+        stages = stride.bit_length() - 1  # log2(stride) widths: the stem, then one per stage above the collaboration layer
         if len(widths) != stages or min(widths) < 1:
             raise ConfigError(
                 f"encoder.widths must hold {stages} positive widths (the stem, then every stage above the "
