@@ -46,49 +46,32 @@ class Preset:
 
 
 COMMON = ["data=default", "data.batch_size=8", "logger=csv", "test_after_fit=false"]
+# The detectors' budget: 2 epochs of the default world, learning rate stepped down after the first.
+DETECTOR = ["trainer.max_epochs=2", "model.lr_milestones=[1]", "trainer.limit_val_batches=20"]
+
+
+def latency_free(detector: list[str], **extra) -> Preset:
+    """A preset that trains detectors only and tests them at tau = 0."""
+    return Preset(detector=detector, compensator=[], test=[], taus=[0], ablation_taus=[], compensators=[], **extra)
+
+
 PRESETS = {
     "full": Preset(
-        detector=["trainer.max_epochs=2", "model.lr_milestones=[1]", "trainer.limit_val_batches=20"],
+        detector=DETECTOR,
         compensator=["trainer.max_epochs=1", "trainer.limit_train_batches=100", "trainer.limit_val_batches=10"],
         test=[],
         taus=[0, 1, 3, 5, 7, 10],
         ablation_taus=[1, 5],
         kalman_taus=[0, 5, 10],
     ),
-    # The fuser comparison at tau = 0 (single, early, late, disconet, v2vnet, attention); it reuses the
-    # single and DiscoNet runs of `full` when they exist (same run folder), so run it after `full`.
-    "fusers": Preset(
-        detector=["trainer.max_epochs=2", "model.lr_milestones=[1]", "trainer.limit_val_batches=20"],
-        compensator=[],
-        test=[],
-        taus=[0],
-        ablation_taus=[],
-        compensators=[],
-        fusers=["early", "v2vnet", "attention"],
-        distill=True,
-    ),
-    # DiscoNet and the single agent with the collaboration layer at 1/4 (32 x 32 cells of 2 m, the
-    # paper's cell size) instead of 1/8 (16 x 16 cells of 4 m, about a car's length): issue 4's check
-    # of what limits intermediate fusion on the CPU preset.
-    "fine": Preset(
-        detector=["trainer.max_epochs=2", "model.lr_milestones=[1]", "trainer.limit_val_batches=20",
-                  "encoder.stride=4", "encoder.widths=[8,16]"],
-        compensator=[],
-        test=[],
-        taus=[0],
-        ablation_taus=[],
-        compensators=[],
-    ),
-    # Single agent and DiscoNet with twice the training budget of `full` (4 epochs): does DiscoNet's
-    # gain over the single agent grow with training?
-    "long": Preset(
-        detector=["trainer.max_epochs=4", "model.lr_milestones=[3]", "trainer.limit_val_batches=20"],
-        compensator=[],
-        test=[],
-        taus=[0],
-        ablation_taus=[],
-        compensators=[],
-    ),
+    # The fuser comparison at tau = 0 (single, early, late, disconet, v2vnet, attention, DiscoNet + KD);
+    # it reuses the single and DiscoNet runs of `full` when they exist (same run folder).
+    "fusers": latency_free(DETECTOR, fusers=["early", "v2vnet", "attention"], distill=True),
+    # The collaboration layer at 1/4 (32 x 32 cells of 2 m, the paper's cell size) instead of 1/8
+    # (16 x 16 cells of 4 m, about a car's length): what limits intermediate fusion on the CPU preset?
+    "fine": latency_free([*DETECTOR, "encoder.stride=4", "encoder.widths=[8,16]"]),
+    # Twice the training (4 epochs): does DiscoNet's gain over the single agent grow with training?
+    "long": latency_free(["trainer.max_epochs=4", "model.lr_milestones=[3]", "trainer.limit_val_batches=20"]),
     "quick": Preset(
         detector=["trainer.max_epochs=1", "trainer.limit_train_batches=40", "trainer.limit_val_batches=4"],
         compensator=["trainer.max_epochs=1", "trainer.limit_train_batches=15", "trainer.limit_val_batches=2"],
