@@ -22,7 +22,7 @@ $(STAMP): pyproject.toml setup.py
 install: $(STAMP) ## Create .venv (if missing) and install latcoop with dev tools; TORCH=... picks the torch build
 	@echo "latcoop installed in $(VENV) ($$($(BIN)/python -c 'import torch; print("torch", torch.__version__)'))"
 
-demo: $(STAMP) ## Train DiscoNet on the synthetic world, test it at latency 0 and 5 frames, print the table (14.5 min measured on 2 busy CPUs)
+demo: $(STAMP) ## Train DiscoNet on the synthetic world, test it at latency 0 and 5 frames, print the table (about 2 min measured on 2 CPUs)
 	$(BIN)/latcoop fit experiment=demo
 	$(BIN)/latcoop test -m ckpt_path=$(RUNS)/demo/fit/checkpoints/last.ckpt channel=fixed channel.tau=0,5 \
 		logger=none hydra.sweep.dir=$(RUNS)/demo/latency

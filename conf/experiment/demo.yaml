@@ -1,7 +1,7 @@
 # @package _global_
 # `make demo`: DiscoNet on the default synthetic world, trained briefly without latency so that the
-# whole demo (world generation included) fits in ~10 minutes on 2 CPU cores. Then the Makefile
-# tests the checkpoint at tau = 0 and tau = 5 to show what latency does.
+# whole demo (world generation included) takes minutes on 2 CPU cores (measured: README). Then the
+# Makefile tests the checkpoint at tau = 0 and tau = 5 to show what latency does.
 defaults:
   - override /data: default
   - override /method: disconet
