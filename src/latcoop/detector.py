@@ -279,7 +279,7 @@ class CollaborativeDetector(L.LightningModule):
         losses = self._losses(batch, out)
         self.log(f"{stage}/loss", losses["loss"], batch_size=batch.batch_size, sync_dist=True)
         # the dataset's sample indices key the frames, so frame-sorted AP does not depend on DDP sharding
-        index = batch.meta.get("index") if isinstance(batch.meta, dict) else None
+        index = batch.meta.get("index")
         frame_ids = torch.as_tensor(index) if index is not None else None
         self.metrics[stage].update(self.detect(batch, out), batch.gt_boxes, batch.gt_mask, frame_ids)
 

@@ -3,17 +3,12 @@
 from __future__ import annotations
 
 import logging
+import sys
 from pathlib import Path
 
 from latcoop.errors import LatcoopError
 
 log = logging.getLogger("latcoop")
-
-
-def print_note(message: str) -> None:
-    from latcoop.cli import print_error
-
-    print_error(message)
 
 
 # hydra/launcher option -> (plugin module, its PyPI package, the latcoop extra that installs it)
@@ -47,7 +42,7 @@ def check_launcher(overrides: list[str], multirun: bool) -> None:
                 "to run the sweep points one after another."
             )
         if not multirun:
-            print_note(f"note: hydra/launcher={value} only takes effect in a multirun; add -m to sweep.")
+            print(f"latcoop: note: hydra/launcher={value} only takes effect in a multirun; add -m to sweep.", file=sys.stderr)
 
 
 def resume_overrides(task: str, overrides: list[str], multirun: bool) -> list[str]:

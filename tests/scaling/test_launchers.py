@@ -42,6 +42,15 @@ def test_missing_launcher_extra_names_the_install(launcher, module, extra, monke
     assert len(err.splitlines()) == 1
 
 
+def test_a_launcher_without_multirun_is_a_note_not_an_error(monkeypatch, capsys):
+    from latcoop.launch import check_launcher
+
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: object())  # the plugin "is installed"
+    check_launcher(["hydra/launcher=joblib"], multirun=False)
+    err = capsys.readouterr().err
+    assert err.startswith("latcoop: note: hydra/launcher=joblib only takes effect in a multirun") and "error" not in err
+
+
 def test_plain_ddp_inside_a_local_multirun_is_refused_with_the_alternatives(capsys):
     # Plain DDP would re-run the whole sweep in every process; the check runs before any training.
     args = ["fit", "-m", "fuser=mean", *QUICK, "trainer=ddp_cpu", "trainer.strategy=ddp"]
