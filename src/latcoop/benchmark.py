@@ -208,6 +208,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"        done in {walls[name]:.0f} s", flush=True)
     total = time.perf_counter() - begin
     figure = write_report(evaluate, out)["plot"].name
+    trained = [Path(_value(a, "hydra.run.dir")) for _, a in plan if a[0] == "fit"]  # this preset's trainings only
     commands = "\n".join(
         f"latcoop {shlex.join(a)}   # {walls[n]:.0f} s{' (reused from an earlier invocation)' if n in reused else ''}"
         for n, a in plan
@@ -225,7 +226,7 @@ def main(argv: list[str] | None = None) -> int:
         f"- {len(rows)} evaluation runs; table: [report.md](report.md), CSV: [report.csv](report.csv), "
         f"plot: [{figure}]({figure})\n\n"
         f"## Results\n\n{(out / 'report.md').read_text()}\n"
-        f"## Speed and memory (same run)\n\n{speed_table(runs, [runs / 'train', evaluate])}\n"
+        f"## Speed and memory (same run)\n\n{speed_table(runs, [*trained, evaluate])}\n"
         f"## Commands (in order, with wall times)\n\n```\n{commands}\n```\n"
     )
     atomic_write_text(out / "benchmark.md", text)
