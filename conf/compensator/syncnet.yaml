@@ -8,3 +8,6 @@ kernel_size: 3          # odd kernel of the gate convs
 time_modulation: true   # blend with the newest received map by a learnt, latency-aware confidence
 max_tau: 10             # latency (frames) that maps to 1.0 in the time-modulation latency map
 modulation_hidden: 16   # channels of the time-modulation CNNs m_F / m_W
+residual: true          # estimate = newest map + learnt change, zero-initialised (starts equal to none); false: the paper's d_F(h)
+frame_differences: true # the LSTM also reads F(t) - F(t-1): the motion is in the differences
+confidence_bias: -2.0   # initial logit of the time-modulation confidence M (-2: M = 0.12, trust the stale map first)

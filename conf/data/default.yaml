@@ -1,6 +1,9 @@
-# The default synthetic world (make demo, benchmarks): 4 connected vehicles + 1 RSU in a 3 x 3
-# block town, 128 x 128 x 8 grid (0.5 m cells, 0.6 m z cells), 32-channel 70 m LiDAR.
-# ~3,600 training samples; generation takes a few minutes on 2 CPU cores (see docs/world.md).
+# The default synthetic world (make demo, benchmarks): a dynamic town where collaboration depends
+# on moving traffic. A 4 x 4 grid of 18 m blocks (roads every 30 m, so the ego's 64 m square holds
+# parallel streets hidden behind buildings), 48 moving cars at 9-17 m/s and 12 parked ones;
+# 4 connected vehicles + 1 RSU near one junction. 128 x 128 x 8 grid (0.5 m cells), 32-channel
+# 70 m LiDAR. Who sees what and how far cars move: docs/world.md (`make world-stats`).
+# `data=calm` is the earlier, mostly parked world.
 name: synthetic
 grid:
   range: 32.0
@@ -19,19 +22,19 @@ scenes: {train: 32, val: 4, test: 6}
 seeds: {train: 0, val: 1, test: 2}
 shuffle_seed: 0
 town:
-  blocks: 3
-  block_size: 24.0
+  blocks: 4
+  block_size: 18.0
   lane_width: 3.5
   parking_width: 2.5
   sidewalk: 1.5
   building_height: [8.0, 20.0]
   open_lot_prob: 0.0
 traffic:
-  moving: 24
-  parked: 40
-  speed: [5.0, 15.0]
-  turn_speed: 7.0
-  turn_prob: 0.5
+  moving: 48
+  parked: 12
+  speed: [9.0, 17.0]
+  turn_speed: 9.0
+  turn_prob: 0.3
   length: [3.8, 5.2]
   width: [1.7, 2.1]
   height: [1.4, 1.8]
@@ -46,7 +49,7 @@ agents:
   rsu: true
   vehicle_sensor_height: 2.0
   rsu_height: 5.0
-  radius: 60.0   # vehicles: random moving cars staying on average this near the RSU
+  radius: 40.0   # vehicles: random moving cars staying on average this near the RSU
 lidar:
   channels: 32
   fov_up: 10.0

@@ -20,3 +20,4 @@ score_threshold: 0.2                 # low so AP sees the whole precision-recall
 nms_iou: 0.1
 max_detections: 64
 pre_nms_top_k: 512
+context: 3                           # residual dilated 3x3 blocks on the fused map (dilations 1, 2, 4, ...)

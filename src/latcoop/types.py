@@ -96,11 +96,16 @@ class Compensated:
         attention: optional [E, 1, h, w] estimated attention logits W~_{j->i}(t); None means the
             fuser recomputes attention from ``feature``.
         losses: auxiliary losses the compensator adds itself (already weighted), by name.
+        estimate: optional [E, C, h, w] the feature estimate before time modulation (supervised
+            on its own so that the estimator keeps learning while the confidence is low).
+        confidence: optional [E, 1, h, w] time modulation's confidence M in the estimate.
     """
 
     feature: Tensor
     attention: Optional[Tensor] = None
     losses: dict[str, Tensor] = field(default_factory=dict)
+    estimate: Optional[Tensor] = None
+    confidence: Optional[Tensor] = None
 
 
 @dataclass

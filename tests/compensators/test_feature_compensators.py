@@ -32,6 +32,22 @@ CLASSES = {
 }
 RECURRENT = ["ve", "fase", "syncnet"]
 ALL = ["none", *RECURRENT]
+# The paper's plain form (estimate = d(h) of the LSTM state) and latcoop's default residual form.
+FORMS = {
+    "paper": {"residual": False, "frame_differences": False},
+    "residual": {"residual": True, "frame_differences": True},
+}
+
+
+def trained_like(module):
+    """Randomise the zero-initialised last layers of the decoders, as training would move them."""
+    generator = torch.Generator().manual_seed(7)
+    with torch.no_grad():
+        for decoder in (module.decode_feature, getattr(module, "decode_attention", None)):
+            if decoder is not None:
+                decoder[-1].weight.copy_(0.3 * torch.randn(decoder[-1].weight.shape, generator=generator))
+                decoder[-1].bias.copy_(0.1 * torch.randn(decoder[-1].bias.shape, generator=generator))
+    return module
 
 
 def test_registered_with_the_contract_attributes():
@@ -68,8 +84,10 @@ def test_no_links_is_fine(name, attention_net, make_inputs):
 
 
 @pytest.mark.parametrize("name", RECURRENT)
-def test_gradients_reach_every_parameter(name, attention_net, make_inputs):
-    module = build(name, time_modulation=True) if name != "fase" else build(name)
+@pytest.mark.parametrize("form", FORMS)
+def test_gradients_reach_every_parameter(name, form, attention_net, make_inputs):
+    module = build(name, time_modulation=True, **FORMS[form]) if name != "fase" else build(name, **FORMS[form])
+    trained_like(module)  # a zero last layer passes no gradient to the layers below it
     history, ego = make_inputs()
     attention = attention_net(C)
     out = module(history, torch.tensor([1, 2, 3, 0]), ego, attention)
@@ -107,10 +125,51 @@ def test_per_link_tau_equals_links_one_by_one(name, with_attention, attention_ne
             torch.testing.assert_close(batched.attention[e : e + 1], single.attention, atol=1e-6, rtol=1e-5)
 
 
+@pytest.mark.parametrize("name", RECURRENT)
+@pytest.mark.parametrize("with_attention", [True, False])
+def test_residual_form_starts_equal_to_none(name, with_attention, attention_net, make_inputs):
+    """Untrained, a residual compensator returns the newest received map (and its attention) exactly."""
+    module = build(name, time_modulation=True, **FORMS["residual"])
+    history, ego = make_inputs()
+    attention_fn = attention_net(C) if with_attention else None
+    out = module(history, TAU, ego, attention_fn)
+    assert torch.equal(out.feature, history[:, -1])
+    if out.attention is not None:
+        assert torch.equal(out.attention, attention_fn(ego, history[:, -1]))
+    assert torch.equal(out.estimate, history[:, -1])  # before modulation as well
+    # and training changes it: the zero layer gets a gradient
+    (out.feature - history[:, -1] - 1.0).square().mean().backward()
+    assert module.decode_feature[-1].weight.grad.abs().sum() > 0
+
+
+@pytest.mark.parametrize("bias, low, high", [(-2.0, 0.0, 0.3), (0.0, 0.3, 0.7)])
+def test_confidence_starts_at_its_bias(bias, low, high, attention_net, make_inputs):
+    module = trained_like(build("syncnet", confidence_bias=bias))
+    history, ego = make_inputs()
+    out = module(history, torch.tensor([1, 2, 3, 4]), ego, attention_net(C))
+    assert out.confidence.shape == (4, 1, 8, 8) and low < out.confidence.mean().item() < high
+
+
 def reference_algorithm_1(module, history, tau, ego, attention_fn):
-    """One link at a time, literally: warm up on k frames, tau-1 feedback steps, read out, modulate."""
+    """One link at a time, literally: warm up on k frames, tau-1 feedback steps, read out, modulate.
+
+    Residual form: each read-out adds d(h) to the previous estimate (the newest frame first);
+    frame differences: the input also carries the change from the previous frame (zero at first).
+    """
     features, attentions = [], []
     symbiotic = module.symbiotic and attention_fn is not None
+
+    def inputs(f, f_prev, w):
+        parts = [f]
+        if module.frame_differences:
+            parts.append(f - f_prev if f_prev is not None else torch.zeros_like(f))
+        if module.symbiotic:
+            parts.append(w if symbiotic else torch.zeros_like(f[:, :1]))
+        return torch.cat(parts, 1)
+
+    def read(decoder, h, previous):
+        return previous + decoder(h) if module.residual else decoder(h)
+
     for e in range(history.shape[0]):
         frames = history[e : e + 1]
         t = int(tau[e])
@@ -124,24 +183,18 @@ def reference_algorithm_1(module, history, tau, ego, attention_fn):
             continue
         sf = sw = None
         for q in range(frames.shape[1]):
-            x = torch.cat([frames[:, q], received_w[q]], 1) if symbiotic else frames[:, q]
-            if module.symbiotic and not symbiotic:
-                x = torch.cat([frames[:, q], torch.zeros_like(received_w[q])], 1)
+            previous = frames[:, q - 1] if q else None
+            x = inputs(frames[:, q], previous, received_w[q])
             sf = module.cell_feature(x, sf)
             sw = module.cell_attention(x, sw) if symbiotic else None
+        f_est, f_prev = read(module.decode_feature, sf[0], frames[:, -1]), frames[:, -1]
+        w_est = read(module.decode_attention, sw[0], received_w[-1]) if symbiotic else None
         for _ in range(t - 1):
-            f_est = module.decode_feature(sf[0])
-            if symbiotic:
-                w_est = module.decode_attention(sw[0])
-                x = torch.cat([f_est, w_est], 1)
-            elif module.symbiotic:
-                x = torch.cat([f_est, torch.zeros_like(f_est[:, :1])], 1)
-            else:
-                x = f_est
+            x = inputs(f_est, f_prev, w_est)
             sf = module.cell_feature(x, sf)
             sw = module.cell_attention(x, sw) if symbiotic else None
-        f_est = module.decode_feature(sf[0])
-        w_est = module.decode_attention(sw[0]) if symbiotic else None
+            f_prev, f_est = f_est, read(module.decode_feature, sf[0], f_est)
+            w_est = read(module.decode_attention, sw[0], w_est) if symbiotic else None
         if module.time_modulation:
             f_est = module.modulate_feature(f_est, frames[:, -1], tau[e : e + 1])
             if symbiotic:
@@ -155,8 +208,9 @@ def reference_algorithm_1(module, history, tau, ego, attention_fn):
 @pytest.mark.parametrize("name", RECURRENT)
 @pytest.mark.parametrize("time_modulation", [False, True])
 @pytest.mark.parametrize("with_attention", [True, False])
-def test_matches_a_literal_algorithm_1(name, time_modulation, with_attention, attention_net, make_inputs):
-    module = build(name, time_modulation=time_modulation)
+@pytest.mark.parametrize("form", FORMS)
+def test_matches_a_literal_algorithm_1(name, time_modulation, with_attention, form, attention_net, make_inputs):
+    module = trained_like(build(name, time_modulation=time_modulation, **FORMS[form]))
     history, ego = make_inputs(seed=3)
     attention_fn = attention_net(C) if with_attention else None
     out = module(history, TAU, ego, attention_fn)
@@ -202,9 +256,11 @@ def test_syncnet_defaults_to_time_modulation_and_fase_not():
 
 
 def test_parameter_count_is_small():
-    """The release's compensator had ~15M parameters; ours at C=64, hidden 64, 3 scales stays ~2M."""
-    module = SyncNet(channels=64, history=3)
-    assert sum(p.numel() for p in module.parameters()) < 2_500_000
+    """The release's compensator had ~15M parameters; ours at C=64, hidden 64, 3 scales stays ~2M
+    in the paper's form and ~2.8M with frame differences (the LSTM reads twice the channels)."""
+    paper = SyncNet(channels=64, history=3, **FORMS["paper"])
+    assert sum(p.numel() for p in paper.parameters()) < 2_000_000
+    assert sum(p.numel() for p in SyncNet(channels=64, history=3).parameters()) < 3_000_000
 
 
 @pytest.mark.parametrize("name", ALL)

@@ -1,5 +1,6 @@
 """Learning sanity: on a blob moving 1 cell per frame, a briefly trained ``ve`` beats ``none``."""
 
+import pytest
 import torch
 
 from latcoop.components.compensators.none import NoCompensation
@@ -24,10 +25,13 @@ def moving_blobs(n: int, generator: torch.Generator):
     return maps[:, :K], tau, maps[:, K]
 
 
-def test_ve_learns_to_move_the_blob():
+@pytest.mark.parametrize("residual", [True, False])
+def test_ve_learns_to_move_the_blob(residual):
     torch.manual_seed(0)
     generator = torch.Generator().manual_seed(0)
-    model = VanillaEstimation(channels=1, history=K, hidden=8, scales=2)
+    model = VanillaEstimation(
+        channels=1, history=K, hidden=8, scales=2, residual=residual, frame_differences=residual
+    )
     optimiser = torch.optim.Adam(model.parameters(), lr=1e-2)
     for _ in range(100):
         history, tau, target = moving_blobs(32, generator)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
@@ -32,12 +33,49 @@ def test_generate_fills_the_cache_and_show_writes_a_png(tmp_path):
 def test_stats_on_the_tiny_world():
     result = measure("tiny", split="train", speed_scenes=0)
     vis, lat = result["visibility"], result["latency"]
-    assert 0 <= vis["seen_by_ego"] <= vis["seen_by_any_agent"] <= 1 and vis["gt_cars_in_ego_range"] > 0
+    assert vis["visible_gt_cars"] > 0 and vis["seen_by_ego"] + vis["seen_only_by_neighbours"] == pytest.approx(1.0)
+    assert 0 <= vis["seen_only_by_neighbours_moving"] <= vis["seen_only_by_neighbours"]
     assert lat["mean_displacement_m"] > 0 and 3.8 <= lat["mean_car_length_m"] <= 5.2
+    # tiny: 1 m cells; the default encoder's collaboration layer is at stride 4 -> 4 m per layer cell
+    assert lat["mean_displacement_cells"] == pytest.approx(lat["mean_displacement_m"] / 4.0)
+    assert set(result["displacement"]) == {"1", "5", "10"}
+    assert result["displacement"]["1"]["mean_displacement_m"] < result["displacement"]["5"]["mean_displacement_m"]
     assert result["disk"]["files"] >= 4 and result["disk"]["megabytes"] > 0
-    assert callable(visibility) and callable(displacement)
+
+
+def test_visibility_shares_match_a_count_car_by_car():
+    """The vectorised shares against a plain loop over scenes, egos, frames and cars."""
+    from latcoop.data.stats import MOVING_SPEED, load_preset
+    from latcoop.data.world.boxes import to_frame
+    from latcoop.data.world.config import world_config
+    from latcoop.data.world.scene import generate_scene
+
+    args = load_preset("tiny")
+    cfg = world_config(**{k: args[k] for k in ("frames", "town", "traffic", "agents", "lidar", "grid")})
+    scenes = [generate_scene(cfg, seed) for seed in (5, 6)]
+    first = 7
+    visible = ego_seen = only_moving = ego_frames = 0
+    for sc in scenes:
+        for ego in np.flatnonzero(sc["agent_car"] >= 0):
+            for t in range(first, cfg.frames):
+                ego_frames += 1
+                local = to_frame(sc["car_boxes"][t].astype(np.float64), sc["agent_pose"][ego, t].astype(np.float64))
+                for n in range(local.shape[0]):
+                    in_square = abs(local[n, 0]) <= cfg.grid.range and abs(local[n, 1]) <= cfg.grid.range
+                    if not in_square or n == sc["agent_car"][ego] or sc["counts"][:, t, n].sum() == 0:
+                        continue
+                    visible += 1
+                    own = sc["counts"][ego, t, n] >= 1
+                    ego_seen += int(own)
+                    moving = not sc["car_parked"][n] and sc["car_speed"][t, n] >= MOVING_SPEED
+                    only_moving += int(not own and moving)
+    vis = visibility(scenes, cfg.grid.range, first)
+    assert vis["visible_gt_cars"] == visible > 0 and vis["ego_frames"] == ego_frames
+    assert vis["seen_by_ego"] == pytest.approx(ego_seen / visible)
+    assert vis["seen_only_by_neighbours_moving"] == pytest.approx(only_moving / visible)
+    assert vis["visible_cars_per_ego_frame"] == pytest.approx(visible / ego_frames)
 
 
 def test_print_stats_takes_a_data_config(capsys):
     result = print_stats(OmegaConf.load(TINY), split="val", speed_scenes=1)
-    assert "gap" in capsys.readouterr().out and result["generation"]["agent_frames_per_s"] > 0
+    assert "only by neighbours and moving" in capsys.readouterr().out and result["generation"]["agent_frames_per_s"] > 0

@@ -113,7 +113,10 @@ def test_agents_are_near_each_other_and_rsu_is_raised(tiny_scenes):
 @pytest.mark.parametrize(
     "changes, words",
     [
-        ({"traffic": {"moving": 400}}, "Cannot fit"),
+        ({"traffic": {"moving": 400}}, "cannot flow: the town's lanes hold"),
+        ({"traffic": {"moving": 60}, "town": {"blocks": 2, "block_size": 18.0}}, r"flows up to half of that \(24\)"),
+        ({"traffic": {"speed": [10.0, 40.0]}}, "simulated up to 25"),
+        ({"traffic": {"turn_speed": 0.0}}, "turn_speed=0.0"),
         ({"traffic": {"parked": 900}}, "Cannot fit"),
         ({"agents": {"vehicles": 20}, "traffic": {"moving": 10}}, "moving cars"),
         ({"grid": {"range": 32.0, "cell": 0.7}}, "whole cells"),

@@ -163,7 +163,9 @@ def test_yaml_presets_build_through_the_registry(preset):
     assert set(raw) - {"name"} == params
     cfg = OmegaConf.create({"data": {"grid": {"z_cells": 13}}, "encoder": raw})
     encoder = registry.build("encoder", OmegaConf.to_container(cfg.encoder, resolve=True))
-    assert isinstance(encoder, BevUNetEncoder) and encoder.in_channels == 13 and encoder.stride == 8
+    # the CPU preset fuses at 1/4 (2 m cells on the 0.5 m grid), the paper's at 1/8 of its 0.25 m grid
+    expected_stride = {"bev_unet": 4, "bev_unet_paper": 8}[preset]
+    assert isinstance(encoder, BevUNetEncoder) and encoder.in_channels == 13 and encoder.stride == expected_stride
     if preset == "bev_unet_paper":
         assert (encoder.widths, encoder.channels, encoder.message_channels) == ([32, 64, 128], 256, 64)
 

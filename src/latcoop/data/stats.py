@@ -31,57 +31,134 @@ from latcoop.data.world.scene import generate_scene, scene_seed
 CONF = Path(__file__).resolve().parents[3] / "conf"
 
 
+def _conf_file(group: str, name: str) -> Path:
+    """``conf/<group>/<name>.yaml`` of the source tree, or of the installed wheel (latcoop.conf)."""
+    path = CONF / group / f"{name}.yaml"
+    if not path.exists():
+        import latcoop.conf
+
+        path = Path(latcoop.conf.__file__).parent / group / f"{name}.yaml"
+    return path
+
+
 def load_preset(name_or_path: str) -> dict[str, Any]:
     """A data preset (``conf/data/<name>.yaml`` or a YAML path) as constructor arguments."""
     from omegaconf import OmegaConf
 
     path = Path(name_or_path)
     if not path.suffix:
-        path = CONF / "data" / f"{name_or_path}.yaml"
-        if not path.exists():  # installed wheel: configs ship as latcoop.conf
-            import latcoop.conf
-
-            path = Path(latcoop.conf.__file__).parent / "data" / f"{name_or_path}.yaml"
+        path = _conf_file("data", name_or_path)
     args = OmegaConf.to_container(OmegaConf.load(path), resolve=True)
     args.pop("name", None)
     return args
 
 
-def visibility(scenes: list[dict[str, np.ndarray]], range_m: float) -> dict[str, float]:
-    """Shares of in-range ground-truth cars seen by the ego alone and by >= 1 agent."""
-    seen_ego = seen_any = total = 0
+# A car counts as moving at frame t when its speed is at least this (queueing cars are not).
+MOVING_SPEED = 1.0  # m/s
+TAUS = (1, 5, 10)
+
+
+def _sample_frames(scene: dict[str, np.ndarray], first: int) -> tuple[np.ndarray, np.ndarray]:
+    """(ego, t) pairs of the dataset's samples: every connected vehicle at every t >= first."""
+    frames = scene["counts"].shape[1]
+    egos = np.flatnonzero(scene["agent_car"] >= 0)
+    ego_idx, t_idx = (g.ravel() for g in np.meshgrid(egos, np.arange(first, frames), indexing="ij"))
+    return ego_idx, t_idx
+
+
+def visibility(scenes: list[dict[str, np.ndarray]], range_m: float, first: int = 0) -> dict[str, float]:
+    """Who sees the ground truth: shares of visible cars in the ego's grid square (rule ``visible``).
+
+    ``seen_only_by_neighbours_moving`` is what a latency compensator can win back at most: cars the
+    ego itself does not see, that only stale messages carry, and that move (>= ``MOVING_SPEED``).
+    Also the share seen by >= 1 agent among all in-range cars (rule ``all``), and cars per ego frame.
+    """
+    total = in_range = seen_ego = only_nb = only_nb_moving = seen_any = moving_n = parked_n = 0
+    samples = 0
     for scene in scenes:
-        frames = scene["counts"].shape[1]
-        egos = np.flatnonzero(scene["agent_car"] >= 0)
-        ego_idx, t_idx = (g.ravel() for g in np.meshgrid(egos, np.arange(frames), indexing="ij"))
-        _, mask = ground_truth(scene, ego_idx, t_idx, range_m, "all")  # [P, N]
-        own = scene["counts"][ego_idx, t_idx] >= 1
-        anyone = scene["counts"][:, t_idx].sum(axis=0) >= 1
-        total += int(mask.sum())
-        seen_ego += int((mask & own).sum())
-        seen_any += int((mask & anyone).sum())
+        ego_idx, t_idx = _sample_frames(scene, first)
+        if len(ego_idx) == 0:
+            continue
+        _, everything = ground_truth(scene, ego_idx, t_idx, range_m, "all")  # [P, N]
+        counts = scene["counts"][:, t_idx] >= 1  # [A, P, N]
+        own = counts[ego_idx, np.arange(len(ego_idx))]
+        anyone = counts.any(axis=0)
+        visible = everything & anyone
+        moving = (scene["car_speed"][t_idx] >= MOVING_SPEED) & ~scene["car_parked"][None]
+        samples += len(ego_idx)
+        in_range += int(everything.sum())
+        seen_any += int(visible.sum())
+        total += int(visible.sum())
+        seen_ego += int((visible & own).sum())
+        only_nb += int((visible & ~own).sum())
+        only_nb_moving += int((visible & ~own & moving).sum())
+        moving_n += int((visible & moving).sum())
+        parked_n += int((visible & scene["car_parked"][None]).sum())
+    share = lambda x: x / max(total, 1)  # noqa: E731
     return {
-        "gt_cars_in_ego_range": total,
-        "seen_by_ego": seen_ego / max(total, 1),
-        "seen_by_any_agent": seen_any / max(total, 1),
+        "ego_frames": samples,
+        "visible_gt_cars": total,
+        "seen_by_ego": share(seen_ego),
+        "seen_only_by_neighbours": share(only_nb),
+        "seen_only_by_neighbours_moving": share(only_nb_moving),
+        "seen_by_any_agent_of_all_in_range": seen_any / max(in_range, 1),
+        "visible_cars_per_ego_frame": total / max(samples, 1),
+        "visible_moving_per_ego_frame": moving_n / max(samples, 1),
+        "visible_parked_per_ego_frame": parked_n / max(samples, 1),
     }
 
 
-def displacement(scenes: list[dict[str, np.ndarray]], tau: int) -> dict[str, float]:
-    """Mean displacement of moving cars over ``tau`` frames, and the mean car length."""
+def displacement(scenes: list[dict[str, np.ndarray]], tau: int, layer_cell: float | None = None) -> dict[str, float]:
+    """Displacement of non-parked cars between t - tau and t (all of them, queueing ones included).
+
+    ``layer_cell`` (metres per collaboration-layer cell) adds the figures in cells.
+    """
     moves, lengths = [], []
     for scene in scenes:
         boxes = scene["car_boxes"][:, ~scene["car_parked"]]
         moves.append(np.linalg.norm(boxes[tau:, :, :2] - boxes[:-tau, :, :2], axis=-1).ravel())
         lengths.append(boxes[0, :, 2])
     move = np.concatenate(moves)
-    return {
+    out = {
         "tau": tau,
         "mean_displacement_m": float(move.mean()),
         "median_displacement_m": float(np.median(move)),
         "share_below_0.5m": float((move < 0.5).mean()),
         "mean_car_length_m": float(np.concatenate(lengths).mean()),
     }
+    if layer_cell:
+        out["layer_cell_m"] = layer_cell
+        out["mean_displacement_cells"] = out["mean_displacement_m"] / layer_cell
+        out["median_displacement_cells"] = out["median_displacement_m"] / layer_cell
+    return out
+
+
+def traffic_counts(scenes: list[dict[str, np.ndarray]]) -> dict[str, float]:
+    """Cars in the whole town per frame: moving (>= MOVING_SPEED), queueing and parked, and speeds."""
+    moving, queueing, parked, speeds = [], [], [], []
+    for scene in scenes:
+        driving = ~scene["car_parked"]
+        v = scene["car_speed"][:, driving]
+        moving.append((v >= MOVING_SPEED).sum(axis=1))
+        queueing.append((v < MOVING_SPEED).sum(axis=1))
+        parked.append(np.full(len(v), int(scene["car_parked"].sum())))
+        speeds.append(v[v >= MOVING_SPEED])
+    speeds_all = np.concatenate(speeds) if speeds else np.zeros(0)
+    return {
+        "moving_per_frame": float(np.concatenate(moving).mean()),
+        "queueing_per_frame": float(np.concatenate(queueing).mean()),
+        "parked_per_frame": float(np.concatenate(parked).mean()),
+        "mean_speed_of_moving_mps": float(speeds_all.mean()) if len(speeds_all) else 0.0,
+    }
+
+
+def layer_cell_m(cell: float, stride: int | None = None) -> float:
+    """Metres per collaboration-layer cell: the grid cell times the default encoder's stride."""
+    if stride is None:
+        from omegaconf import OmegaConf
+
+        stride = int(OmegaConf.load(_conf_file("encoder", "bev_unet"))["stride"])
+    return cell * stride
 
 
 def speed(dm: SyntheticDataModule, scenes: int) -> dict[str, float]:
@@ -108,8 +185,12 @@ def measure(preset: str = "default", split: str = "test", tau: int = 5, speed_sc
     return {"preset": preset, **measure_config(args, split, tau, speed_scenes)}
 
 
-def measure_config(cfg_data: Any, split: str = "test", tau: int = 5, speed_scenes: int = 2) -> dict:
-    """All measurements of a data config (DictConfig or dict with the synthetic world's keys)."""
+def measure_config(cfg_data: Any, split: str = "test", tau: int = 5, speed_scenes: int = 2, stride: int | None = None) -> dict:
+    """All measurements of a data config (DictConfig or dict with the synthetic world's keys).
+
+    Cars are counted at the dataset's sample frames (t >= max_tau + history - 1), where the egos are
+    evaluated; ``stride`` is the collaboration layer's (default: the default encoder's).
+    """
     args = dict(_plain(cfg_data))
     args.pop("name", None)
     dm = SyntheticDataModule(channel=IdealChannel(), **args)
@@ -117,13 +198,19 @@ def measure_config(cfg_data: Any, split: str = "test", tau: int = 5, speed_scene
     dm.prepare_data()
     prepare_s = time.perf_counter() - started
     scenes = dm.load_split(split)
+    first = int(args.get("max_tau", 10)) + int(args.get("history", 3)) - 1
+    cell = layer_cell_m(dm.world.grid.cell, stride)
+    taus = sorted({*TAUS, tau})
     out = {
         "split": split,
         "scenes": len(scenes),
         "world_key": dm.world.key(),
         "prepare_data_s": prepare_s,
-        "visibility": visibility(scenes, dm.world.grid.range),
-        "latency": displacement(scenes, tau),
+        "sample_frames_from_t": first,
+        "visibility": visibility(scenes, dm.world.grid.range, first),
+        "traffic": traffic_counts(scenes),
+        "latency": displacement(scenes, tau, cell),
+        "displacement": {str(t): displacement(scenes, t, cell) for t in taus},
         "disk": disk_use(dm),
     }
     if speed_scenes > 0:
@@ -132,13 +219,14 @@ def measure_config(cfg_data: Any, split: str = "test", tau: int = 5, speed_scene
 
 
 def summary(result: dict) -> str:
-    """One line: the collaboration gap and the latency displacement."""
+    """One line: who sees the ground truth, and how far moving cars travel over tau."""
     vis, lat = result["visibility"], result["latency"]
-    gap = 100 * (vis["seen_by_any_agent"] - vis["seen_by_ego"])
+    cells = f" = {lat['mean_displacement_cells']:.1f} cells" if "mean_displacement_cells" in lat else ""
     return (
-        f"seen by ego {100 * vis['seen_by_ego']:.1f}% | by >= 1 agent {100 * vis['seen_by_any_agent']:.1f}% | "
-        f"gap {gap:.1f} points | displacement over tau={lat['tau']}: {lat['mean_displacement_m']:.2f} m "
-        f"(car length {lat['mean_car_length_m']:.2f} m)"
+        f"{vis['visible_cars_per_ego_frame']:.1f} visible cars per ego frame: seen by ego "
+        f"{100 * vis['seen_by_ego']:.1f}% | only by neighbours {100 * vis['seen_only_by_neighbours']:.1f}% | "
+        f"only by neighbours and moving {100 * vis['seen_only_by_neighbours_moving']:.1f}% | displacement over "
+        f"tau={lat['tau']}: {lat['mean_displacement_m']:.2f} m{cells} (car length {lat['mean_car_length_m']:.2f} m)"
     )
 
 

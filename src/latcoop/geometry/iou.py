@@ -106,6 +106,28 @@ def _aabb(boxes: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor]:
     return boxes[..., 0] - hx, boxes[..., 1] - hy, boxes[..., 0] + hx, boxes[..., 1] + hy
 
 
+def _near(
+    a_bounds: tuple[Tensor, Tensor, Tensor, Tensor],
+    b_bounds: tuple[Tensor, Tensor, Tensor, Tensor],
+    a_area: Tensor,
+    b_area: Tensor,
+    min_iou: float,
+) -> Tensor:
+    """Pairs (broadcast) whose axis-aligned bounds overlap and, for ``min_iou > 0``, whose IoU upper
+    bound reaches ``min_iou`` (see ``rotated_iou``)."""
+    ax0, ay0, ax1, ay1 = a_bounds
+    bx0, by0, bx1, by1 = b_bounds
+    slack = 1e-6  # touching bounds still count (their IoU is 0 anyway, but stay exact)
+    ix = torch.minimum(ax1, bx1) - torch.maximum(ax0, bx0)
+    iy = torch.minimum(ay1, by1) - torch.maximum(ay0, by0)
+    near = (ix >= -slack) & (iy >= -slack)
+    if min_iou > 0:
+        inter_bound = ix.clamp(min=0) * iy.clamp(min=0)
+        union_bound = a_area + b_area - inter_bound
+        near = near & (inter_bound >= (min_iou - slack) * union_bound.clamp(min=1e-12))
+    return near
+
+
 def rotated_iou(a: Tensor, b: Tensor, pair_mask: Optional[Tensor] = None, min_iou: float = 0.0) -> Tensor:
     """IoU matrix [..., N, M] of rotated boxes a [..., N, 5] and b [..., M, 5].
 
@@ -124,16 +146,7 @@ def rotated_iou(a: Tensor, b: Tensor, pair_mask: Optional[Tensor] = None, min_io
             f"{tuple(a.shape)} and {tuple(b.shape)}."
         )
     ea, eb = a.unsqueeze(-2), b.unsqueeze(-3)  # [..., N, 1, 5], [..., 1, M, 5]
-    ax0, ay0, ax1, ay1 = _aabb(ea)
-    bx0, by0, bx1, by1 = _aabb(eb)
-    slack = 1e-6  # touching bounds still count (their IoU is 0 anyway, but stay exact)
-    ix = torch.minimum(ax1, bx1) - torch.maximum(ax0, bx0)
-    iy = torch.minimum(ay1, by1) - torch.maximum(ay0, by0)
-    near = (ix >= -slack) & (iy >= -slack)
-    if min_iou > 0:
-        inter_bound = ix.clamp(min=0) * iy.clamp(min=0)
-        union_bound = ea[..., 2] * ea[..., 3] + eb[..., 2] * eb[..., 3] - inter_bound
-        near = near & (inter_bound >= (min_iou - slack) * union_bound.clamp(min=1e-12))
+    near = _near(_aabb(ea), _aabb(eb), ea[..., 2] * ea[..., 3], eb[..., 2] * eb[..., 3], min_iou)
     if pair_mask is not None:
         near = near & pair_mask
     shape = near.shape
@@ -142,4 +155,28 @@ def rotated_iou(a: Tensor, b: Tensor, pair_mask: Optional[Tensor] = None, min_io
         pa = ea.expand(*shape, 5)[near]
         pb = eb.expand(*shape, 5)[near]
         out[near] = rotated_iou_pairs(pa, pb).to(out.dtype)
+    return out
+
+
+def rotated_iou_candidates(boxes: Tensor, first: Tensor, second: Tensor, min_iou: float = 0.0) -> Tensor:
+    """IoU [P] of the pairs ``(boxes[first[p]], boxes[second[p]])`` of boxes [N, 5], in boxes' dtype.
+
+    The same values as the matching entries of ``rotated_iou`` (same bounds test, same ``min_iou``
+    semantics, same clipping), for a list of pairs instead of a dense matrix: per-box bounds are
+    computed once and only the listed pairs are tested.
+    """
+    if boxes.dim() != 2 or boxes.shape[-1] != 5 or first.shape != second.shape or first.dim() != 1:
+        raise DataError(
+            f"rotated_iou_candidates needs boxes [N, 5] and two index tensors [P], got "
+            f"{tuple(boxes.shape)}, {tuple(first.shape)} and {tuple(second.shape)}."
+        )
+    bounds = _aabb(boxes)
+    area = boxes[:, 2] * boxes[:, 3]
+    near = _near(
+        tuple(v[first] for v in bounds), tuple(v[second] for v in bounds), area[first], area[second], min_iou
+    )
+    out = torch.zeros(first.shape, dtype=boxes.dtype, device=boxes.device)
+    if near.any():
+        hit = near.nonzero().squeeze(1)
+        out[hit] = rotated_iou_pairs(boxes[first[hit]], boxes[second[hit]]).to(out.dtype)
     return out

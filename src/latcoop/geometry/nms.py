@@ -1,10 +1,15 @@
-"""Greedy rotated non-maximum suppression, vectorised through the IoU matrix.
+"""Greedy rotated non-maximum suppression, vectorised over a padded batch.
 
 Greedy NMS keeps box j (in descending score order) iff no *kept* box ranked above it overlaps it
 by more than the threshold. That rule has exactly one solution, and the fixed-point iteration
 ``keep_j = not any_i<j (keep_i and S_ij)`` started from "keep all" reaches it in at most D steps
-(after step t the first t ranks are final); in practice it stops after a handful of matrix
-products, for a whole padded batch at once.
+(after step t the first t ranks are final); in practice it stops after a handful of steps, for a
+whole padded batch at once.
+
+Only real candidates cost anything: the ranked columns are trimmed to the largest candidate count
+in the batch, IoU is computed only for the ranked pairs ``i < j`` of real candidates whose
+axis-aligned bounds can overlap enough, and the fixed point iterates over the (sparse) list of
+suppressing pairs instead of a dense D x D matrix.
 """
 
 from __future__ import annotations
@@ -13,20 +18,31 @@ import torch
 from torch import Tensor
 
 from latcoop.errors import DataError
-from latcoop.geometry.iou import rotated_iou
+from latcoop.geometry.iou import rotated_iou_candidates
 
 
 def _greedy_keep(suppress: Tensor, valid: Tensor) -> Tensor:
     """Fixed point of greedy NMS. suppress [B, D, D] (i above j overlaps j), valid [B, D]."""
-    keep = valid.clone()
-    s = suppress.to(torch.float32)
-    for _ in range(suppress.shape[-1] + 1):
-        hit = torch.bmm(keep.to(torch.float32).unsqueeze(1), s).squeeze(1) > 0
-        new = valid & ~hit
+    b, d = valid.shape
+    bi, i, j = suppress.nonzero(as_tuple=True)
+    return _greedy_keep_pairs(bi * d + i, bi * d + j, valid)
+
+
+def _greedy_keep_pairs(source: Tensor, target: Tensor, valid: Tensor) -> Tensor:
+    """Fixed point of greedy NMS over suppressing pairs given as flat indices into valid [B, D]:
+    ``source`` (ranked above) overlaps ``target`` by more than the threshold."""
+    flat_valid = valid.reshape(-1)
+    keep = flat_valid.clone()
+    if source.numel() == 0:
+        return keep.view_as(valid)
+    for _ in range(valid.shape[-1] + 1):
+        hit = torch.zeros_like(flat_valid)
+        hit[target[keep[source]]] = True
+        new = flat_valid & ~hit
         if torch.equal(new, keep):
             break
         keep = new
-    return keep
+    return keep.view_as(valid)
 
 
 def batched_rotated_nms(boxes: Tensor, scores: Tensor, mask: Tensor, iou_threshold: float) -> Tensor:
@@ -52,19 +68,29 @@ def batched_rotated_nms(boxes: Tensor, scores: Tensor, mask: Tensor, iou_thresho
             f"{tuple(boxes.shape)}, {tuple(scores.shape)} and {tuple(mask.shape)}."
         )
     b, d = scores.shape
-    if d == 0:
+    if d == 0 or b == 0:
         return mask.clone()
     # Padding goes last; a stable sort makes ties resolve by original index.
     key = torch.where(mask, scores, torch.full_like(scores, -float("inf")))
     order = torch.sort(key, dim=1, descending=True, stable=True).indices
-    sorted_boxes = torch.gather(boxes, 1, order.unsqueeze(-1).expand(b, d, 5))
     sorted_valid = torch.gather(mask, 1, order)
-    above = torch.ones(d, d, dtype=torch.bool, device=boxes.device).triu(1)  # i ranked above j
-    pairs = above & sorted_valid.unsqueeze(-1) & sorted_valid.unsqueeze(-2)
-    iou = rotated_iou(sorted_boxes, sorted_boxes, pair_mask=pairs, min_iou=iou_threshold)
-    suppress = (iou > iou_threshold) & pairs
-    keep_sorted = _greedy_keep(suppress, sorted_valid)
+    # Ranks past the last real candidate of every row are padding only: drop them.
+    filled = sorted_valid.any(0).nonzero()
+    n = int(filled[-1]) + 1 if filled.numel() else 0
     keep = torch.zeros_like(mask)
+    if n == 0:
+        return keep
+    order, sorted_valid = order[:, :n], sorted_valid[:, :n]
+    sorted_boxes = torch.gather(boxes, 1, order.unsqueeze(-1).expand(b, n, 5))
+    # Ranked pairs i < j of real candidates, as flat indices into the [b, n] ranks.
+    i, j = torch.triu_indices(n, n, 1, device=boxes.device)
+    pairs = (sorted_valid[:, i] & sorted_valid[:, j]).nonzero(as_tuple=True)
+    row = pairs[0]
+    source, target = row * n + i[pairs[1]], row * n + j[pairs[1]]
+    flat_boxes = sorted_boxes.reshape(b * n, 5)
+    iou = rotated_iou_candidates(flat_boxes, source, target, min_iou=iou_threshold)
+    overlap = iou > iou_threshold
+    keep_sorted = _greedy_keep_pairs(source[overlap], target[overlap], sorted_valid)
     keep.scatter_(1, order, keep_sorted)
     return keep
 

@@ -35,21 +35,30 @@ def constant_velocity_model(dt: float, process_noise: float, dtype: torch.dtype 
 
 
 def greedy_match(cost: Tensor) -> Tensor:
-    """Greedy lowest-cost matching per link: ``cost`` [E, T, D] (inf = forbidden) -> track per detection [E, D] (-1 none)."""
+    """Greedy lowest-cost matching per link: ``cost`` [E, T, D] (inf = forbidden) -> track per detection [E, D] (-1 none).
+
+    Greedy takes the cheapest remaining pair (ties: lowest track, then detection index) until none
+    is left. Equivalently (the locally-dominant-pair form of greedy matching), every pair that is the
+    cheapest of both its track's row and its detection's column is taken at once, those rows and
+    columns are removed, and that repeats: the same matching in a few rounds instead of one per pair.
+    """
     E, T, D = cost.shape
     match = torch.full((E, D), -1, dtype=torch.long, device=cost.device)
-    tracks = torch.arange(T, device=cost.device)
+    if E == 0 or T == 0 or D == 0:
+        return match
     detections = torch.arange(D, device=cost.device)
-    for _ in range(min(T, D)):  # at most D pairs; each pass takes every link's cheapest pair at once
-        value, flat = cost.reshape(E, T * D).min(dim=1)
-        ok = torch.isfinite(value)
-        if not bool(ok.any()):
+    links = torch.arange(E, device=cost.device)[:, None].expand(E, D)
+    for _ in range(min(T, D)):  # every round takes at least the cheapest remaining pair of a link
+        best_track = cost.argmin(dim=1)  # [E, D] cheapest track of each detection (first on ties)
+        best_detection = cost.argmin(dim=2)  # [E, T] cheapest detection of each track (first on ties)
+        value = torch.gather(cost, 1, best_track[:, None, :]).squeeze(1)  # [E, D]
+        chosen = torch.isfinite(value) & (torch.gather(best_detection, 1, best_track) == detections)
+        if not bool(chosen.any()):
             break
-        t, d = flat // D, flat % D
-        det_hit = ok[:, None] & (detections[None, :] == d[:, None])
-        match = torch.where(det_hit, t[:, None], match)
-        track_hit = ok[:, None] & (tracks[None, :] == t[:, None])
-        cost = cost.masked_fill(track_hit[:, :, None] | det_hit[:, None, :], float("inf"))
+        match = torch.where(chosen, best_track, match)
+        track_hit = torch.zeros(E, T, dtype=torch.bool, device=cost.device)
+        track_hit[links[chosen], best_track[chosen]] = True
+        cost = cost.masked_fill(track_hit[:, :, None] | chosen[:, None, :], float("inf"))
     return match
 
 

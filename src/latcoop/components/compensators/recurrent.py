@@ -12,7 +12,17 @@ defaults. Timeline for one link with latency tau (frames) and k received frames
    modulation against the newest received ``F(t0-tau)``, ``W(t0-tau)``.
 
 So tau = 1 is a one-step-ahead prediction straight from the warm-up state (no feed-back step), and
-tau = 0 returns the newest received feature (and its attention) exactly. A batch with different
+tau = 0 returns the newest received feature (and its attention) exactly.
+
+Two choices, each a constructor key, turn the paper's plain form into one that starts as the
+identity and learns a correction (``residual=false, frame_differences=false`` is the paper's form,
+kept for the ablation):
+
+- ``residual``: each step *adds* ``d_F(h)`` to the previous estimate, starting from the newest
+  received map, and the decoders' last layers start at zero. So an untrained compensator returns
+  the stale map exactly (it equals ``none``) and training only has to learn what moved.
+- ``frame_differences``: the LSTM also reads ``F(t) - F(t-1)`` (zero for the oldest frame; the
+  estimate's own change during the roll-out): the motion is in the differences. A batch with different
 taus rolls to the largest one and each link keeps the read-out of its own step (torch.where), so
 no loop runs over links. No batch-statistics layers are used, so links never influence each other.
 """
@@ -31,11 +41,16 @@ from latcoop.errors import ConfigError
 from latcoop.types import AttentionFn, Compensated
 
 
-def _decoder(hidden: int, out_channels: int) -> nn.Module:
-    """d_F / d_W: hidden state -> estimated map (3x3 conv, ReLU, 1x1 conv; no output activation)."""
-    return nn.Sequential(
-        nn.Conv2d(hidden, hidden, 3, padding=1), nn.ReLU(inplace=True), nn.Conv2d(hidden, out_channels, 1)
-    )
+def _decoder(hidden: int, out_channels: int, zero: bool = False) -> nn.Module:
+    """d_F / d_W: hidden state -> estimated map (3x3 conv, ReLU, 1x1 conv; no output activation).
+
+    ``zero``: the last layer starts at zero (a residual decoder then starts as "no change").
+    """
+    last = nn.Conv2d(hidden, out_channels, 1)
+    if zero:
+        nn.init.zeros_(last.weight)
+        nn.init.zeros_(last.bias)
+    return nn.Sequential(nn.Conv2d(hidden, hidden, 3, padding=1), nn.ReLU(inplace=True), last)
 
 
 def _select(step_estimate: Tensor, selected: Tensor, tau: Tensor, step: int) -> Tensor:
@@ -55,6 +70,11 @@ class RecurrentCompensator(nn.Module):
         time_modulation: blend the estimate with the newest received map by a learnt confidence.
         max_tau: latency (frames) that maps to 1.0 in the latency map T of time modulation.
         modulation_hidden: channels of the time-modulation CNNs m_F, m_W.
+        residual: estimate = previous estimate + d(h), from the newest map, zero-initialised d
+            (starts equal to ``none``); false: estimate = d(h) (the paper's form).
+        frame_differences: the LSTM also reads each frame's difference to the previous one.
+        confidence_bias: initial logit of the time-modulation confidence M (-2: M = 0.12, trust the
+            stale map at first; 0: M = 0.5).
     """
 
     level = "feature"
@@ -73,6 +93,9 @@ class RecurrentCompensator(nn.Module):
         time_modulation: bool = False,
         max_tau: int = 10,
         modulation_hidden: int = 32,
+        residual: bool = True,
+        frame_differences: bool = True,
+        confidence_bias: float = -2.0,
     ) -> None:
         super().__init__()
         for key, value in (
@@ -85,17 +108,19 @@ class RecurrentCompensator(nn.Module):
             if value < 1:
                 raise ConfigError(f"compensator.{key}={value}: it must be a positive integer.")
         self.channels, self.history, self.time_modulation = channels, history, time_modulation
-        in_channels = channels + (1 if self.symbiotic else 0)  # e = F | W for FASE
+        self.residual, self.frame_differences = bool(residual), bool(frame_differences)
+        # e = F (| F - F_prev) (| W for FASE)
+        in_channels = channels * (2 if self.frame_differences else 1) + (1 if self.symbiotic else 0)
         self.cell_feature = PyramidConvLSTMCell(in_channels, hidden, scales, kernel_size)
-        self.decode_feature = _decoder(hidden, channels)
+        self.decode_feature = _decoder(hidden, channels, zero=self.residual)
         self.modulate_feature = (
-            TimeModulation(channels, modulation_hidden, max_tau) if time_modulation else None
+            TimeModulation(channels, modulation_hidden, max_tau, confidence_bias) if time_modulation else None
         )
         if self.symbiotic:
             self.cell_attention = PyramidConvLSTMCell(in_channels, hidden, scales, kernel_size)
-            self.decode_attention = _decoder(hidden, 1)
+            self.decode_attention = _decoder(hidden, 1, zero=self.residual)
             self.modulate_attention = (
-                TimeModulation(1, modulation_hidden, max_tau) if time_modulation else None
+                TimeModulation(1, modulation_hidden, max_tau, confidence_bias) if time_modulation else None
             )
 
     def forward(
@@ -119,23 +144,38 @@ class RecurrentCompensator(nn.Module):
         newest_attention = received_attention[:, -1] if with_attention else None
 
         feature, attention = self._roll_out(history, received_attention, tau, max_tau)
+        stale = (tau == 0).view(-1, 1, 1, 1)
+        estimate, confidence = torch.where(stale, newest, feature), None
         if self.modulate_feature is not None:
-            feature = self.modulate_feature(feature, newest, tau)
+            feature, confidence = self.modulate_feature(feature, newest, tau, with_confidence=True)
             if with_attention:
                 attention = self.modulate_attention(attention, newest_attention, tau)
-        stale = (tau == 0).view(-1, 1, 1, 1)
         feature = torch.where(stale, newest, feature)
         if with_attention:
             attention = torch.where(stale, newest_attention, attention)
-        return Compensated(feature=feature, attention=attention if with_attention else None)
+        return Compensated(
+            feature=feature,
+            attention=attention if with_attention else None,
+            estimate=estimate if self.modulate_feature is not None else None,
+            confidence=confidence,
+        )
 
-    def _inputs(self, feature: Tensor, attention: Optional[Tensor]) -> Tensor:
-        """The LSTM input e: F (VE), F | W (FASE), F | 0 (FASE beside a fuser without attention)."""
-        if not self.symbiotic:
-            return feature
-        if attention is None:
-            attention = feature.new_zeros(feature.shape[0], 1, *feature.shape[-2:])
-        return torch.cat([feature, attention], dim=1)
+    def _inputs(self, feature: Tensor, previous: Optional[Tensor], attention: Optional[Tensor]) -> Tensor:
+        """The LSTM input e: F (VE), F | W (FASE), F | 0 (FASE beside a fuser without attention),
+        with F - F_prev after F when ``frame_differences`` (zero without a previous frame)."""
+        parts = [feature]
+        if self.frame_differences:
+            parts.append(feature - previous if previous is not None else torch.zeros_like(feature))
+        if self.symbiotic:
+            if attention is None:
+                attention = feature.new_zeros(feature.shape[0], 1, *feature.shape[-2:])
+            parts.append(attention)
+        return parts[0] if len(parts) == 1 else torch.cat(parts, dim=1)
+
+    def _read_out(self, decoder: nn.Module, hidden: Tensor, previous: Tensor) -> Tensor:
+        """The next estimate: previous + d(h) (residual) or d(h) (the paper's form)."""
+        change = decoder(hidden)
+        return previous + change if self.residual else change
 
     def _step(
         self, e: Tensor, state_f: Optional[LSTMState], state_w: Optional[LSTMState], with_attention: bool
@@ -150,19 +190,27 @@ class RecurrentCompensator(nn.Module):
         """Warm up on the k frames, roll to ``max_tau``; each link keeps the read-out at its own tau."""
         with_attention = received_attention is not None
         state_f = state_w = None
+        previous = None
         for q in range(history.shape[1]):  # warm-up (Algorithm 1, first loop, over all k frames)
             attention_q = received_attention[:, q] if with_attention else None
             state_f, state_w = self._step(
-                self._inputs(history[:, q], attention_q), state_f, state_w, with_attention
+                self._inputs(history[:, q], previous, attention_q), state_f, state_w, with_attention
             )
-        feature = self.decode_feature(state_f[0])  # read-out for tau = 1
-        attention = self.decode_attention(state_w[0]) if with_attention else None
+            previous = history[:, q]
+        newest = history[:, -1]
+        feature = self._read_out(self.decode_feature, state_f[0], newest)  # read-out for tau = 1
+        attention = None
+        if with_attention:
+            attention = self._read_out(self.decode_attention, state_w[0], received_attention[:, -1])
         selected_f, selected_w = feature, attention
+        previous = newest
         for step in range(2, max_tau + 1):  # roll-out: feed back the own estimate (second loop)
-            state_f, state_w = self._step(self._inputs(feature, attention), state_f, state_w, with_attention)
-            feature = self.decode_feature(state_f[0])
+            state_f, state_w = self._step(
+                self._inputs(feature, previous, attention), state_f, state_w, with_attention
+            )
+            previous, feature = feature, self._read_out(self.decode_feature, state_f[0], feature)
             selected_f = _select(feature, selected_f, tau, step)
             if with_attention:
-                attention = self.decode_attention(state_w[0])
+                attention = self._read_out(self.decode_attention, state_w[0], attention)
                 selected_w = _select(attention, selected_w, tau, step)
         return selected_f, selected_w

@@ -29,7 +29,11 @@ class SyncNet(RecurrentCompensator):
         time_modulation: bool = True,
         max_tau: int = 10,
         modulation_hidden: int = 32,
+        residual: bool = True,
+        frame_differences: bool = True,
+        confidence_bias: float = -2.0,
     ) -> None:
         super().__init__(
-            channels, history, hidden, scales, kernel_size, time_modulation, max_tau, modulation_hidden
+            channels, history, hidden, scales, kernel_size, time_modulation, max_tau, modulation_hidden,
+            residual, frame_differences, confidence_bias,
         )

@@ -15,7 +15,7 @@ from torch import Tensor, nn
 class TimeModulation(nn.Module):
     """Blend an estimate with the newest received map by a learnt, latency-conditioned confidence."""
 
-    def __init__(self, channels: int, hidden: int = 32, max_tau: int = 10) -> None:
+    def __init__(self, channels: int, hidden: int = 32, max_tau: int = 10, bias: float = 0.0) -> None:
         super().__init__()
         self.max_tau = float(max_tau)
         # A lightweight CNN (paper: "lightweight convolution neural network with a sigmoid").
@@ -24,6 +24,8 @@ class TimeModulation(nn.Module):
             nn.ReLU(inplace=True),
             nn.Conv2d(hidden, 1, 3, padding=1),
         )
+        # The initial confidence sigmoid(bias): below 0.5, the blend starts by trusting the stale map.
+        nn.init.constant_(self.net[-1].bias, float(bias))
 
     def confidence_logits(self, estimate: Tensor, latest: Tensor, tau: Tensor) -> Tensor:
         """Logits of M [E, 1, h, w] (a separate method so tests can force the confidence)."""
@@ -32,7 +34,10 @@ class TimeModulation(nn.Module):
         )
         return self.net(torch.cat([estimate, latest, latency_map], dim=1))
 
-    def forward(self, estimate: Tensor, latest: Tensor, tau: Tensor) -> Tensor:
-        """``estimate``, ``latest`` [E, C, h, w], ``tau`` [E] -> the modulated map [E, C, h, w]."""
+    def forward(self, estimate: Tensor, latest: Tensor, tau: Tensor, with_confidence: bool = False):
+        """``estimate``, ``latest`` [E, C, h, w], ``tau`` [E] -> the modulated map [E, C, h, w]
+        (and the confidence M [E, 1, h, w] with ``with_confidence``)."""
         confidence = torch.sigmoid(self.confidence_logits(estimate, latest, tau))
-        return estimate * confidence + latest * (1.0 - confidence)
+        # latest + M (estimate - latest) = M estimate + (1 - M) latest, exact when nothing changed
+        out = latest + confidence * (estimate - latest)
+        return (out, confidence) if with_confidence else out

@@ -28,6 +28,14 @@ def _conv(in_channels: int, out_channels: int) -> nn.Sequential:
     )
 
 
+def _dilated(channels: int, dilation: int) -> nn.Sequential:
+    return nn.Sequential(
+        nn.Conv2d(channels, channels, 3, padding=dilation, dilation=dilation, bias=False),
+        nn.BatchNorm2d(channels),
+        nn.ReLU(inplace=True),
+    )
+
+
 def softmax_focal_loss(logits: Tensor, target: Tensor, alpha: float, gamma: float) -> Tensor:
     """Per-anchor 2-way softmax focal loss: logits [..., 2], target [...] in {0, 1} -> [...]."""
     log_p = F.log_softmax(logits, -1)
@@ -67,6 +75,9 @@ class AnchorHead(nn.Module):
         nms_iou: rotated NMS threshold in ``decode``.
         max_detections: at most this many boxes per frame after NMS.
         pre_nms_top_k: only the top-scoring candidates per frame enter NMS (bounds its cost).
+        context: residual 3x3 conv blocks on the fused map before the decoder, with dilations 1, 2,
+            4, ... (0 = none). They widen the receptive field *after* fusion, so a car that only a
+            neighbour sees is decoded from the fused map's surroundings, not from the ego's skips alone.
     """
 
     def __init__(
@@ -89,6 +100,7 @@ class AnchorHead(nn.Module):
         nms_iou: float = 0.1,
         max_detections: int = 64,
         pre_nms_top_k: int = 512,
+        context: int = 0,
     ) -> None:
         super().__init__()
         skip_channels = [int(c) for c in skip_channels]
@@ -107,6 +119,8 @@ class AnchorHead(nn.Module):
             raise ConfigError(
                 f"head anchor needs 0 < neg_iou <= pos_iou <= 1, got neg_iou={neg_iou}, pos_iou={pos_iou}."
             )
+        if context < 0:
+            raise ConfigError(f"head anchor: context must be >= 0 (blocks after fusion), got {context}.")
         if loc_loss not in ("corner", "smooth_l1"):
             raise ConfigError(f"head anchor: loc_loss must be 'corner' or 'smooth_l1', got {loc_loss!r}.")
         if range_m <= 0 or cell <= 0 or (2 * range_m / cell) % stride:
@@ -124,6 +138,7 @@ class AnchorHead(nn.Module):
         self.register_buffer("anchor_shapes", torch.tensor(anchor_list), persistent=False)
         self.num_anchors = len(anchor_list)
 
+        self.context = nn.ModuleList([_dilated(channels, 2**i) for i in range(context)])
         # One decoder step per halving of the stride; step s uses skip n-1-s when it exists.
         self.skip_index: list[int] = []
         blocks, width = [], channels
@@ -156,6 +171,8 @@ class AnchorHead(nn.Module):
             )
         by_size = {tuple(s.shape[-2:]): s for s in skips}
         x = fused
+        for block in self.context:
+            x = x + block(x)
         for step, block in enumerate(self.decoder):
             x = F.interpolate(x, scale_factor=2.0, mode="bilinear", align_corners=False)
             want = self.skip_channels[self.skip_index[step]] if self.skip_index[step] >= 0 else 0

@@ -224,3 +224,35 @@ def _validate(cfg: WorldConfig) -> None:
         )
     if tr.substeps < 1 or tr.speed[0] <= 0:
         raise ConfigError(f"data.traffic needs substeps >= 1 and a positive speed range, got {tr.substeps}, {tr.speed}.")
+    if tr.speed[1] > MAX_SPEED or not 0 < tr.turn_speed <= MAX_SPEED:
+        raise ConfigError(
+            f"data.traffic.speed={list(tr.speed)} / turn_speed={tr.turn_speed} m/s: town traffic is simulated up to "
+            f"{MAX_SPEED} m/s ({MAX_SPEED * 3.6:.0f} km/h); choose speeds in (0, {MAX_SPEED}]."
+        )
+    capacity = flow_capacity(t, tr)
+    if tr.moving > capacity:
+        raise ConfigError(
+            f"data.traffic.moving={tr.moving} cars cannot flow: the town's lanes hold {jam_capacity(t, tr)} cars "
+            f"bumper to bumper and traffic flows up to half of that ({capacity}). Lower data.traffic.moving to "
+            f"<= {capacity}, or enlarge the town (data.town.blocks / block_size)."
+        )
+
+
+# Fastest desired or turning speed the car-following model is meant for (m/s).
+MAX_SPEED = 25.0
+
+
+def jam_capacity(town: TownConfig, traffic: TrafficConfig) -> int:
+    """Cars the town's lanes hold standing bumper to bumper (longest cars, ``min_gap`` apart).
+
+    The town has ``2 * (blocks + 1)`` roads of ``blocks`` segments, one lane per direction, each
+    segment ``block_size`` long between intersections.
+    """
+    lanes = 2 * (town.blocks + 1) * town.blocks * 2
+    per_lane = int(town.block_size // (traffic.length[1] + traffic.min_gap))
+    return lanes * per_lane
+
+
+def flow_capacity(town: TownConfig, traffic: TrafficConfig) -> int:
+    """Moving cars the town takes while traffic still flows: half its jam capacity."""
+    return jam_capacity(town, traffic) // 2

@@ -1,0 +1,57 @@
+# The calm world (the default until 2026-12-16): a 3 x 3 town of 24 m blocks, 24 moving and 40
+# parked cars at 5-15 m/s. The ego sees most of what matters and few cars that only neighbours see
+# move, so latency costs little here (docs/world.md compares it with the default world).
+# 4 connected vehicles + 1 RSU, 128 x 128 x 8 grid (0.5 m cells), 32-channel 70 m LiDAR.
+name: synthetic
+grid:
+  range: 32.0
+  cell: 0.5
+  z_cells: 8
+  z_min: 0.2     # points below (ground returns) are dropped
+  z_max: 5.0
+history: 3       # k received frames per neighbour
+max_tau: 10      # samples support latencies up to this (t >= max_tau + k - 1)
+batch_size: 4
+num_workers: 0
+cache_dir: null  # null: $LATCOOP_CACHE, else ~/.cache/latcoop
+gt_rule: visible # all | visible (>= 1 LiDAR point from any agent)
+frames: 40       # 8 s at 5 Hz
+scenes: {train: 32, val: 4, test: 6}
+seeds: {train: 0, val: 1, test: 2}
+shuffle_seed: 0
+town:
+  blocks: 3
+  block_size: 24.0
+  lane_width: 3.5
+  parking_width: 2.5
+  sidewalk: 1.5
+  building_height: [8.0, 20.0]
+  open_lot_prob: 0.0
+traffic:
+  moving: 24
+  parked: 40
+  speed: [5.0, 15.0]
+  turn_speed: 7.0
+  turn_prob: 0.5
+  length: [3.8, 5.2]
+  width: [1.7, 2.1]
+  height: [1.4, 1.8]
+  min_gap: 2.0
+  headway: 0.8
+  accel: 2.5
+  brake: 5.0
+  green_max: 6.0
+  substeps: 2
+agents:
+  vehicles: 4
+  rsu: true
+  vehicle_sensor_height: 2.0
+  rsu_height: 5.0
+  radius: 60.0   # vehicles: random moving cars staying on average this near the RSU
+lidar:
+  channels: 32
+  fov_up: 10.0
+  fov_down: -30.0
+  azimuth_step: 0.5
+  max_range: 70.0
+  range_noise: 0.02
