@@ -48,8 +48,8 @@ bench-cost: $(STAMP) ## Parameters and forward time per ego frame of every compe
 	$(BIN)/python -m latcoop.components.compensators.cost --repeats 5 > docs/results/.compensator_cost.tmp
 	@mv docs/results/.compensator_cost.tmp docs/results/compensator_cost.txt && cat docs/results/compensator_cost.txt
 
-world-stats: $(STAMP) ## Collaboration and latency statistics of the default synthetic world (docs/world.md)
-	$(BIN)/python -m latcoop.data.stats --preset default --split test
+world-stats: $(STAMP) ## Who sees what and how far cars move in the default world -> docs/results/world_stats.json (docs/world.md)
+	$(BIN)/python -m latcoop.data.stats --preset default --split test --json docs/results/world_stats.json
 
 test: $(STAMP) ## Run the default test suite (slow tests excluded)
 	$(BIN)/python -m pytest -q

@@ -2,7 +2,7 @@
 name: fase
 channels: ${encoder.channels}
 history: ${data.history}
-hidden: 16              # hidden/cell channels of each conv-LSTM branch (CPU preset; the paper preset uses 64)
+hidden: 8               # hidden/cell channels of each conv-LSTM branch (CPU preset; the paper preset uses 64)
 scales: 2               # pyramid levels of the gate convs (1 = plain conv-LSTM, "single-scale"; paper preset 3)
 kernel_size: 3          # odd kernel of the gate convs
 time_modulation: false  # blend with the newest received map by a learnt, latency-aware confidence
@@ -11,3 +11,4 @@ modulation_hidden: 16   # channels of the time-modulation CNNs m_F / m_W
 residual: true          # estimate = newest map + learnt change, zero-initialised (starts equal to none); false: the paper's d_F(h)
 frame_differences: true # the LSTM also reads F(t) - F(t-1): the motion is in the differences
 confidence_bias: -2.0   # initial logit of the time-modulation confidence M (-2: M = 0.12, trust the stale map first)
+input_width: 16         # a 1x1 conv squeezes the LSTM input to this many channels (0 = none, the paper's form; the gate convs cost scales with it)

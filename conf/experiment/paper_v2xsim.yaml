@@ -31,11 +31,13 @@ encoder:
 
 compensator:
   max_tau: 10
-  hidden: 64              # conv-LSTM width (the CPU preset uses 16)
+  hidden: 64              # conv-LSTM width (the CPU preset uses 8)
+  input_width: 0          # no input squeeze at the paper's size
   scales: 3               # pyramid levels (local-to-global)
   modulation_hidden: 32
 
 head:
+  context: 0              # the paper's decoder: no context blocks after fusion
   # The release's 6 anchors per cell as (length, width, yaw): its (w, l, angle) = (2, 4, 0),
   # (2, 4, pi/2), (2, 4, -pi/4), (3, 12, ...) turned clockwise, i.e. the same footprints.
   anchors:

@@ -8,8 +8,15 @@ range_m: ${data.grid.range}
 # Loss weights (paper Sec. 3.4): detection, fused-feature, neighbour feature, attention.
 detection_weight: 1.0
 fused_weight: 1.0
-feature_weight: 0.1
+feature_weight: 1.0
 attention_weight: 0.1
+# How the compensator's feature estimate is scored against the true current feature: mse (plain),
+# or motion (squared error weighted 1 on cells of moving cars and static_weight elsewhere, divided by
+# the stale message's: 1 = as good as none, 0 = perfect). estimate_weight: the same loss on the
+# estimate before time modulation, so the estimator learns while the confidence M is low.
+feature_loss: motion
+static_weight: 0.1
+estimate_weight: 1.0
 # Two-stage recipe: load weights from a trained detector (non-strict) and freeze these parts.
 init_from: null
 freeze: []

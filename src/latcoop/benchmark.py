@@ -39,7 +39,7 @@ class Preset:
     test: list[str]  # overrides of every evaluation
     taus: list[int]  # latencies (frames) of the main sweep
     ablation_taus: list[int]  # latencies of the VE/FASE ablation
-    kalman_taus: list[int] = field(default_factory=list)  # late + Kalman is slow on a CPU: fewer points
+    kalman_taus: list[int] = field(default_factory=list)  # late + Kalman's latencies (empty: the main sweep's)
     compensators: list[str] = field(default_factory=lambda: ["ve", "fase", "syncnet"])
     fusers: list[str] = field(default_factory=list)  # extra latency-free detectors (issue 4's fuser table)
     distill: bool = False  # also train DiscoNet distilled from the early-fusion detector (needs "early" in fusers)
@@ -62,7 +62,7 @@ PRESETS = {
         test=[],
         taus=[0, 1, 3, 5, 7, 10],
         ablation_taus=[1, 5],
-        kalman_taus=[0, 5, 10],
+        fusers=["early"],  # early fusion under latency: the neighbours' stale raw grids
     ),
     # The fuser comparison at tau = 0 (single, early, late, disconet, v2vnet, attention, DiscoNet + KD);
     # it reuses the single and DiscoNet runs of `full` when they exist (same run folder).
@@ -207,6 +207,7 @@ def main(argv: list[str] | None = None) -> int:
         walls[name] = run_step(name, step_args, out / "logs")
         print(f"        done in {walls[name]:.0f} s", flush=True)
     total = time.perf_counter() - begin
+    world = world_statistics(out)
     figure = write_report(evaluate, out)["plot"].name
     trained = [Path(_value(a, "hydra.run.dir")) for _, a in plan if a[0] == "fit"]  # this preset's trainings only
     commands = "\n".join(
@@ -225,6 +226,7 @@ def main(argv: list[str] | None = None) -> int:
         f"- world: `data=default` (synthetic); test split; AP protocol: {json.dumps(collect_protocol(evaluate))}\n"
         f"- {len(rows)} evaluation runs; table: [report.md](report.md), CSV: [report.csv](report.csv), "
         f"plot: [{figure}]({figure})\n\n"
+        f"## The world (test split; [world_stats.json](world_stats.json))\n\n{world}\n"
         f"## Results\n\n{(out / 'report.md').read_text()}\n"
         f"## Speed and memory (same run)\n\n{speed_table(runs, [*trained, evaluate])}\n"
         f"## Commands (in order, with wall times)\n\n```\n{commands}\n```\n"
@@ -232,6 +234,16 @@ def main(argv: list[str] | None = None) -> int:
     atomic_write_text(out / "benchmark.md", text)
     print(f"wrote {out / 'benchmark.md'} ({total / 60:.1f} min)")
     return 0
+
+
+def world_statistics(out: Path) -> str:
+    """Who sees the default world's cars and how far they move (``latcoop.data.stats``), written to
+    ``<out>/world_stats.json``; returns the markdown table."""
+    from latcoop.data.stats import markdown, measure
+
+    result = measure("default", split="test", speed_scenes=0)
+    atomic_write_text(out / "world_stats.json", json.dumps(result, indent=2) + "\n")
+    return markdown({"default (test)": result})
 
 
 def collect_protocol(evaluate: Path) -> dict:

@@ -22,6 +22,7 @@ from latcoop.errors import ConfigError
 from latcoop.geometry.boxes import transform_boxes
 from latcoop.geometry.warp import warp_to_ego
 from latcoop.metrics import BEVAveragePrecision
+from latcoop.skill import FeatureSkill, squared_errors
 from latcoop.types import CollabBatch, Compensated, Detections
 
 # One latency step in seconds (5 Hz frames, as V2X-Sim).
@@ -83,6 +84,9 @@ class CollaborativeDetector(L.LightningModule):
         freeze: Optional[list] = None,
         teacher: Optional[str] = None,
         distill_weight: float = 1.0,
+        feature_loss: str = "motion",
+        static_weight: float = 0.1,
+        estimate_weight: float = 1.0,
         config: Optional[dict] = None,
     ) -> None:
         super().__init__()
@@ -96,9 +100,20 @@ class CollaborativeDetector(L.LightningModule):
         self.save_hyperparameters({"config": config or {}})
         self.optim_args = dict(lr=lr, weight_decay=weight_decay, milestones=list(lr_milestones or []), gamma=lr_gamma)
         self.weights = dict(
-            detection=detection_weight, fused=fused_weight, feature=feature_weight, attention=attention_weight
+            detection=detection_weight,
+            fused=fused_weight,
+            feature=feature_weight,
+            attention=attention_weight,
+            estimate=estimate_weight,
         )
+        if feature_loss not in FEATURE_LOSSES or not 0.0 <= static_weight <= 1.0:
+            raise ConfigError(
+                f"model.feature_loss={feature_loss!r} / static_weight={static_weight}: use feature_loss "
+                f"{' or '.join(FEATURE_LOSSES)} and 0 <= static_weight <= 1."
+            )
+        self.feature_loss, self.static_weight = feature_loss, float(static_weight)
         self.metrics = nn.ModuleDict({s: BEVAveragePrecision() for s in ("val", "test")})
+        self.skill = nn.ModuleDict({s: FeatureSkill() for s in ("val", "test")})
         if init_from:
             self._load_init(init_from)
         # Knowledge distillation (DiscoNet): an early-fusion checkpoint, loaded at the first
@@ -145,7 +160,7 @@ class CollaborativeDetector(L.LightningModule):
             neighbours = neighbours.index_put((mask,), estimate.feature)
             if estimate.attention is not None:
                 attention = ego.new_zeros(b, j, 1, h, w).index_put((mask,), estimate.attention)
-            out.update(estimate=estimate, link_ego=link_ego)
+            out.update(estimate=estimate, link_ego=link_ego, stale=received[:, -1])
         fused = self.fuser(ego, neighbours, mask, attention)
         out.update(raw=self.head(fused, [s[:b] for s in encoded.skips]), fused=fused, ego=ego)
         return out
@@ -169,21 +184,43 @@ class CollaborativeDetector(L.LightningModule):
         return {"raw": raw}
 
     def _late_detections(self, batch: CollabBatch, raw: dict[str, Tensor]) -> Detections:
-        """Every agent detects alone; neighbours' boxes go to the ego frame (via the compensator)."""
+        """Every agent detects alone; neighbours' boxes go to the ego frame (via the compensator).
+
+        Each distinct received grid of the batch is detected once (egos of one time step receive
+        the same neighbour frames), in one encoder + head pass, and the ego's and the received
+        frames are decoded (NMS) in one call.
+        """
+        from latcoop.components.fusers.late import distinct_frames
+
         mask = batch.neighbour_mask
         b, j = mask.shape
-        ego = self.head.decode(raw)
         level = getattr(self.compensator, "level", "feature")
         k = batch.history if level == "detection" else 1
-        frames = batch.history_bev[:, :, -k:][mask]  # [E, k, Z, H, W]
-        e = frames.shape[0]
+        e = int(mask.sum())
+        if e > 0:
+            # [B*J*k, Z, H, W] (a view for k = 1 or the whole history); rows of the present links
+            # in (link, frame) order; only the distinct ones are gathered and detected
+            grids = batch.history_bev[:, :, -k:]
+            grids = grids.reshape(b * j * k, *grids.shape[3:])
+            received = mask[:, :, None].expand(b, j, k).reshape(-1).nonzero().squeeze(1)  # [E*k]
+            distinct, inverse = distinct_frames(grids, received)
+            encoded = self.encoder(grids[distinct])
+            sent = self.head(encoded.feature, encoded.skips)
+            both = self.head.decode({key: torch.cat([raw[key], sent[key]]) for key in raw})
+
+            def rows(index: Tensor) -> Detections:  # those rows, trimmed to their largest count
+                m = both.mask[index]
+                n = int(m.sum(1).max()) if m.shape[0] else 0
+                return Detections(boxes=both.boxes[index, :n], scores=both.scores[index, :n], mask=m[:, :n])
+
+            ego, own = rows(torch.arange(b, device=mask.device)), rows(b + inverse)
+        else:
+            ego = self.head.decode(raw)
         d = ego.boxes.shape[1]
         boxes = ego.boxes.new_zeros(b, j, d, 5)
         scores = ego.scores.new_zeros(b, j, d)
         present = torch.zeros(b, j, d, dtype=torch.bool, device=ego.mask.device)
         if e > 0:
-            encoded = self.encoder(frames.flatten(0, 1))
-            own = self.head.decode(self.head(encoded.feature, encoded.skips))
             poses = batch.history_pose[:, :, -k:][mask].flatten(0, 1)  # [E*k, 3]
             in_ego = transform_boxes(own.boxes, poses[:, None, :].expand(-1, own.boxes.shape[1], -1))
             dn = own.boxes.shape[1]
@@ -219,11 +256,14 @@ class CollaborativeDetector(L.LightningModule):
         losses["loss"] = total
         return losses
 
-    def _supervision_losses(self, batch: CollabBatch, out: dict[str, Any]) -> dict[str, Tensor]:
-        """Feature, attention and fused-feature losses against the neighbours' true current frames."""
+    def _targets(self, batch: CollabBatch, out: dict[str, Any]) -> dict[str, Optional[Tensor]]:
+        """What the neighbours would have sent with no latency (computed once per batch, no gradient):
+        their true current features, attention and fused map, and the moving cells of each link."""
+        if "targets" in out:
+            return out["targets"]
         mask = batch.neighbour_mask
         estimate, ego = out["estimate"], out["ego"]
-        with torch.no_grad():  # targets: what the neighbours would have sent with no latency
+        with torch.no_grad():
             true = warp_to_ego(self.encoder(batch.current_bev[mask]).feature, batch.current_pose[mask], self.range_m)
             true_neighbours = torch.zeros_like(ego).unsqueeze(1).repeat(1, mask.shape[1], 1, 1, 1)
             true_neighbours = true_neighbours.index_put((mask,), true)
@@ -232,13 +272,55 @@ class CollaborativeDetector(L.LightningModule):
                 logits = self.fuser.attention(out["link_ego"], true)
                 true_attention = logits.new_zeros(*mask.shape, *logits.shape[1:]).index_put((mask,), logits)
             true_fused = self.fuser(ego, true_neighbours, mask, true_attention)
+            moving = None
+            if batch.motion_mask is not None:  # grid cells -> feature cells: a cell moves if any of its cells does
+                cells = batch.motion_mask[mask].unsqueeze(1).to(true.dtype)
+                moving = F.adaptive_max_pool2d(cells, true.shape[-2:])
+        out["targets"] = dict(feature=true, attention=true_attention, fused=true_fused, moving=moving)
+        return out["targets"]
+
+    def _feature_loss(self, value: Tensor, stale: Tensor, target: Tensor, moving: Optional[Tensor]) -> Tensor:
+        """``mse``: plain MSE. ``motion``: squared error weighted 1 on moving cells and
+        ``static_weight`` elsewhere, divided by the same sum for the stale message, so 1 means "as
+        good as passing the stale message on", 0 perfect (its scale is 1 - skill)."""
+        if self.feature_loss == "mse":
+            return F.mse_loss(value, target)
+        weight = torch.ones_like(value[:, :1]) if moving is None else self.static_weight + (1 - self.static_weight) * moving
+        error = (weight * (value - target).square()).sum()
+        baseline = (weight * (stale - target).square()).sum()
+        return error / baseline.clamp_min(1e-12)
+
+    def _supervision_losses(self, batch: CollabBatch, out: dict[str, Any]) -> dict[str, Tensor]:
+        """Feature, attention and fused-feature losses against the neighbours' true current frames,
+        and the feature loss of the estimate before time modulation (so the estimator keeps learning
+        while the confidence M is low)."""
+        estimate, stale = out["estimate"], out["stale"]
+        targets = self._targets(batch, out)
+        true, moving = targets["feature"], targets["moving"]
         losses = {
-            "feature": F.mse_loss(estimate.feature, true),
-            "fused": F.mse_loss(out["fused"], true_fused),
+            "feature": self._feature_loss(estimate.feature, stale, true, moving),
+            "fused": F.mse_loss(out["fused"], targets["fused"]),
         }
+        if estimate.estimate is not None:
+            losses["estimate"] = self._feature_loss(estimate.estimate, stale, true, moving)
         if estimate.attention is not None:
-            losses["attention"] = F.mse_loss(estimate.attention, true_attention[mask])
+            losses["attention"] = F.mse_loss(estimate.attention, targets["attention"][batch.neighbour_mask])
         return losses
+
+    def _update_skill(self, batch: CollabBatch, out: dict[str, Any], stage: str) -> None:
+        """Feature-space skill of the compensator (``latcoop.skill``), for learnable compensators."""
+        estimate = out.get("estimate")
+        if estimate is None or getattr(self.compensator, "passthrough", False):
+            return
+        targets = self._targets(batch, out)
+        true, moving = targets["feature"], targets["moving"]
+        confidence = estimate.confidence.flatten(1).mean(1) if estimate.confidence is not None else None
+        self.skill[stage].update(
+            batch.tau[batch.neighbour_mask],
+            squared_errors(estimate.feature.detach(), true, moving),
+            squared_errors(out["stale"], true, moving),
+            confidence,
+        )
 
     def _distillation_loss(self, batch: CollabBatch, fused: Tensor) -> Tensor:
         """MSE between the fused map and the early-fusion teacher's feature of the latency-free scene."""
@@ -268,8 +350,12 @@ class CollaborativeDetector(L.LightningModule):
 
     # -- Lightning hooks --------------------------------------------------------------------------
     def training_step(self, batch: CollabBatch, batch_idx: int) -> Tensor:
-        losses = self._losses(batch, self(batch))
+        out = self(batch)
+        losses = self._losses(batch, out)
         shown = {f"train/{k}": v.detach() for k, v in losses.items() if k != "loss"}
+        confidence = getattr(out.get("estimate"), "confidence", None)
+        if confidence is not None and confidence.numel():
+            shown["train/confidence"] = confidence.detach().mean()
         self.log_dict(shown, batch_size=batch.batch_size)
         self.log("train/loss", losses["loss"].detach(), batch_size=batch.batch_size, prog_bar=True)
         return losses["loss"]
@@ -282,6 +368,7 @@ class CollaborativeDetector(L.LightningModule):
         index = batch.meta.get("index")
         frame_ids = torch.as_tensor(index) if index is not None else None
         self.metrics[stage].update(self.detect(batch, out), batch.gt_boxes, batch.gt_mask, frame_ids)
+        self._update_skill(batch, out, stage)
 
     def validation_step(self, batch: CollabBatch, batch_idx: int) -> None:
         self._evaluate(batch, "val")
@@ -303,6 +390,11 @@ class CollaborativeDetector(L.LightningModule):
         metric = self.metrics[stage]
         self.log_dict({f"{stage}/{k}": v for k, v in metric.compute().items()}, prog_bar=stage == "val")
         metric.reset()
+        skill = self.skill[stage]
+        if self.stage == "feature" and not getattr(self.compensator, "passthrough", False):
+            # compute() is synchronised across DDP ranks, so every rank logs the same keys
+            self.log_dict({f"{stage}/{k}": v for k, v in skill.compute().items() if not torch.isnan(v)})
+        skill.reset()
 
     def on_validation_epoch_end(self) -> None:
         self._log_metrics("val")
@@ -344,6 +436,8 @@ class CollaborativeDetector(L.LightningModule):
         module.requires_grad_(False)
         module.eval()
 
+
+FEATURE_LOSSES = ("mse", "motion")
 
 # A neighbour's box centred this close to the ego's sensor is the ego car itself (no other car can
 # be there), which is never the ego's own ground truth.

@@ -1,7 +1,9 @@
 """`latcoop report <folder>`: runs -> a markdown table, a CSV and a plot.
 
 The plot is AP versus latency (``ap_vs_latency.png``), or, when every run was evaluated at the same
-latency, AP per method as bars (``ap_by_method.png``).
+latency, AP per method as bars (``ap_by_method.png``). Runs of learnable compensators also carry the
+feature-space skill (``latcoop.skill``): the table shows it beside AP, and ``skill_vs_latency.png``
+plots it against latency.
 
 Every run folder holds a ``results.json`` (written by fit/test). The report refuses folders with no
 runs, and runs whose evaluation protocols differ (AP thresholds, sort mode, range, ground-truth
@@ -20,6 +22,7 @@ from latcoop.errors import LatcoopError
 from latcoop.io import atomic_write, atomic_write_text
 
 AP_KEYS = ("ap@0.3", "ap@0.5", "ap@0.7")
+SKILL_KEYS = ("skill_moving", "skill_static", "confidence")
 # Protocol parts that must agree for numbers to be comparable (the latency model may differ: it is the x axis).
 SHARED_PROTOCOL = ("metric", "range_m", "gt_rule", "data", "history")
 
@@ -75,6 +78,7 @@ def collect(folder: Path) -> list[dict[str, Any]]:
             "channel": channel.get("name", "?"),
             "latency": latency_of(channel),
             **{key: metrics.get(f"{stage}/{key}", float("nan")) for key in AP_KEYS},
+            **{key: metrics.get(f"{stage}/{key}", float("nan")) for key in SKILL_KEYS},
             "split": stage,
             "run": str(path.parent.relative_to(folder)) or ".",
         })
@@ -82,12 +86,26 @@ def collect(folder: Path) -> list[dict[str, Any]]:
     return rows
 
 
+def _has_skill(rows: list[dict[str, Any]]) -> bool:
+    return any(r.get("skill_moving") == r.get("skill_moving") for r in rows)  # not all NaN
+
+
 def markdown(rows: list[dict[str, Any]]) -> str:
-    """The rows as a markdown table (AP in percent)."""
-    header = "| method | channel | latency (frames) | AP@0.3 | AP@0.5 | AP@0.7 | split | run |\n|---|---|---:|---:|---:|---:|---|---|\n"
+    """The rows as a markdown table (AP in percent; skill columns when any run has them, blank where not)."""
+    skill = _has_skill(rows)
+    extra = " skill (moving) | skill (static) | confidence M |" if skill else ""
+    header = (
+        "| method | channel | latency (frames) | AP@0.3 | AP@0.5 | AP@0.7 |" + extra + " split | run |\n"
+        "|---|---|---:|---:|---:|---:|" + ("---:|" * 3 if skill else "") + "---|---|\n"
+    )
+
+    def cell(value: float) -> str:
+        return "" if value != value else f"{value:.3f}"
+
     lines = [
         f"| {r['method']} | {r['channel']} | {r['latency']:g} | "
         + " | ".join(f"{100 * r[k]:.1f}" for k in AP_KEYS)
+        + ("".join(f" | {cell(r[k])}" for k in SKILL_KEYS) if skill else "")
         + f" | {r['split']} | {r['run']} |"
         for r in rows
     ]
@@ -122,6 +140,34 @@ def plot(rows: list[dict[str, Any]], path: Path) -> Path:
         ax.set_title(key.upper().replace("AP@", "AP@"))
         ax.set_xlabel("latency (frames of 0.2 s)")
         ax.set_ylabel("AP (%)")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=120))
+    plt.close(fig)
+    return path
+
+
+def skill_plot(rows: list[dict[str, Any]], path: Path) -> Path:
+    """Skill on moving and on static cells versus latency, one line per method."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharex=True, sharey=True)
+    series: dict[str, list[dict[str, Any]]] = {}
+    for row in rows:
+        if row["skill_moving"] == row["skill_moving"]:
+            series.setdefault(row["method"], []).append(row)
+    for ax, key in zip(axes, ("skill_moving", "skill_static"), strict=True):
+        for method, points in sorted(series.items()):
+            points = sorted(points, key=lambda r: r["latency"])
+            ax.plot([p["latency"] for p in points], [p[key] for p in points], marker="o", label=method)
+        ax.axhline(0.0, color="grey", lw=0.8)  # 0 = as good as passing the stale message on
+        ax.set_title(f"{key.replace('_', ' on ')} cells (1 - MSE / MSE of the stale message)")
+        ax.set_xlabel("latency (frames of 0.2 s)")
+        ax.set_ylabel("skill")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
     fig.tight_layout()
@@ -165,6 +211,8 @@ def write_report(folder: Path, out: Optional[Path] = None) -> dict[str, Path]:
         "csv": atomic_write_text(out / "report.csv", to_csv(rows)),
         "plot": bars(rows, out / "ap_by_method.png") if one_latency else plot(rows, out / "ap_vs_latency.png"),
     }
+    if _has_skill(rows):
+        paths["skill"] = skill_plot(rows, out / "skill_vs_latency.png")
     return paths
 
 

@@ -39,6 +39,8 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     _quiet_duplicate_logs()
     if cfg.ckpt_path and task != "fit":
         cfg = with_checkpoint_config(cfg, cfg.ckpt_path, HydraConfig.get().overrides.task)
+    if task == "fit":
+        cfg = with_learnable_latency(cfg, HydraConfig.get().overrides.task)
     L.seed_everything(cfg.seed, workers=True, verbose=False)
     if cfg.deterministic:
         torch.use_deterministic_algorithms(True, warn_only=True)
@@ -86,6 +88,42 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         atomic_write_text(run_dir / "results.json", json.dumps(results, indent=2))
         print_results(results)
     return results
+
+
+def with_learnable_latency(cfg: DictConfig, overrides: list[str]) -> DictConfig:
+    """A learnable compensator trained without latency returns its input and learns nothing.
+
+    When the command line does not choose a channel, such a run trains under the paper's random
+    latency (``channel=exponential``) instead of ``ideal``; when it chose ``ideal``, say so in one line.
+    """
+    from importlib import resources
+
+    from latcoop.registry import REGISTRY
+
+    curriculum = "latency_curriculum" in (cfg.get("callbacks") or {})
+    if curriculum or cfg.channel.get("name") != "ideal" or cfg.fuser.get("name") in ("early", "late", "single"):
+        return cfg
+    compensator = REGISTRY.get("compensator", cfg.compensator.name)
+    if getattr(compensator, "passthrough", False) or getattr(compensator, "level", "feature") != "feature":
+        return cfg
+    named = any(o.lstrip("+~").split("=", 1)[0] in ("channel", "experiment") for o in overrides)
+    if named:
+        log.warning(
+            "compensator=%s trains under channel=ideal (tau = 0 on every link): it returns the received "
+            "feature unchanged and learns nothing. Use channel=exponential or callbacks=curriculum.",
+            cfg.compensator.name,
+        )
+        return cfg
+    exponential = OmegaConf.load(str(resources.files("latcoop.conf") / "channel" / "exponential.yaml"))
+    cfg = cfg.copy()
+    with open_dict(cfg):
+        cfg.channel = exponential
+    log.info(
+        "note: compensator=%s learns nothing at tau = 0, so it trains under channel=exponential (mean %s "
+        "frames, clipped to %s); name channel=... to choose another.",
+        cfg.compensator.name, exponential.mean, exponential.max_tau,
+    )
+    return cfg
 
 
 def check_launch(trainer: L.Trainer) -> None:

@@ -37,6 +37,9 @@ class CollabBatch:
         history_gt_boxes: optional [B, J, k, M2, 5] each neighbour's own ground truth per history
             frame, in its own frame (for training a late-fusion/Kalman detector); may be None.
         history_gt_mask: optional [B, J, k, M2] bool.
+        motion_mask: optional [B, J, H, W] bool, in the ego's grid at t: the cells a car covers at t
+            or t - tau_j when it moved in between (``latcoop.data.motion``); None when the data
+            cannot tell (random data, V2X-Sim).
         meta: free-form per-sample info (scene id, t, ego index), not used by the model.
     """
 
@@ -51,6 +54,7 @@ class CollabBatch:
     gt_mask: Tensor
     history_gt_boxes: Optional[Tensor] = None
     history_gt_mask: Optional[Tensor] = None
+    motion_mask: Optional[Tensor] = None
     meta: dict = field(default_factory=dict)
 
     @property

@@ -93,3 +93,125 @@ def test_cap_and_errors(build_fuser):
         from latcoop.components.fusers.late import LateFuser
 
         LateFuser(**build_fuser_args)
+
+
+# -- detecting each received frame once -------------------------------------------------------------
+
+
+def test_distinct_frames_groups_equal_grids_exactly(monkeypatch):
+    import latcoop.components.fusers.late as late
+
+    gen = torch.Generator().manual_seed(2)
+    pool = (torch.rand(5, 2, 6, 7, generator=gen) > 0.7).float()
+    pick = torch.tensor([3, 1, 3, 0, 1, 1, 4, 3, 2])
+    frames = pool[pick]
+    distinct, inverse = late.distinct_frames(frames)
+    assert distinct.tolist() == [0, 1, 3, 6, 8]  # first occurrences, in order
+    assert torch.equal(frames[distinct[inverse]], frames)
+    # a subset of rows of a strided view; integer grids
+    view = pool[pick].to(torch.uint8).transpose(0, 1)[0]  # [9, 6, 7], not contiguous
+    rows = torch.tensor([8, 0, 2, 7, 5])
+    distinct, inverse = late.distinct_frames(view, rows)
+    assert distinct.tolist() == [8, 0, 5] and torch.equal(view[distinct[inverse]], view[rows])
+    # equal fingerprints of different grids (forced here) never merge them: one row per frame
+    key = (frames[0].numel(), torch.float32, "cpu")
+    monkeypatch.setitem(late._FINGERPRINT_WEIGHTS, key, torch.zeros(frames[0].numel()))
+    distinct, inverse = late.distinct_frames(frames)
+    assert distinct.tolist() == list(range(9)) and inverse.tolist() == list(range(9))
+    assert late.distinct_frames(frames[:1])[0].tolist() == [0]
+
+
+def _tiny_detector(compensator: str):
+    from pathlib import Path
+
+    from omegaconf import OmegaConf
+
+    from latcoop import registry
+    from latcoop.detector import CollaborativeDetector
+
+    conf = Path(__file__).resolve().parents[2] / "conf"
+    cfg = OmegaConf.create(
+        {
+            "data": {"grid": {"z_cells": 2, "range": 8.0, "cell": 0.5}, "history": 3},
+            "encoder": OmegaConf.load(conf / "encoder" / "bev_unet.yaml"),
+            "compensator": OmegaConf.load(conf / "compensator" / f"{compensator}.yaml"),
+            "fuser": OmegaConf.load(conf / "fuser" / "late.yaml"),
+            "head": OmegaConf.load(conf / "head" / "anchor.yaml"),
+        }
+    )
+    # random weights score every anchor near the classifier prior: a low threshold makes NMS busy
+    cfg.head.score_threshold = 0.0095
+    parts = {g: registry.build(g, OmegaConf.to_container(cfg[g], resolve=True)) for g in ("encoder", "compensator", "fuser", "head")}
+    torch.manual_seed(0)
+    model = CollaborativeDetector(**parts, range_m=8.0).eval()
+    with torch.no_grad():  # spread the scores so that NMS has clusters and isolated boxes
+        model.head.cls.weight.mul_(30.0)
+    return model
+
+
+def _shared_batch(b=4, j=3, k=3, seed=0):
+    """Egos receiving copies of the same few grids (as neighbours of one time step do)."""
+    from latcoop.types import CollabBatch
+
+    gen = torch.Generator().manual_seed(seed)
+    pool = (torch.rand(6, 2, 32, 32, generator=gen) > 0.8).float()
+    history = pool[torch.randint(0, 6, (b, j, k), generator=gen)]
+    pose = torch.cat([torch.rand(b, j, k, 2, generator=gen) * 6 - 3, torch.rand(b, j, k, 1, generator=gen) * 6 - 3], -1)
+    mask = torch.rand(b, j, generator=gen) > 0.3
+    mask[0] = True
+    mask[1] = False
+    zeros = torch.zeros(b, j, 2, 32, 32)
+    return CollabBatch(
+        ego_bev=pool[torch.randint(0, 6, (b,), generator=gen)],
+        history_bev=history,
+        history_pose=pose,
+        tau=torch.where(mask, torch.full((b, j), 2), torch.zeros(b, j, dtype=torch.long)),
+        neighbour_mask=mask,
+        current_bev=zeros,
+        current_pose=torch.zeros(b, j, 3),
+        gt_boxes=torch.zeros(b, 0, 5),
+        gt_mask=torch.zeros(b, 0, dtype=torch.bool),
+    )
+
+
+def _reference_late_detections(model, batch):
+    """The per-link formulation: every received frame detected and decoded on its own pass."""
+    from latcoop.detector import FRAME_SECONDS, _in_ego_view, _pad_dim
+    from latcoop.geometry.boxes import transform_boxes
+
+    mask = batch.neighbour_mask
+    b, j = mask.shape
+    ego = model.head.decode(model(batch)["raw"])
+    level = model.compensator.level
+    k = batch.history if level == "detection" else 1
+    frames = batch.history_bev[:, :, -k:][mask]
+    e = frames.shape[0]
+    encoded = model.encoder(frames.flatten(0, 1))
+    own = model.head.decode(model.head(encoded.feature, encoded.skips))
+    poses = batch.history_pose[:, :, -k:][mask].flatten(0, 1)
+    dn = own.boxes.shape[1]
+    in_ego = transform_boxes(own.boxes, poses[:, None, :].expand(-1, dn, -1)).view(e, k, dn, 5)
+    s, m = own.scores.view(e, k, dn), own.mask.view(e, k, dn)
+    if level == "detection":
+        in_ego, s, m = model.compensator(in_ego, s, m, batch.tau[mask], FRAME_SECONDS)
+    else:
+        in_ego, s, m = in_ego[:, -1], s[:, -1], m[:, -1]
+    d = max(ego.boxes.shape[1], in_ego.shape[1])
+    boxes = torch.zeros(b, j, d, 5).index_put((mask,), _pad_dim(in_ego, 1, d))
+    scores = torch.zeros(b, j, d).index_put((mask,), _pad_dim(s, 1, d))
+    present = torch.zeros(b, j, d, dtype=torch.bool).index_put((mask,), _pad_dim(m, 1, d))
+    return model.fuser(ego, boxes, scores, _in_ego_view(boxes, present, model.range_m))
+
+
+@pytest.mark.parametrize("compensator", ["none", "kalman"])
+def test_late_detections_match_the_per_link_formulation(compensator):
+    model = _tiny_detector(compensator)
+    batch = _shared_batch()
+    with torch.no_grad():
+        ours = model.detect(batch)
+        ref = _reference_late_detections(model, batch)
+    assert ours.mask.sum() > 10  # the merge really has work to do
+    assert torch.equal(ours.mask, ref.mask)
+    # the head's convolutions may round differently for another batch size (last float32 bits)
+    torch.testing.assert_close(ours.boxes, ref.boxes, atol=1e-4, rtol=0)
+    torch.testing.assert_close(ours.scores, ref.scores, atol=1e-5, rtol=0)

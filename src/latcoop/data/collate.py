@@ -39,8 +39,10 @@ def collate(samples: list[dict]) -> CollabBatch:
         "index": torch.tensor([s["meta"]["index"] for s in samples]),
         "split": [s["meta"]["split"] for s in samples],
     }
+    motion = [s.get("motion_mask") for s in samples]
     return CollabBatch(
         **stacked,
+        motion_mask=torch.stack(motion) if all(m is not None for m in motion) else None,
         gt_boxes=gt_boxes,
         gt_mask=gt_mask,
         history_gt_boxes=hist_boxes,

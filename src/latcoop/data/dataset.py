@@ -18,6 +18,7 @@ from torch.utils.data import Dataset, Sampler
 
 from latcoop.data.channel.base import Channel
 from latcoop.data.groundtruth import check_rule, compact, ground_truth
+from latcoop.data.motion import motion_mask
 from latcoop.data.world.boxes import relative_pose
 from latcoop.data.world.config import WorldConfig
 from latcoop.data.world.voxels import unpack
@@ -95,6 +96,9 @@ class SyntheticCollabDataset(Dataset):
             "gt_mask": torch.from_numpy(gt_mask[0]),
             "history_gt_boxes": torch.from_numpy(hist_gt),
             "history_gt_mask": torch.from_numpy(hist_mask),
+            "motion_mask": torch.from_numpy(
+                motion_mask(scene["car_boxes"], t, np.where(delivered, tau, 0), ego_pose, grid)
+            ),
             "meta": {"scene": s, "t": t, "ego": ego, "neighbours": neighbours, "index": i, "split": self.split},
         }
 

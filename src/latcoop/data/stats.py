@@ -230,6 +230,29 @@ def summary(result: dict) -> str:
     )
 
 
+def markdown(results: dict[str, dict]) -> str:
+    """A table of the collaboration and latency statistics, one column per preset (or split)."""
+    names = list(results)
+    rows = [
+        ("visible cars per ego frame", lambda r: f"{r['visibility']['visible_cars_per_ego_frame']:.1f}"),
+        ("  of them moving / parked (the rest queue)", lambda r: f"{r['visibility']['visible_moving_per_ego_frame']:.1f} / {r['visibility']['visible_parked_per_ego_frame']:.1f}"),
+        ("seen by the ego", lambda r: f"{100 * r['visibility']['seen_by_ego']:.1f} %"),
+        ("seen only by neighbours", lambda r: f"{100 * r['visibility']['seen_only_by_neighbours']:.1f} %"),
+        ("seen only by neighbours and moving", lambda r: f"{100 * r['visibility']['seen_only_by_neighbours_moving']:.1f} %"),
+        ("cars in town per frame: moving / queueing / parked", lambda r: "{moving_per_frame:.1f} / {queueing_per_frame:.1f} / {parked_per_frame:.0f}".format(**r["traffic"])),
+        ("mean speed of moving cars", lambda r: f"{r['traffic']['mean_speed_of_moving_mps']:.1f} m/s"),
+    ]
+    for tau in TAUS:
+        rows.append((
+            f"displacement over tau = {tau}: mean / median (m; layer cells)",
+            lambda r, tau=tau: "{mean_displacement_m:.2f} / {median_displacement_m:.2f} m; {mean_displacement_cells:.2f} / {median_displacement_cells:.2f}".format(**r["displacement"][str(tau)]),
+        ))
+    rows.append(("mean car length", lambda r: f"{r['latency']['mean_car_length_m']:.2f} m"))
+    lines = ["| | " + " | ".join(names) + " |", "|---|" + "---:|" * len(names)]
+    lines += [f"| {label} | " + " | ".join(fmt(results[n]) for n in names) + " |" for label, fmt in rows]
+    return "\n".join(lines) + "\n"
+
+
 def print_stats(cfg_data: Any, split: str = "test", tau: int = 5, speed_scenes: int = 1) -> dict:
     """Measure a data config and print the JSON plus a one-line summary (``latcoop data stats``)."""
     result = measure_config(cfg_data, split, tau, speed_scenes)
@@ -245,10 +268,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--tau", type=int, default=5)
     parser.add_argument("--speed-scenes", type=int, default=2, help="fresh scenes timed for the speed figure")
     parser.add_argument("--cache-dir", default=None)
+    parser.add_argument("--json", type=Path, default=None, help="also write the result to this JSON file (atomically)")
     opts = parser.parse_args(argv)
     result = measure(opts.preset, opts.split, opts.tau, opts.speed_scenes, opts.cache_dir)
     print(json.dumps(result, indent=2))
     print(summary(result))
+    if opts.json:
+        from latcoop.io import atomic_write_text
+
+        atomic_write_text(opts.json, json.dumps(result, indent=2) + "\n")
+        print(f"wrote {opts.json}")
     return 0
 
 

@@ -75,6 +75,9 @@ class RecurrentCompensator(nn.Module):
         frame_differences: the LSTM also reads each frame's difference to the previous one.
         confidence_bias: initial logit of the time-modulation confidence M (-2: M = 0.12, trust the
             stale map at first; 0: M = 0.5).
+        input_width: a 1x1 conv squeezes the LSTM input e to this many channels before the gates
+            (0 = none, the paper's form). The gate convs dominate the cost, and they scale with
+            their input width: at C = 64 with frame differences, 16 makes each step ~4x cheaper.
     """
 
     level = "feature"
@@ -96,6 +99,7 @@ class RecurrentCompensator(nn.Module):
         residual: bool = True,
         frame_differences: bool = True,
         confidence_bias: float = -2.0,
+        input_width: int = 0,
     ) -> None:
         super().__init__()
         for key, value in (
@@ -104,13 +108,18 @@ class RecurrentCompensator(nn.Module):
             ("hidden", hidden),
             ("max_tau", max_tau),
             ("modulation_hidden", modulation_hidden),
+            ("input_width", input_width + 1),
         ):
             if value < 1:
                 raise ConfigError(f"compensator.{key}={value}: it must be a positive integer.")
         self.channels, self.history, self.time_modulation = channels, history, time_modulation
         self.residual, self.frame_differences = bool(residual), bool(frame_differences)
-        # e = F (| F - F_prev) (| W for FASE)
+        # e = F (| F - F_prev) (| W for FASE), optionally squeezed by a 1x1 conv (shared by both branches)
         in_channels = channels * (2 if self.frame_differences else 1) + (1 if self.symbiotic else 0)
+        self.squeeze: nn.Module = nn.Identity()
+        if input_width > 0:
+            self.squeeze = nn.Sequential(nn.Conv2d(in_channels, input_width, 1), nn.ReLU(inplace=True))
+            in_channels = input_width
         self.cell_feature = PyramidConvLSTMCell(in_channels, hidden, scales, kernel_size)
         self.decode_feature = _decoder(hidden, channels, zero=self.residual)
         self.modulate_feature = (
@@ -170,7 +179,7 @@ class RecurrentCompensator(nn.Module):
             if attention is None:
                 attention = feature.new_zeros(feature.shape[0], 1, *feature.shape[-2:])
             parts.append(attention)
-        return parts[0] if len(parts) == 1 else torch.cat(parts, dim=1)
+        return self.squeeze(parts[0] if len(parts) == 1 else torch.cat(parts, dim=1))
 
     def _read_out(self, decoder: nn.Module, hidden: Tensor, previous: Tensor) -> Tensor:
         """The next estimate: previous + d(h) (residual) or d(h) (the paper's form)."""

@@ -32,8 +32,9 @@ class SyncNet(RecurrentCompensator):
         residual: bool = True,
         frame_differences: bool = True,
         confidence_bias: float = -2.0,
+        input_width: int = 0,
     ) -> None:
         super().__init__(
             channels, history, hidden, scales, kernel_size, time_modulation, max_tau, modulation_hidden,
-            residual, frame_differences, confidence_bias,
+            residual, frame_differences, confidence_bias, input_width,
         )

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Optional
+
 import torch
 from torch import Tensor, nn
 
@@ -9,6 +11,52 @@ from latcoop.errors import ConfigError
 from latcoop.geometry.nms import batched_rotated_nms
 from latcoop.registry import register
 from latcoop.types import Detections
+
+
+# Fixed pseudo-random weights per (grid size, dtype, device): the fingerprint of a received grid.
+_FINGERPRINT_WEIGHTS: dict[tuple[int, torch.dtype, str], Tensor] = {}
+# Bytes of grids gathered at once when checking that equal fingerprints mean equal grids.
+_CHECK_BYTES = 8 << 20
+
+
+def distinct_frames(frames: Tensor, rows: Optional[Tensor] = None) -> tuple[Tensor, Tensor]:
+    """The distinct grids among ``frames[rows]`` (frames [N, ...], rows [R] indices, default all):
+    ``(distinct [U], inverse [R])`` with ``frames[distinct[inverse]]`` equal to ``frames[rows]``
+    element for element; ``distinct`` indexes ``frames``, in order of first occurrence in ``rows``.
+
+    In a batch several egos receive the same neighbour frame (every vehicle hears the RSU and the
+    other vehicles; consecutive times share k - 1 history frames); late fusion detects each once,
+    as the sending agent does. Grids are grouped by a linear fingerprint and every group is then
+    checked element for element; a (never expected) collision falls back to one row per frame.
+    ``frames`` may be a strided view (e.g. of the batch's history): only distinct-candidate rows
+    are ever gathered.
+    """
+    index = torch.arange(frames.shape[0], device=frames.device) if rows is None else rows
+    n = index.shape[0]
+    positions = torch.arange(n, device=frames.device)
+    if n < 2:
+        return index, positions
+    flat = frames.reshape(frames.shape[0], -1)
+    values = flat if flat.is_floating_point() else flat.float()  # the fingerprint's input only
+    key = (values.shape[1], values.dtype, str(values.device))
+    weights = _FINGERPRINT_WEIGHTS.get(key)
+    if weights is None:
+        gen = torch.Generator().manual_seed(0)
+        weights = torch.rand(values.shape[1], generator=gen, dtype=torch.float64).to(values.device, values.dtype)
+        weights = _FINGERPRINT_WEIGHTS.setdefault(key, weights)
+    _, group = torch.unique((values @ weights)[index], return_inverse=True)
+    first = torch.full((n,), n, dtype=torch.long, device=flat.device).scatter_reduce(0, group, positions, "amin")
+    representative = first[group]  # the earliest row with the same fingerprint
+    duplicate = (representative != positions).nonzero().squeeze(1)
+    chunk = max(1, _CHECK_BYTES // max(1, flat.shape[1] * flat.element_size()))
+    for start in range(0, duplicate.shape[0], chunk):  # chunks bound memory; each chunk is vectorised
+        part = duplicate[start : start + chunk]
+        if not torch.equal(flat[index[part]], flat[index[representative[part]]]):
+            return index, positions
+    kept = (representative == positions).nonzero().squeeze(1)
+    slot = torch.zeros(n, dtype=torch.long, device=flat.device)
+    slot[kept] = torch.arange(kept.shape[0], device=flat.device)
+    return index[kept], slot[representative]
 
 
 @register("fuser", "late")

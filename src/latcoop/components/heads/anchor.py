@@ -44,6 +44,12 @@ def softmax_focal_loss(logits: Tensor, target: Tensor, alpha: float, gamma: floa
     return -weight * (1 - log_pt.exp()).pow(gamma) * log_pt
 
 
+def _used_columns(mask: Tensor) -> int:
+    """1 + the last column of mask [B, N] that is True in some row (0 if none)."""
+    filled = mask.any(0).nonzero()
+    return int(filled[-1]) + 1 if filled.numel() else 0
+
+
 @register("head", "anchor")
 class AnchorHead(nn.Module):
     """Decode a fused collaboration-layer map into rotated car boxes.
@@ -304,13 +310,18 @@ class AnchorHead(nn.Module):
         b, k = scores.shape
         top = min(self.pre_nms_top_k, k)
         top_scores, top_idx = scores.topk(top, dim=1)
+        candidate = top_scores >= self.score_threshold
+        # Candidates lead every row (topk sorts): ranks past the last one in any row are never used.
+        top = _used_columns(candidate)
+        top_scores, top_idx, candidate = top_scores[:, :top], top_idx[:, :top], candidate[:, :top]
         top_codes = torch.gather(codes, 1, top_idx.unsqueeze(-1).expand(b, top, 6))
         top_boxes = box_ops.decode(top_codes, anchors[top_idx])
-        candidate = top_scores >= self.score_threshold
         keep = batched_rotated_nms(top_boxes, top_scores, candidate, self.nms_iou)
-        d = min(self.max_detections, int(keep.sum(1).max()) if b else 0)
+        d = min(self.max_detections, int(keep.sum(1).max()) if b and top else 0)
         key = torch.where(keep, top_scores, torch.full_like(top_scores, -1.0))
-        best_scores, best = key.topk(d, dim=1)
+        # A stable sort, not topk: equal scores keep their rank order whatever the batch and d.
+        best_scores, best = key.sort(dim=1, descending=True, stable=True)
+        best_scores, best = best_scores[:, :d], best[:, :d]
         boxes = torch.gather(top_boxes, 1, best.unsqueeze(-1).expand(b, d, 5))
         mask = best_scores >= 0
         return Detections(

@@ -1,0 +1,45 @@
+"""Motion masks: cells a moving car covers at t or t - tau, checked against shapely footprints."""
+
+import numpy as np
+from shapely.geometry import Point, Polygon
+
+from latcoop.data.motion import MARGIN, MIN_MOVE, motion_mask
+from latcoop.data.world.boxes import corners, to_frame
+from latcoop.data.world.config import GridConfig
+
+GRID = GridConfig(range=16.0, cell=1.0)
+
+
+def _cars() -> np.ndarray:
+    """Three cars over 6 frames: one drives along x at 2 m/frame, one is parked, one creeps 0.1 m/frame."""
+    t = np.arange(6, dtype=np.float64)
+    driving = np.stack([-8 + 2 * t, np.full(6, 3.0), np.full(6, 4.5), np.full(6, 2.0), np.full(6, 0.3)], 1)
+    parked = np.tile([5.0, -6.0, 4.0, 1.8, 1.2], (6, 1))
+    creeping = np.stack([np.full(6, -3.0), -10 + 0.1 * t, np.full(6, 4.0), np.full(6, 1.8), np.full(6, np.pi / 2)], 1)
+    return np.stack([driving, parked, creeping], 1)  # [T, N, 5]
+
+
+def test_mask_matches_shapely_footprints_of_cars_that_moved():
+    boxes = _cars()
+    ego_pose = np.array([1.0, -1.0, 0.4])
+    t, tau = 5, np.array([0, 1, 4])
+    mask = motion_mask(boxes, t, tau, ego_pose, GRID)
+    assert mask.shape == (3, 32, 32) and not mask[0].any()  # tau = 0: nothing moved
+    centres = (np.arange(32) + 0.5) * GRID.cell - GRID.range
+    for j, lag in enumerate(tau):
+        expected = np.zeros((32, 32), dtype=bool)
+        for n in range(boxes.shape[1]):
+            if np.linalg.norm(boxes[t, n, :2] - boxes[t - lag, n, :2]) < MIN_MOVE:
+                continue  # the parked and the creeping car never count
+            for frame in (t, t - lag):
+                local = to_frame(boxes[frame, n], ego_pose)
+                grown = local.copy()
+                grown[2:4] += 2 * MARGIN
+                poly = Polygon(corners(grown))
+                for r, y in enumerate(centres):
+                    for c, x in enumerate(centres):
+                        expected[r, c] |= poly.buffer(1e-9).contains(Point(x, y))
+        assert expected.sum() > 0 or lag == 0
+        assert np.array_equal(mask[j], expected), j
+    # the longer the latency, the more ground the driving car covered
+    assert mask[2].sum() > mask[1].sum()
