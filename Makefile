@@ -22,10 +22,13 @@ $(STAMP): pyproject.toml setup.py
 install: $(STAMP) ## Create .venv (if missing) and install latcoop with dev tools; TORCH=... picks the torch build
 	@echo "latcoop installed in $(VENV) ($$($(BIN)/python -c 'import torch; print("torch", torch.__version__)'))"
 
-demo: $(STAMP) ## Train DiscoNet on the synthetic world, test it at latency 0 and 5 frames, print the table (about 2 min measured on 2 CPUs)
+demo: $(STAMP) ## Train DiscoNet, then SyncNet on it; test DiscoNet at latency 0 and 5 frames and SyncNet at 5; print the table
 	$(BIN)/latcoop fit experiment=demo
+	$(BIN)/latcoop fit experiment=demo_syncnet model.init_from=$(RUNS)/demo/fit/checkpoints/last.ckpt
 	$(BIN)/latcoop test -m ckpt_path=$(RUNS)/demo/fit/checkpoints/last.ckpt channel=fixed channel.tau=0,5 \
-		logger=none hydra.sweep.dir=$(RUNS)/demo/latency
+		logger=none hydra.sweep.dir=$(RUNS)/demo/latency/disconet
+	$(BIN)/latcoop test ckpt_path=$(RUNS)/demo/syncnet/checkpoints/last.ckpt channel=fixed channel.tau=5 \
+		logger=none hydra.run.dir=$(RUNS)/demo/latency/disconet_syncnet
 	$(BIN)/latcoop report $(RUNS)/demo/latency
 
 benchmark: $(STAMP) ## The paper's comparison on the default world -> docs/results/ (about 1 h on 2 CPUs; see docs/results/benchmark.md)

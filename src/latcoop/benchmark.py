@@ -40,7 +40,7 @@ class Preset:
     taus: list[int]  # latencies (frames) of the main sweep
     ablation_taus: list[int]  # latencies of the VE/FASE ablation
     kalman_taus: list[int] = field(default_factory=list)  # late + Kalman's latencies (empty: the main sweep's)
-    compensators: list[str] = field(default_factory=lambda: ["ve", "fase", "syncnet"])
+    compensators: list[str] = field(default_factory=lambda: ["syncnet", "ve", "fase"])
     fusers: list[str] = field(default_factory=list)  # extra latency-free detectors (issue 4's fuser table)
     distill: bool = False  # also train DiscoNet distilled from the early-fusion detector (needs "early" in fusers)
 
@@ -48,6 +48,9 @@ class Preset:
 COMMON = ["data=default", "data.batch_size=8", "logger=csv", "test_after_fit=false"]
 # The detectors' budget: 2 epochs of the default world, learning rate stepped down after the first.
 DETECTOR = ["trainer.max_epochs=2", "model.lr_milestones=[1]", "trainer.limit_val_batches=20"]
+# Stage 2 (the compensator on the frozen DiscoNet): 4 short epochs of 50 batches, each followed by a
+# validation whose skill per tau draws the learning curve (metrics.csv).
+COMPENSATOR = ["trainer.max_epochs=4", "trainer.limit_train_batches=50", "trainer.limit_val_batches=6"]
 
 
 def latency_free(detector: list[str], **extra) -> Preset:
@@ -58,7 +61,7 @@ def latency_free(detector: list[str], **extra) -> Preset:
 PRESETS = {
     "full": Preset(
         detector=DETECTOR,
-        compensator=["trainer.max_epochs=1", "trainer.limit_train_batches=100", "trainer.limit_val_batches=10"],
+        compensator=COMPENSATOR,
         test=[],
         taus=[0, 1, 3, 5, 7, 10],
         ablation_taus=[1, 5],
@@ -186,6 +189,7 @@ def speed_table(runs: Path, folders: list[Path]) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--preset", choices=sorted(PRESETS), default="full")
+    parser.add_argument("--plan", action="store_true", help="print every step's latcoop command and stop")
     parser.add_argument("--out", type=Path, default=Path("docs/results"))
     parser.add_argument("--runs", type=Path, default=None, help="run folders (default: runs/benchmark, quick: runs/benchmark-quick)")
     args = parser.parse_args(argv)
@@ -195,6 +199,10 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out.resolve()
     evaluate = runs / f"eval-{args.preset}"
     plan = steps(PRESETS[args.preset], runs, evaluate)
+    if args.plan:
+        for name, step_args in plan:
+            print(f"{name}\tlatcoop {shlex.join(step_args)}{'  (done)' if finished(step_args) else ''}")
+        return 0
     started, walls, reused = time.strftime("%Y-%m-%d %H:%M:%S"), {}, set()
     begin = time.perf_counter()
     for number, (name, step_args) in enumerate(plan, 1):

@@ -174,3 +174,32 @@ def test_bad_inputs_and_config():
         KalmanCompensator(gate=0.0)
     with pytest.raises(ConfigError, match="min_speed"):
         KalmanCompensator(min_speed=-1.0)
+
+
+def _sequential_greedy_match(cost: Tensor) -> Tensor:
+    """One pair per step: the cheapest remaining pair of every link (ties: lowest flat index)."""
+    E, T, D = cost.shape
+    match = torch.full((E, D), -1, dtype=torch.long)
+    for _ in range(min(T, D)):
+        value, flat = cost.reshape(E, T * D).min(dim=1)
+        ok = torch.isfinite(value)
+        if not bool(ok.any()):
+            break
+        t, d = flat // D, flat % D
+        det_hit = ok[:, None] & (torch.arange(D)[None, :] == d[:, None])
+        match = torch.where(det_hit, t[:, None], match)
+        track_hit = ok[:, None] & (torch.arange(T)[None, :] == t[:, None])
+        cost = cost.masked_fill(track_hit[:, :, None] | det_hit[:, None, :], float("inf"))
+    return match
+
+
+def test_greedy_match_equals_one_pair_at_a_time_greedy():
+    gen = torch.Generator().manual_seed(3)
+    for trial in range(400):
+        E, T, D = 1 + trial % 4, trial % 13, (trial // 3) % 11
+        if trial % 3 == 0:  # many exact ties
+            cost = torch.randint(0, 4, (E, T, D), generator=gen).double()
+        else:
+            cost = torch.rand(E, T, D, generator=gen, dtype=torch.float64) * 5
+        cost = cost.masked_fill(torch.rand(E, T, D, generator=gen) < 0.4, float("inf"))
+        assert torch.equal(greedy_match(cost), _sequential_greedy_match(cost)), trial

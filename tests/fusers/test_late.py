@@ -139,13 +139,13 @@ def _tiny_detector(compensator: str):
             "head": OmegaConf.load(conf / "head" / "anchor.yaml"),
         }
     )
-    # random weights score every anchor near the classifier prior: a low threshold makes NMS busy
-    cfg.head.score_threshold = 0.0095
+    cfg.head.score_threshold = 0.56
     parts = {g: registry.build(g, OmegaConf.to_container(cfg[g], resolve=True)) for g in ("encoder", "compensator", "fuser", "head")}
     torch.manual_seed(0)
     model = CollaborativeDetector(**parts, range_m=8.0).eval()
-    with torch.no_grad():  # spread the scores so that NMS has clusters and isolated boxes
-        model.head.cls.weight.mul_(30.0)
+    with torch.no_grad():  # no background prior and spread scores: NMS gets clusters and isolated boxes
+        model.head.cls.bias.zero_()
+        model.head.cls.weight.normal_(0.0, 50.0)
     return model
 
 
@@ -215,3 +215,30 @@ def test_late_detections_match_the_per_link_formulation(compensator):
     # the head's convolutions may round differently for another batch size (last float32 bits)
     torch.testing.assert_close(ours.boxes, ref.boxes, atol=1e-4, rtol=0)
     torch.testing.assert_close(ours.scores, ref.scores, atol=1e-5, rtol=0)
+
+
+def test_head_decode_matches_the_untrimmed_formulation():
+    """decode trims the top-k to the real candidates before NMS; the result is what the full width gave."""
+    import torch.nn.functional as F
+
+    from latcoop.geometry import boxes as box_ops
+    from latcoop.geometry.nms import batched_rotated_nms
+
+    model = _tiny_detector("none")
+    head = model.head
+    with torch.no_grad():
+        raw = model(_shared_batch(b=6, seed=3))["raw"]
+        ours = head.decode(raw)
+        logits, codes, anchors = head._flatten(raw)
+        scores = F.softmax(logits, -1)[..., 1]
+        b, k = scores.shape
+        top_scores, top_idx = scores.topk(min(head.pre_nms_top_k, k), dim=1)
+        top_boxes = box_ops.decode(torch.gather(codes, 1, top_idx[..., None].expand(-1, -1, 6)), anchors[top_idx])
+        keep = batched_rotated_nms(top_boxes, top_scores, top_scores >= head.score_threshold, head.nms_iou)
+        d = min(head.max_detections, int(keep.sum(1).max()))
+        best_scores, best = torch.where(keep, top_scores, torch.full_like(top_scores, -1.0)).topk(d, dim=1)
+        mask = best_scores >= 0
+    assert 0 < int(mask.sum()) < int((top_scores >= head.score_threshold).sum())  # NMS dropped some
+    assert torch.equal(ours.mask, mask)
+    assert torch.equal(ours.scores, torch.where(mask, best_scores, torch.zeros_like(best_scores)))
+    assert torch.equal(ours.boxes, torch.gather(top_boxes, 1, best[..., None].expand(-1, -1, 5)) * mask[..., None])
