@@ -9,7 +9,7 @@ import pytest
 from omegaconf import OmegaConf
 
 from latcoop.data.commands import generate, show
-from latcoop.data.stats import displacement, measure, print_stats, visibility
+from latcoop.data.stats import measure, print_stats, visibility
 from latcoop.errors import ConfigError
 
 TINY = Path(__file__).resolve().parents[2] / "conf" / "data" / "tiny.yaml"

@@ -3,10 +3,9 @@
 import logging
 
 import pytest
+from helpers import compose_config
 
 from latcoop.tasks import with_learnable_latency
-
-from helpers import compose_config
 
 
 @pytest.mark.parametrize(

@@ -12,7 +12,6 @@ from latcoop.geometry.nms import batched_rotated_nms
 from latcoop.registry import register
 from latcoop.types import Detections
 
-
 # Fixed pseudo-random weights per (grid size, dtype, device): the fingerprint of a received grid.
 _FINGERPRINT_WEIGHTS: dict[tuple[int, torch.dtype, str], Tensor] = {}
 # Bytes of grids gathered at once when checking that equal fingerprints mean equal grids.
