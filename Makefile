@@ -7,7 +7,7 @@ STAMP  := $(VENV)/.installed
 RUNS   ?= $(or $(LATCOOP_RUNS),runs)
 
 .DEFAULT_GOAL := help
-.PHONY: help install demo test test-slow lint benchmark benchmark-quick benchmark-fusers benchmark-fine benchmark-long bench-cost world-stats clean
+.PHONY: help install demo test test-slow lint benchmark benchmark-quick benchmark-fusers benchmark-coarse benchmark-long bench-cost world-stats clean
 
 help: ## List the targets
 	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-12s %s\n", $$1, $$2}'
@@ -40,8 +40,8 @@ benchmark-quick: $(STAMP) ## A small version of `make benchmark` for iterating -
 benchmark-fusers: $(STAMP) ## The fuser table at tau = 0, plus DiscoNet distilled from early fusion (reuses `make benchmark`'s runs) -> docs/results/fusers/
 	$(BIN)/python -m latcoop.benchmark --preset fusers --out docs/results/fusers
 
-benchmark-fine: $(STAMP) ## Single agent and DiscoNet with the collaboration layer at 1/4 (2 m cells) -> docs/results/fine/
-	$(BIN)/python -m latcoop.benchmark --preset fine --out docs/results/fine
+benchmark-coarse: $(STAMP) ## Single agent and DiscoNet with the earlier encoder (fusion at 1/8, 4 m cells) -> docs/results/coarse/
+	$(BIN)/python -m latcoop.benchmark --preset coarse --out docs/results/coarse
 
 benchmark-long: $(STAMP) ## Single agent and DiscoNet trained 4 epochs instead of 2 -> docs/results/long/
 	$(BIN)/python -m latcoop.benchmark --preset long --out docs/results/long

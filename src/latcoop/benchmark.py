@@ -2,7 +2,7 @@
 
     python -m latcoop.benchmark --preset full   --out docs/results          (the paper's comparison)
     python -m latcoop.benchmark --preset fusers --out docs/results/fusers   (fusers at tau = 0, after full)
-    python -m latcoop.benchmark --preset fine   --out docs/results/fine     (collaboration layer at 1/4)
+    python -m latcoop.benchmark --preset coarse --out docs/results/coarse   (the earlier encoder: fusion at 1/8)
     python -m latcoop.benchmark --preset long   --out docs/results/long     (4 training epochs instead of 2)
     python -m latcoop.benchmark --preset quick  --out runs/bench-quick      (small budgets, for iterating)
 
@@ -70,9 +70,11 @@ PRESETS = {
     # The fuser comparison at tau = 0 (single, early, late, disconet, v2vnet, attention, DiscoNet + KD);
     # it reuses the single and DiscoNet runs of `full` when they exist (same run folder).
     "fusers": latency_free(DETECTOR, fusers=["early", "v2vnet", "attention"], distill=True),
-    # The collaboration layer at 1/4 (32 x 32 cells of 2 m, the paper's cell size) instead of 1/8
-    # (16 x 16 cells of 4 m, about a car's length): what limits intermediate fusion on the CPU preset?
-    "fine": latency_free([*DETECTOR, "encoder.stride=4", "encoder.widths=[8,16]"]),
+    # The earlier CPU encoder (collaboration layer at 1/8: 16 x 16 cells of 4 m, about a car's length,
+    # one conv per stage, no context after fusion), against today's 1/4 with context blocks.
+    "coarse": latency_free([
+        *DETECTOR, "encoder.stride=8", "encoder.widths=[8,16,32]", "encoder.convs_per_stage=1", "head.context=0",
+    ]),
     # Twice the training (4 epochs): does DiscoNet's gain over the single agent grow with training?
     "long": latency_free(["trainer.max_epochs=4", "model.lr_milestones=[3]", "trainer.limit_val_batches=20"]),
     "quick": Preset(
@@ -190,6 +192,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--preset", choices=sorted(PRESETS), default="full")
     parser.add_argument("--plan", action="store_true", help="print every step's latcoop command and stop")
+    parser.add_argument(
+        "--report-only", action="store_true", help="run nothing: write the report from the steps already finished"
+    )
     parser.add_argument("--out", type=Path, default=Path("docs/results"))
     parser.add_argument("--runs", type=Path, default=None, help="run folders (default: runs/benchmark, quick: runs/benchmark-quick)")
     args = parser.parse_args(argv)
@@ -205,6 +210,11 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     started, walls, reused = time.strftime("%Y-%m-%d %H:%M:%S"), {}, set()
     begin = time.perf_counter()
+    missing: list[str] = []
+    if args.report_only:
+        missing = [name for name, step_args in plan if not finished(step_args)]
+        plan = [(name, step_args) for name, step_args in plan if name not in missing]
+        print(f"report only; not run yet: {', '.join(missing) or 'none'}", flush=True)
     for number, (name, step_args) in enumerate(plan, 1):
         print(f"[{number}/{len(plan)}] {name}: latcoop {shlex.join(step_args)}", flush=True)
         if finished(step_args):
@@ -218,6 +228,9 @@ def main(argv: list[str] | None = None) -> int:
     world = world_statistics(out)
     figure = write_report(evaluate, out)["plot"].name
     trained = [Path(_value(a, "hydra.run.dir")) for _, a in plan if a[0] == "fit"]  # this preset's trainings only
+    not_run = (
+        f"- not run (`--report-only`): {', '.join(missing)}\n" if missing else ""
+    )
     commands = "\n".join(
         f"latcoop {shlex.join(a)}   # {walls[n]:.0f} s{' (reused from an earlier invocation)' if n in reused else ''}"
         for n, a in plan
@@ -230,7 +243,7 @@ def main(argv: list[str] | None = None) -> int:
         f"(`make {'benchmark' if args.preset == 'full' else 'benchmark-' + args.preset}`).\n\n"
         f"- started: {started}; wall time of this invocation: {total / 60:.1f} min ({len(plan) - len(reused)} of "
         f"{len(plan)} steps run, the others reused); sum of all steps' "
-        f"wall times (reused steps as first measured): {sum(walls.values()) / 60:.1f} min\n- machine: {machine}\n"
+        f"wall times (reused steps as first measured): {sum(walls.values()) / 60:.1f} min\n{not_run}- machine: {machine}\n"
         f"- world: `data=default` (synthetic); test split; AP protocol: {json.dumps(collect_protocol(evaluate))}\n"
         f"- {len(rows)} evaluation runs; table: [report.md](report.md), CSV: [report.csv](report.csv), "
         f"plot: [{figure}]({figure})\n\n"
