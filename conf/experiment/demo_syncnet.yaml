@@ -7,13 +7,19 @@ defaults:
   - override /model: two_stage
   - override /channel: exponential
 data:
-  scenes: {train: 4, val: 1, test: 2}
+  scenes: {train: 12, val: 1, test: 2}
   batch_size: 8
 trainer:
   max_epochs: 1
-  limit_train_batches: 20
+  limit_train_batches: 40
   limit_val_batches: 2
 test_after_fit: false
+encoder:   # the coarse CPU encoder (fusion at 1/8, 4 m cells): as the step-1 checkpoint
+  widths: [8, 16, 32]
+  stride: 8
+  convs_per_stage: 1
+head:
+  context: 0
 hydra:
   run:
     dir: ${runs_dir}/demo/syncnet
