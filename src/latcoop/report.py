@@ -120,6 +120,16 @@ def to_csv(rows: list[dict[str, Any]]) -> str:
     return buffer.getvalue()
 
 
+def _save(fig: Any, path: Path) -> Path:
+    """Lay out, write atomically as PNG and close a matplotlib figure."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=120))
+    plt.close(fig)
+    return path
+
+
 def plot(rows: list[dict[str, Any]], path: Path) -> Path:
     """AP@0.5 and AP@0.7 versus latency, one line per method and latency model."""
     import matplotlib
@@ -142,10 +152,7 @@ def plot(rows: list[dict[str, Any]], path: Path) -> Path:
         ax.set_ylabel("AP (%)")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
-    fig.tight_layout()
-    atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=120))
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def skill_plot(rows: list[dict[str, Any]], path: Path) -> Path:
@@ -170,10 +177,7 @@ def skill_plot(rows: list[dict[str, Any]], path: Path) -> Path:
         ax.set_ylabel("skill")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
-    fig.tight_layout()
-    atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=120))
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def bars(rows: list[dict[str, Any]], path: Path) -> Path:
