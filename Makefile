@@ -34,7 +34,7 @@ demo: $(STAMP) ## Train DiscoNet, then SyncNet on it; test DiscoNet at latency 0
 benchmark: $(STAMP) ## The paper's comparison on the default world -> docs/results/ (its steps took 4 h on a loaded 2-core machine; see docs/results/benchmark.md)
 	$(BIN)/python -m latcoop.benchmark --preset full --out docs/results
 
-benchmark-quick: $(STAMP) ## A small version of `make benchmark` for iterating -> runs/benchmark-quick-report/ (7 min measured)
+benchmark-quick: $(STAMP) ## A small version of `make benchmark` for iterating -> runs/benchmark-quick-report/ (7 min on the calm world; not re-measured)
 	$(BIN)/python -m latcoop.benchmark --preset quick --out $(RUNS)/benchmark-quick-report
 
 benchmark-fusers: $(STAMP) ## The fuser table at tau = 0, plus DiscoNet distilled from early fusion (reuses `make benchmark`'s runs) -> docs/results/fusers/
