@@ -9,7 +9,7 @@ defaults:
   - override /method: disconet
   - override /channel: ideal
 data:
-  scenes: {train: 6, val: 1, test: 2}   # a subset of the default world's scenes (same cache)
+  scenes: {train: 10, val: 1, test: 2}   # a subset of the default world's scenes (same cache)
   batch_size: 8
 trainer:
   max_epochs: 1

@@ -7,11 +7,11 @@ defaults:
   - override /model: two_stage
   - override /channel: exponential
 data:
-  scenes: {train: 6, val: 1, test: 2}
+  scenes: {train: 10, val: 1, test: 2}
   batch_size: 8
 trainer:
   max_epochs: 1
-  limit_train_batches: 30
+  limit_train_batches: 20
   limit_val_batches: 2
 test_after_fit: false
 encoder:   # the coarse CPU encoder (fusion at 1/8, 4 m cells): as the step-1 checkpoint
