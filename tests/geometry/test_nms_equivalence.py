@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from latcoop.geometry.iou import rotated_iou, rotated_iou_candidates
-from latcoop.geometry.nms import _greedy_keep, batched_rotated_nms
+from latcoop.geometry.nms import _greedy_keep_pairs, batched_rotated_nms
 
 
 def _dense_reference(boxes, scores, mask, iou_threshold):
@@ -78,7 +78,7 @@ def test_pair_iou_equals_matrix_entries():
     assert (pairs > 0).sum() > 20
 
 
-def test_dense_greedy_keep_still_solves_greedy():
-    suppress = torch.tensor([[[0, 1, 0], [0, 0, 1], [0, 0, 0]]], dtype=torch.bool)  # a chain 0 -> 1 -> 2
+def test_greedy_keep_over_pairs_solves_a_suppression_chain():
+    source, target = torch.tensor([0, 1]), torch.tensor([1, 2])  # a chain 0 -> 1 -> 2
     valid = torch.ones(1, 3, dtype=torch.bool)
-    assert _greedy_keep(suppress, valid).tolist() == [[True, False, True]]
+    assert _greedy_keep_pairs(source, target, valid).tolist() == [[True, False, True]]

@@ -201,6 +201,7 @@ def measure_config(cfg_data: Any, split: str = "test", tau: int = 5, speed_scene
     first = int(args.get("max_tau", 10)) + int(args.get("history", 3)) - 1
     cell = layer_cell_m(dm.world.grid.cell, stride)
     taus = sorted({*TAUS, tau})
+    moved = {str(t): displacement(scenes, t, cell) for t in taus}
     out = {
         "split": split,
         "scenes": len(scenes),
@@ -209,8 +210,8 @@ def measure_config(cfg_data: Any, split: str = "test", tau: int = 5, speed_scene
         "sample_frames_from_t": first,
         "visibility": visibility(scenes, dm.world.grid.range, first),
         "traffic": traffic_counts(scenes),
-        "latency": displacement(scenes, tau, cell),
-        "displacement": {str(t): displacement(scenes, t, cell) for t in taus},
+        "latency": moved[str(tau)],
+        "displacement": moved,
         "disk": disk_use(dm),
     }
     if speed_scenes > 0:

@@ -21,11 +21,10 @@ from latcoop.errors import DataError
 from latcoop.geometry.iou import rotated_iou_candidates
 
 
-def _greedy_keep(suppress: Tensor, valid: Tensor) -> Tensor:
-    """Fixed point of greedy NMS. suppress [B, D, D] (i above j overlaps j), valid [B, D]."""
-    b, d = valid.shape
-    bi, i, j = suppress.nonzero(as_tuple=True)
-    return _greedy_keep_pairs(bi * d + i, bi * d + j, valid)
+def used_columns(mask: Tensor) -> int:
+    """1 + the last column of mask [B, N] that is True in some row (0 if none)."""
+    filled = mask.any(0).nonzero()
+    return int(filled[-1]) + 1 if filled.numel() else 0
 
 
 def _greedy_keep_pairs(source: Tensor, target: Tensor, valid: Tensor) -> Tensor:
@@ -75,8 +74,7 @@ def batched_rotated_nms(boxes: Tensor, scores: Tensor, mask: Tensor, iou_thresho
     order = torch.sort(key, dim=1, descending=True, stable=True).indices
     sorted_valid = torch.gather(mask, 1, order)
     # Ranks past the last real candidate of every row are padding only: drop them.
-    filled = sorted_valid.any(0).nonzero()
-    n = int(filled[-1]) + 1 if filled.numel() else 0
+    n = used_columns(sorted_valid)
     keep = torch.zeros_like(mask)
     if n == 0:
         return keep

@@ -12,7 +12,7 @@ from torch import Tensor, nn
 from latcoop.errors import ConfigError, DataError
 from latcoop.geometry import boxes as box_ops
 from latcoop.geometry.iou import rotated_iou
-from latcoop.geometry.nms import batched_rotated_nms
+from latcoop.geometry.nms import batched_rotated_nms, used_columns
 from latcoop.registry import register
 from latcoop.types import Detections
 
@@ -42,12 +42,6 @@ def softmax_focal_loss(logits: Tensor, target: Tensor, alpha: float, gamma: floa
     log_pt = log_p.gather(-1, target.long().unsqueeze(-1)).squeeze(-1)
     weight = torch.where(target.bool(), torch.full_like(log_pt, alpha), torch.full_like(log_pt, 1 - alpha))
     return -weight * (1 - log_pt.exp()).pow(gamma) * log_pt
-
-
-def _used_columns(mask: Tensor) -> int:
-    """1 + the last column of mask [B, N] that is True in some row (0 if none)."""
-    filled = mask.any(0).nonzero()
-    return int(filled[-1]) + 1 if filled.numel() else 0
 
 
 @register("head", "anchor")
@@ -312,7 +306,7 @@ class AnchorHead(nn.Module):
         top_scores, top_idx = scores.topk(top, dim=1)
         candidate = top_scores >= self.score_threshold
         # Candidates lead every row (topk sorts): ranks past the last one in any row are never used.
-        top = _used_columns(candidate)
+        top = used_columns(candidate)
         top_scores, top_idx, candidate = top_scores[:, :top], top_idx[:, :top], candidate[:, :top]
         top_codes = torch.gather(codes, 1, top_idx.unsqueeze(-1).expand(b, top, 6))
         top_boxes = box_ops.decode(top_codes, anchors[top_idx])
