@@ -101,7 +101,10 @@ def with_learnable_latency(cfg: DictConfig, overrides: list[str]) -> DictConfig:
     from latcoop.registry import REGISTRY
 
     curriculum = "latency_curriculum" in (cfg.get("callbacks") or {})
-    if curriculum or cfg.channel.get("name") != "ideal" or cfg.fuser.get("name") in ("early", "late", "single"):
+    if curriculum or cfg.channel.get("name") != "ideal":
+        return cfg
+    fuser = REGISTRY.get("fuser", cfg.fuser.name)
+    if getattr(fuser, "stage", "feature") != "feature":  # early and late fusion carry no features
         return cfg
     compensator = REGISTRY.get("compensator", cfg.compensator.name)
     if getattr(compensator, "passthrough", False) or getattr(compensator, "level", "feature") != "feature":
