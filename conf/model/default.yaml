@@ -17,6 +17,9 @@ attention_weight: 0.1
 feature_loss: motion
 static_weight: 0.1
 estimate_weight: 1.0
+# Received grids of a frozen (two-stage) or evaluating encoder are encoded once and looked up by
+# agent-frame after that (latcoop.feature_cache): at most this many GiB per split; 0 = off.
+feature_cache_gib: 4.0
 # Two-stage recipe: load weights from a trained detector (non-strict) and freeze these parts.
 init_from: null
 freeze: []

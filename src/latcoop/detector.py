@@ -19,6 +19,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from latcoop.errors import ConfigError
+from latcoop.feature_cache import FeatureCache
 from latcoop.geometry.boxes import transform_boxes
 from latcoop.geometry.warp import warp_to_ego
 from latcoop.metrics import BEVAveragePrecision
@@ -87,6 +88,7 @@ class CollaborativeDetector(L.LightningModule):
         feature_loss: str = "motion",
         static_weight: float = 0.1,
         estimate_weight: float = 1.0,
+        feature_cache_gib: float = 4.0,
         config: Optional[dict] = None,
     ) -> None:
         super().__init__()
@@ -112,6 +114,8 @@ class CollaborativeDetector(L.LightningModule):
                 f"{' or '.join(FEATURE_LOSSES)} and 0 <= static_weight <= 1."
             )
         self.feature_loss, self.static_weight = feature_loss, float(static_weight)
+        # A frozen (or evaluating) encoder's features of received grids, by agent-frame key.
+        self.feature_cache = FeatureCache(feature_cache_gib) if feature_cache_gib > 0 else None
         self.metrics = nn.ModuleDict({s: BEVAveragePrecision() for s in ("val", "test")})
         self.skill = nn.ModuleDict({s: FeatureSkill() for s in ("val", "test")})
         if init_from:
@@ -141,8 +145,13 @@ class CollaborativeDetector(L.LightningModule):
         k = 1 if passthrough else batch.history
         history = batch.history_bev[:, :, -k:][mask]  # [E, k, Z, H, W]: only present links are encoded
         e = history.shape[0]
-        # Ego and all received frames go through the encoder in one call.
-        encoded = self.encoder(torch.cat([batch.ego_bev, history.flatten(0, 1)]))
+        keys = batch.history_key[:, :, -k:][mask].flatten() if self._caching(batch) else None
+        if keys is None:  # ego and all received frames go through the encoder in one call
+            encoded = self.encoder(torch.cat([batch.ego_bev, history.flatten(0, 1)]))
+            sent = encoded.feature[b:]
+        else:  # the ego's skips feed the head; the received frames come from the cache
+            encoded = self.encoder(batch.ego_bev)
+            sent = self.feature_cache.features(self.encoder, history.flatten(0, 1), keys, _split(batch))
         ego = encoded.feature[:b]
         c, h, w = ego.shape[1:]
         neighbours = ego.new_zeros(b, j, c, h, w)
@@ -150,7 +159,7 @@ class CollaborativeDetector(L.LightningModule):
         out: dict[str, Any] = {}
         if e > 0:
             poses = batch.history_pose[:, :, -k:][mask].flatten(0, 1)
-            received = warp_to_ego(encoded.feature[b:], poses, self.range_m).view(e, k, c, h, w)
+            received = warp_to_ego(sent, poses, self.range_m).view(e, k, c, h, w)
             link_ego = ego[mask.nonzero()[:, 0]]
             if passthrough:
                 estimate = Compensated(feature=received[:, -1])
@@ -236,6 +245,19 @@ class CollaborativeDetector(L.LightningModule):
             present = _pad_dim(present, 2, d).index_put((mask,), _pad_dim(m, 1, d))
         return self.fuser(ego, boxes, scores, _in_ego_view(boxes, present, self.range_m))
 
+    def _caching(self, batch: CollabBatch) -> bool:
+        """Whether received grids are encoded through the feature cache: the batch names its grids
+        and the encoder cannot change (frozen, or evaluating without gradients)."""
+        if self.feature_cache is None or batch.history_key is None or batch.current_key is None:
+            return False
+        frozen = not any(p.requires_grad for p in self.encoder.parameters())
+        return frozen or (not self.encoder.training and not torch.is_grad_enabled())
+
+    def _forget_features(self) -> None:
+        """A trainable encoder changes between epochs: its cached features must not outlive them."""
+        if self.feature_cache is not None and any(p.requires_grad for p in self.encoder.parameters()):
+            self.feature_cache.clear()
+
     # -- losses -----------------------------------------------------------------------------------
     def _losses(self, batch: CollabBatch, out: dict[str, Any]) -> dict[str, Tensor]:
         det = self.head.loss(out["raw"], batch.gt_boxes, batch.gt_mask)
@@ -264,7 +286,12 @@ class CollaborativeDetector(L.LightningModule):
         mask = batch.neighbour_mask
         estimate, ego = out["estimate"], out["ego"]
         with torch.no_grad():
-            true = warp_to_ego(self.encoder(batch.current_bev[mask]).feature, batch.current_pose[mask], self.range_m)
+            current = batch.current_bev[mask]
+            if self._caching(batch):
+                sent = self.feature_cache.features(self.encoder, current, batch.current_key[mask], _split(batch))
+            else:
+                sent = self.encoder(current).feature
+            true = warp_to_ego(sent, batch.current_pose[mask], self.range_m)
             true_neighbours = torch.zeros_like(ego).unsqueeze(1).repeat(1, mask.shape[1], 1, 1, 1)
             true_neighbours = true_neighbours.index_put((mask,), true)
             true_attention = None
@@ -396,6 +423,18 @@ class CollaborativeDetector(L.LightningModule):
             self.log_dict({f"{stage}/{k}": v for k, v in skill.compute().items() if not torch.isnan(v)})
         skill.reset()
 
+    def on_train_epoch_start(self) -> None:
+        self._forget_features()
+
+    def on_validation_epoch_start(self) -> None:
+        self._forget_features()
+
+    def on_test_epoch_start(self) -> None:
+        self._forget_features()
+
+    def on_predict_epoch_start(self) -> None:
+        self._forget_features()
+
     def on_validation_epoch_end(self) -> None:
         self._log_metrics("val")
 
@@ -438,6 +477,12 @@ class CollaborativeDetector(L.LightningModule):
 
 
 FEATURE_LOSSES = ("mse", "motion")
+
+
+def _split(batch: CollabBatch) -> str:
+    """The split a batch was drawn from (keys are unique within a split only)."""
+    split = batch.meta.get("split")
+    return str(split[0]) if split else ""
 
 # A neighbour's box centred this close to the ego's sensor is the ego car itself (no other car can
 # be there), which is never the ego's own ground truth.

@@ -40,6 +40,9 @@ class CollabBatch:
         motion_mask: optional [B, J, H, W] bool, in the ego's grid at t: the cells a car covers at t
             or t - tau_j when it moved in between (``latcoop.data.motion``); None when the data
             cannot tell (random data, V2X-Sim).
+        history_key: optional [B, J, k] int64, an id of each received grid (one per agent-frame of
+            the split): equal keys are equal grids, so a frozen encoder's features can be cached.
+        current_key: optional [B, J] int64, the id of each neighbour's grid at time t.
         meta: free-form per-sample info (scene id, t, ego index), not used by the model.
     """
 
@@ -55,6 +58,8 @@ class CollabBatch:
     history_gt_boxes: Optional[Tensor] = None
     history_gt_mask: Optional[Tensor] = None
     motion_mask: Optional[Tensor] = None
+    history_key: Optional[Tensor] = None
+    current_key: Optional[Tensor] = None
     meta: dict = field(default_factory=dict)
 
     @property

@@ -126,6 +126,19 @@ def test_per_link_tau_equals_links_one_by_one(name, with_attention, attention_ne
 
 
 @pytest.mark.parametrize("name", RECURRENT)
+def test_each_link_costs_only_its_own_tau(name, make_inputs):
+    """A link with latency tau runs k + tau - 1 LSTM steps (none for tau = 0), whatever the batch's
+    largest tau: the rolled links shrink instead of every link rolling to the maximum."""
+    module = build(name)
+    history, ego = make_inputs()
+    rows = []
+    module.cell_feature.register_forward_hook(lambda _m, args, _out: rows.append(args[0].shape[0]))
+    module(history, TAU, ego)
+    assert sum(rows) == sum(K + int(t) - 1 for t in TAU if t > 0)
+    assert len(rows) == K + int(TAU.max()) - 1
+
+
+@pytest.mark.parametrize("name", RECURRENT)
 @pytest.mark.parametrize("with_attention", [True, False])
 def test_residual_form_starts_equal_to_none(name, with_attention, attention_net, make_inputs):
     """Untrained, a residual compensator returns the newest received map (and its attention) exactly."""

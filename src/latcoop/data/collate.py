@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Optional
+
 import torch
 
 from latcoop.errors import DataError
@@ -19,6 +21,12 @@ def _pad(tensors: list[torch.Tensor], masks: list[torch.Tensor]) -> tuple[torch.
         boxes[b, ..., : t.shape[-2], :] = t
         mask[b, ..., : m.shape[-1]] = m
     return boxes, mask
+
+
+def _stack_optional(samples: list[dict], key: str) -> Optional[torch.Tensor]:
+    """Stack an optional field, or None when any sample lacks it."""
+    values = [s.get(key) for s in samples]
+    return torch.stack(values) if all(v is not None for v in values) else None
 
 
 def collate(samples: list[dict]) -> CollabBatch:
@@ -39,10 +47,11 @@ def collate(samples: list[dict]) -> CollabBatch:
         "index": torch.tensor([s["meta"]["index"] for s in samples]),
         "split": [s["meta"]["split"] for s in samples],
     }
-    motion = [s.get("motion_mask") for s in samples]
     return CollabBatch(
         **stacked,
-        motion_mask=torch.stack(motion) if all(m is not None for m in motion) else None,
+        motion_mask=_stack_optional(samples, "motion_mask"),
+        history_key=_stack_optional(samples, "history_key"),
+        current_key=_stack_optional(samples, "current_key"),
         gt_boxes=gt_boxes,
         gt_mask=gt_mask,
         history_gt_boxes=hist_boxes,

@@ -51,6 +51,10 @@ class SyntheticCollabDataset(Dataset):
             grid_s, grid_t, grid_e = np.meshgrid([s], t, egos, indexing="ij")
             rows.append(np.stack([grid_s.ravel(), grid_t.ravel(), grid_e.ravel()], 1))
         self.index = np.concatenate(rows) if rows else np.zeros((0, 3), dtype=np.int64)
+        # Every agent-frame of the split has one integer key (scene offset + agent * frames + t):
+        # it names a received grid, so a frozen encoder's features can be cached by it.
+        sizes = [scene["bev"].shape[0] * scene["bev"].shape[1] for scene in scenes]
+        self.frame_offset = np.cumsum([0, *sizes])[:-1]
         if scenes and len(self.index) == 0:
             raise ConfigError(
                 f"The {split} split has no samples: scenes of data.frames={world.frames} frames are too short "
@@ -80,6 +84,7 @@ class SyntheticCollabDataset(Dataset):
         history_pose = relative_pose(scene["agent_pose"][neighbours[:, None], frames].astype(np.float64), ego_pose)
         history_pose[~delivered] = 0.0
         gt, gt_mask = compact(*ground_truth(scene, np.array([ego]), np.array([t]), grid.range, self.gt_rule))
+        first_key, num_frames = int(self.frame_offset[s]), scene["bev"].shape[1]
         hist_gt, hist_mask = ground_truth(scene, np.repeat(neighbours, k), frames.ravel(), grid.range, self.gt_rule)
         hist_gt, hist_mask = compact(hist_gt.reshape(len(neighbours), k, -1, 5), hist_mask.reshape(len(neighbours), k, -1))
         hist_mask &= delivered[:, None, None]
@@ -92,6 +97,8 @@ class SyntheticCollabDataset(Dataset):
             "neighbour_mask": torch.from_numpy(delivered),
             "current_bev": _grid(unpack(scene["bev"][neighbours, t], grid)),
             "current_pose": torch.from_numpy(relative_pose(scene["agent_pose"][neighbours, t].astype(np.float64), ego_pose).astype(np.float32)),
+            "history_key": torch.from_numpy(first_key + neighbours[:, None] * num_frames + frames),
+            "current_key": torch.from_numpy(first_key + neighbours * num_frames + t),
             "gt_boxes": torch.from_numpy(gt[0]),
             "gt_mask": torch.from_numpy(gt_mask[0]),
             "history_gt_boxes": torch.from_numpy(hist_gt),

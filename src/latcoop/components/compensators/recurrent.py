@@ -22,9 +22,11 @@ kept for the ablation):
   received map, and the decoders' last layers start at zero. So an untrained compensator returns
   the stale map exactly (it equals ``none``) and training only has to learn what moved.
 - ``frame_differences``: the LSTM also reads ``F(t) - F(t-1)`` (zero for the oldest frame; the
-  estimate's own change during the roll-out): the motion is in the differences. A batch with different
-taus rolls to the largest one and each link keeps the read-out of its own step (torch.where), so
-no loop runs over links. No batch-statistics layers are used, so links never influence each other.
+  estimate's own change during the roll-out): the motion is in the differences.
+
+A batch with different taus rolls to the largest one; the links still rolling shrink at every step
+and each link keeps the read-out of its own step, so no loop runs over links and a link costs only
+its own tau. No batch-statistics layers are used, so links never influence each other.
 """
 
 from __future__ import annotations
@@ -51,11 +53,6 @@ def _decoder(hidden: int, out_channels: int, zero: bool = False) -> nn.Module:
         nn.init.zeros_(last.weight)
         nn.init.zeros_(last.bias)
     return nn.Sequential(nn.Conv2d(hidden, hidden, 3, padding=1), nn.ReLU(inplace=True), last)
-
-
-def _select(step_estimate: Tensor, selected: Tensor, tau: Tensor, step: int) -> Tensor:
-    """Keep ``step_estimate`` for the links whose latency equals ``step``."""
-    return torch.where((tau == step).view(-1, 1, 1, 1), step_estimate, selected)
 
 
 class RecurrentCompensator(nn.Module):
@@ -196,30 +193,52 @@ class RecurrentCompensator(nn.Module):
     def _roll_out(
         self, history: Tensor, received_attention: Optional[Tensor], tau: Tensor, max_tau: int
     ) -> tuple[Tensor, Optional[Tensor]]:
-        """Warm up on the k frames, roll to ``max_tau``; each link keeps the read-out at its own tau."""
+        """Warm up on the k frames, roll each link to its own tau; links with tau = 0 keep the newest map.
+
+        The links still rolling shrink at every step (boolean indexing, no loop over links), so a
+        link costs k + tau - 1 LSTM steps, not k + max_tau - 1: under random latency (mean 5,
+        max 10) that halves the compensator's work.
+        """
         with_attention = received_attention is not None
+        out_f = history[:, -1]
+        out_w = received_attention[:, -1] if with_attention else None
+        index = torch.nonzero(tau >= 1).squeeze(1)  # the links being rolled, shrinking each step
+        links, link_tau = history[index], tau[index]
+        link_attention = received_attention[index] if with_attention else None
         state_f = state_w = None
         previous = None
-        for q in range(history.shape[1]):  # warm-up (Algorithm 1, first loop, over all k frames)
-            attention_q = received_attention[:, q] if with_attention else None
+        for q in range(links.shape[1]):  # warm-up (Algorithm 1, first loop, over all k frames)
+            attention_q = link_attention[:, q] if with_attention else None
             state_f, state_w = self._step(
-                self._inputs(history[:, q], previous, attention_q), state_f, state_w, with_attention
+                self._inputs(links[:, q], previous, attention_q), state_f, state_w, with_attention
             )
-            previous = history[:, q]
-        newest = history[:, -1]
+            previous = links[:, q]
+        newest = links[:, -1]
         feature = self._read_out(self.decode_feature, state_f[0], newest)  # read-out for tau = 1
         attention = None
         if with_attention:
-            attention = self._read_out(self.decode_attention, state_w[0], received_attention[:, -1])
-        selected_f, selected_w = feature, attention
+            attention = self._read_out(self.decode_attention, state_w[0], link_attention[:, -1])
         previous = newest
-        for step in range(2, max_tau + 1):  # roll-out: feed back the own estimate (second loop)
-            state_f, state_w = self._step(
-                self._inputs(feature, previous, attention), state_f, state_w, with_attention
-            )
-            previous, feature = feature, self._read_out(self.decode_feature, state_f[0], feature)
-            selected_f = _select(feature, selected_f, tau, step)
+        for step in range(1, max_tau + 1):
+            if step > 1:  # roll-out: feed back the own estimate (second loop), for links with tau >= step
+                keep = link_tau >= step
+                index, link_tau, feature, previous = index[keep], link_tau[keep], feature[keep], previous[keep]
+                state_f = _rows(state_f, keep)
+                if with_attention:
+                    attention, state_w = attention[keep], _rows(state_w, keep)
+                state_f, state_w = self._step(
+                    self._inputs(feature, previous, attention), state_f, state_w, with_attention
+                )
+                previous, feature = feature, self._read_out(self.decode_feature, state_f[0], feature)
+                if with_attention:
+                    attention = self._read_out(self.decode_attention, state_w[0], attention)
+            done = link_tau == step  # these links read out now
+            out_f = out_f.index_put((index[done],), feature[done])
             if with_attention:
-                attention = self._read_out(self.decode_attention, state_w[0], attention)
-                selected_w = _select(attention, selected_w, tau, step)
-        return selected_f, selected_w
+                out_w = out_w.index_put((index[done],), attention[done])
+        return out_f, out_w
+
+
+def _rows(state: Optional[LSTMState], keep: Tensor) -> Optional[LSTMState]:
+    """The LSTM state of the kept links."""
+    return None if state is None else (state[0][keep], state[1][keep])
