@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from latcoop.io import atomic_write_text
+from latcoop.learning_curve import learning_curves
 from latcoop.report import collect, write_report
 
 
@@ -177,13 +178,17 @@ def run_step(name: str, args: list[str], logs: Path) -> float:
 
 def speed_table(runs: Path, folders: list[Path]) -> str:
     """Training throughput, inference time per ego frame and peak memory of every step, from results.json."""
-    lines = ["| run | method | train samples/s | test ms / ego frame | peak RSS (MB) |", "|---|---|---:|---:|---:|"]
+    lines = [
+        "| run | method | train samples/s | train link-steps/s | test ms / ego frame | peak RSS (MB) |",
+        "|---|---|---:|---:|---:|---:|",
+    ]
     for path in sorted(p for folder in folders for p in folder.rglob("results.json")):
         results = json.loads(path.read_text())
         speed = results.get("speed", {})
         lines.append(
             f"| {path.parent.relative_to(runs)} | {results['method']} | {speed.get('train_samples_per_s', '')} | "
-            f"{speed.get('test_ms_per_ego_frame', '')} | {speed.get('peak_rss_mb', '')} |"
+            f"{speed.get('train_link_steps_per_s', '')} | {speed.get('test_ms_per_ego_frame', '')} | "
+            f"{speed.get('peak_rss_mb', '')} |"
         )
     return "\n".join(lines) + "\n"
 
@@ -236,6 +241,13 @@ def main(argv: list[str] | None = None) -> int:
         for n, a in plan
     )
     rows = collect(evaluate)
+    curves = learning_curves({comp: runs / "train" / comp for comp in PRESETS[args.preset].compensators}, out)
+    curve_section = (
+        f"## Stage-2 learning curves ([stage2_curve.png](stage2_curve.png))\n\nValidation split, under the training "
+        f"latency model, after every stage-2 epoch:\n\n{curves['markdown']}\n"
+        if curves["plot"]
+        else ""
+    )
     machine = f"{platform.node()}, {platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}"
     text = (
         f"# latcoop benchmark ({args.preset})\n\n"
@@ -248,7 +260,7 @@ def main(argv: list[str] | None = None) -> int:
         f"- {len(rows)} evaluation runs; table: [report.md](report.md), CSV: [report.csv](report.csv), "
         f"plot: [{figure}]({figure})\n\n"
         f"## The world (test split; [world_stats.json](world_stats.json))\n\n{world}\n"
-        f"## Results\n\n{(out / 'report.md').read_text()}\n"
+        f"## Results\n\n{(out / 'report.md').read_text()}\n{curve_section}"
         f"## Speed and memory (same run)\n\n{speed_table(runs, [*trained, evaluate])}\n"
         f"## Commands (in order, with wall times)\n\n```\n{commands}\n```\n"
     )

@@ -120,7 +120,7 @@ def to_csv(rows: list[dict[str, Any]]) -> str:
     return buffer.getvalue()
 
 
-def _save(fig: Any, path: Path) -> Path:
+def save_figure(fig: Any, path: Path) -> Path:
     """Lay out, write atomically as PNG and close a matplotlib figure."""
     import matplotlib.pyplot as plt
 
@@ -152,7 +152,7 @@ def plot(rows: list[dict[str, Any]], path: Path) -> Path:
         ax.set_ylabel("AP (%)")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def skill_plot(rows: list[dict[str, Any]], path: Path) -> Path:
@@ -177,7 +177,7 @@ def skill_plot(rows: list[dict[str, Any]], path: Path) -> Path:
         ax.set_ylabel("skill")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def bars(rows: list[dict[str, Any]], path: Path) -> Path:

@@ -17,6 +17,7 @@ class Throughput(Callback):
 
     def __init__(self) -> None:
         self.counts = {"train": [0, 0.0], "test": [0, 0.0]}
+        self.link_steps = 0  # training LSTM steps of learnable compensators: k + tau - 1 per link with tau > 0
         self._start = 0.0
 
     def _begin(self) -> None:
@@ -31,6 +32,11 @@ class Throughput(Callback):
 
     def on_train_batch_end(self, trainer: L.Trainer, module: L.LightningModule, outputs: Any, batch: Any, batch_idx: int) -> None:
         self._end("train", batch)
+        compensator = getattr(module, "compensator", None)
+        learnable = getattr(compensator, "level", None) == "feature" and not getattr(compensator, "passthrough", False)
+        if learnable and hasattr(batch, "tau"):
+            tau = batch.tau[batch.neighbour_mask]
+            self.link_steps += int((tau[tau > 0] + batch.history - 1).sum())
 
     def on_test_batch_start(self, trainer: L.Trainer, module: L.LightningModule, batch: Any, batch_idx: int, dataloader_idx: int = 0) -> None:
         self._begin()
@@ -44,6 +50,8 @@ class Throughput(Callback):
         samples, seconds = self.counts["train"]
         if samples:
             out["train_samples_per_s"] = round(samples / seconds, 2)
+            if self.link_steps:  # the compensator's unit of work (stage 2 of the two-stage recipe)
+                out["train_link_steps_per_s"] = round(self.link_steps / seconds, 1)
         samples, seconds = self.counts["test"]
         if samples:
             # Test batches include the metric update; with batch size B this is time per ego frame.

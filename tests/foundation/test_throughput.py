@@ -1,0 +1,35 @@
+"""The run's speed figures: samples/s, and the compensator's link-steps/s in stage 2."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import torch
+
+from latcoop.callbacks.throughput import Throughput
+
+
+def _batch(tau, mask, history=3):
+    return SimpleNamespace(tau=torch.tensor(tau), neighbour_mask=torch.tensor(mask), history=history, batch_size=len(tau))
+
+
+def test_link_steps_count_k_plus_tau_minus_one_per_rolled_link():
+    callback = Throughput()
+    learnable = SimpleNamespace(compensator=SimpleNamespace(level="feature"))
+    for batch in (_batch([[0, 2], [5, 1]], [[True, True], [True, False]]), _batch([[3, 3]], [[True, True]])):
+        callback.on_train_batch_start(None, learnable, batch, 0)
+        callback.on_train_batch_end(None, learnable, None, batch, 0)
+    # rolled links: tau 2 and 5 (tau 0 rolls nothing; the tau-1 link is absent), then 3 and 3
+    assert callback.link_steps == (3 + 2 - 1) + (3 + 5 - 1) + 2 * (3 + 3 - 1)
+    summary = callback.summary()
+    assert summary["train_samples_per_s"] > 0 and summary["train_link_steps_per_s"] > summary["train_samples_per_s"]
+
+
+def test_no_link_steps_without_a_learnable_compensator():
+    callback = Throughput()
+    batch = _batch([[4, 4]], [[True, True]])
+    for compensator in (SimpleNamespace(level="feature", passthrough=True), SimpleNamespace(level="detection")):
+        module = SimpleNamespace(compensator=compensator)
+        callback.on_train_batch_start(None, module, batch, 0)
+        callback.on_train_batch_end(None, module, None, batch, 0)
+    assert callback.link_steps == 0 and "train_link_steps_per_s" not in callback.summary()
