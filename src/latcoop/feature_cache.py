@@ -34,9 +34,18 @@ class FeatureCache:
 
     def features(self, encoder: nn.Module, grids: Tensor, keys: Tensor, split: str) -> Tensor:
         """``encoder(grids).feature`` [E, C, h, w] for grids [E, Z, H, W] named by ``keys`` [E];
-        only keys never seen before are encoded (each distinct one once)."""
+        only keys never seen before are encoded (each distinct one once). A negative key names a
+        grid that is not a stored frame (e.g. a re-rendered target): it is encoded every time."""
         if grids.shape[0] == 0 or split in self.full:
             return encoder(grids).feature
+        fresh = keys < 0
+        if fresh.any():
+            encoded = encoder(grids[fresh]).feature
+            out = encoded.new_empty(len(keys), *encoded.shape[1:])
+            out[fresh] = encoded
+            if not fresh.all():
+                out[~fresh] = self.features(encoder, grids[~fresh], keys[~fresh], split)
+            return out
         unique, inverse = torch.unique(keys, return_inverse=True)
         table, filled = self.tables.get(split, (None, None))
         if table is not None and table.device != grids.device:

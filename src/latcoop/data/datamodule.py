@@ -65,8 +65,10 @@ class SyntheticDataModule(L.LightningDataModule):
         agents: Optional[dict] = None,
         lidar: Optional[dict] = None,
         shuffle_seed: int = 0,
+        supervision: str = "current",
     ) -> None:
         super().__init__()
+        self.supervision = supervision
         self.world: WorldConfig = world_config(frames=frames, town=town, traffic=traffic, agents=agents, lidar=lidar, grid=grid)
         self.plan = split_plan(scenes or {"train": 8, "val": 2, "test": 2}, seeds or {"train": 0, "val": 1, "test": 2})
         self.history, self.batch_size, self.num_workers = int(history), int(batch_size), int(num_workers)
@@ -132,7 +134,8 @@ class SyntheticDataModule(L.LightningDataModule):
             if split not in self.datasets:
                 channel = self._train_channel if split == "train" else self.channel
                 self.datasets[split] = SyntheticCollabDataset(
-                    self.load_split(split), self.world, split, self.history, self.reach, channel, self.gt_rule
+                    self.load_split(split), self.world, split, self.history, self.reach, channel, self.gt_rule,
+                    self.supervision,
                 )
 
     def _dataset(self, split: str) -> SyntheticCollabDataset:

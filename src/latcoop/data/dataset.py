@@ -21,8 +21,15 @@ from latcoop.data.groundtruth import check_rule, compact, ground_truth
 from latcoop.data.motion import motion_mask
 from latcoop.data.world.boxes import relative_pose
 from latcoop.data.world.config import WorldConfig
+from latcoop.data.world.scene import moved_grid
 from latcoop.data.world.voxels import unpack
 from latcoop.errors import ConfigError, DataError
+
+
+# What the compensator's feature target shows (data.supervision): ``current``, each neighbour's
+# true grid at t from its pose at t; ``motion``, its newest received grid re-rendered with the
+# traffic of t (same pose and sensor noise), so that it differs from the stale one only where cars moved.
+SUPERVISION = ("current", "motion")
 
 
 class SyntheticCollabDataset(Dataset):
@@ -37,7 +44,11 @@ class SyntheticCollabDataset(Dataset):
         reach: int,
         channel: Channel,
         gt_rule: str = "visible",
+        supervision: str = "current",
     ) -> None:
+        if supervision not in SUPERVISION:
+            raise ConfigError(f"data.supervision={supervision!r}: use one of {', '.join(SUPERVISION)}.")
+        self.supervision = supervision
         if history < 1:
             raise ConfigError(f"data.history={history}: at least one received frame (k >= 1) is needed.")
         self.scenes, self.world, self.split, self.history = scenes, world, split, int(history)
@@ -85,6 +96,17 @@ class SyntheticCollabDataset(Dataset):
         history_pose[~delivered] = 0.0
         gt, gt_mask = compact(*ground_truth(scene, np.array([ego]), np.array([t]), grid.range, self.gt_rule))
         first_key, num_frames = int(self.frame_offset[s]), scene["bev"].shape[1]
+        current_bev = unpack(scene["bev"][neighbours, t], grid)
+        current_pose = relative_pose(scene["agent_pose"][neighbours, t].astype(np.float64), ego_pose)
+        current_key = first_key + neighbours * num_frames + t
+        if self.supervision == "motion":
+            # the newest received frame re-rendered with the traffic of t: it differs from the stale
+            # message only where cars moved (the part a compensator can predict)
+            late = np.flatnonzero(delivered & (tau > 0))
+            for j in late:  # data loading, not a forward pass: one sweep per late link
+                current_bev[j] = moved_grid(scene, self.world, int(neighbours[j]), int(frames[j, -1]), t)
+            current_pose[late] = history_pose[late, -1]
+            current_key[late] = -1  # not a stored grid: never cached
         hist_gt, hist_mask = ground_truth(scene, np.repeat(neighbours, k), frames.ravel(), grid.range, self.gt_rule)
         hist_gt, hist_mask = compact(hist_gt.reshape(len(neighbours), k, -1, 5), hist_mask.reshape(len(neighbours), k, -1))
         hist_mask &= delivered[:, None, None]
@@ -95,10 +117,10 @@ class SyntheticCollabDataset(Dataset):
             "history_pose": torch.from_numpy(history_pose.astype(np.float32)),
             "tau": torch.from_numpy(np.where(delivered, tau, 0)),
             "neighbour_mask": torch.from_numpy(delivered),
-            "current_bev": _grid(unpack(scene["bev"][neighbours, t], grid)),
-            "current_pose": torch.from_numpy(relative_pose(scene["agent_pose"][neighbours, t].astype(np.float64), ego_pose).astype(np.float32)),
+            "current_bev": _grid(current_bev),
+            "current_pose": torch.from_numpy(current_pose.astype(np.float32)),
             "history_key": torch.from_numpy(first_key + neighbours[:, None] * num_frames + frames),
-            "current_key": torch.from_numpy(first_key + neighbours * num_frames + t),
+            "current_key": torch.from_numpy(current_key),
             "gt_boxes": torch.from_numpy(gt[0]),
             "gt_mask": torch.from_numpy(gt_mask[0]),
             "history_gt_boxes": torch.from_numpy(hist_gt),

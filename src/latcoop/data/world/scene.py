@@ -35,12 +35,17 @@ def _stage_rng(seed: int, stage: int, *extra: int) -> np.random.Generator:
     return np.random.default_rng([int(seed), stage, *[int(e) for e in extra]])
 
 
-def sweep(scene: dict[str, np.ndarray], cfg: WorldConfig, agent: int, t: int, noise: bool = True) -> Sweep:
+def sweep(
+    scene: dict[str, np.ndarray], cfg: WorldConfig, agent: int, t: int, noise: bool = True, cars_at: int | None = None
+) -> Sweep:
     """Agent ``agent``'s sweep at frame ``t`` in world coordinates (hit ids index cars, then buildings).
 
-    The agent's own car is not cast against (the sensor sits on its roof).
+    The agent's own car is not cast against (the sensor sits on its roof). ``cars_at``: cast from
+    the pose (and with the range noise) of frame ``t`` against the cars of frame ``cars_at``: what
+    the agent would have seen had the traffic already moved on.
     """
-    cars = np.column_stack([scene["car_boxes"][t], scene["car_height"]]).astype(np.float64)
+    cars_t = t if cars_at is None else cars_at
+    cars = np.column_stack([scene["car_boxes"][cars_t], scene["car_height"]]).astype(np.float64)
     n_cars = len(cars)
     keep = np.flatnonzero(np.arange(n_cars) != scene["agent_car"][agent])
     boxes = np.concatenate([cars[keep], scene["buildings"].astype(np.float64)])
@@ -76,8 +81,18 @@ def generate_scene(cfg: WorldConfig, seed: int) -> dict[str, np.ndarray]:
         for t in range(cfg.frames):
             result = sweep(scene, cfg, a, t)
             counts[a, t] = np.minimum(point_counts(result, n_cars), np.iinfo(np.uint16).max)
-            local = to_agent_frame(result.points.astype(np.float64), scene["agent_pose"][a, t].astype(np.float64))
-            bev.append(pack(occupancy(local, cfg.grid)))
+            bev.append(pack(_grid(scene, cfg, a, t, result)))
     scene["counts"] = counts
     scene["bev"] = np.stack(bev).reshape(n_agents, cfg.frames, -1)
     return scene
+
+
+def _grid(scene: dict[str, np.ndarray], cfg: WorldConfig, agent: int, t: int, result: Sweep) -> np.ndarray:
+    local = to_agent_frame(result.points.astype(np.float64), scene["agent_pose"][agent, t].astype(np.float64))
+    return occupancy(local, cfg.grid)
+
+
+def moved_grid(scene: dict[str, np.ndarray], cfg: WorldConfig, agent: int, t: int, cars_at: int) -> np.ndarray:
+    """Occupancy [Z, H, W] in the agent's frame at ``t`` of its sweep from ``t`` against the cars of
+    ``cars_at``: the agent's grid of frame t, changed only where the traffic moved between the two."""
+    return _grid(scene, cfg, agent, t, sweep(scene, cfg, agent, t, cars_at=cars_at))
