@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pickle
 from pathlib import Path
 from typing import Any
 
@@ -11,12 +12,21 @@ from latcoop.errors import DataError
 
 
 def load_checkpoint(path: str | Path) -> dict[str, Any]:
-    """Load a Lightning checkpoint on the CPU; a missing or unreadable file is a DataError."""
+    """Load a Lightning checkpoint on the CPU (tensors and plain data only); a missing, unreadable
+    or unsafe file is a DataError."""
     path = Path(path).expanduser()
     if not path.is_file():
         raise DataError(f"Checkpoint not found: {path}. Pass ckpt_path=<run folder>/checkpoints/last.ckpt of a finished run.")
     try:
-        checkpoint = torch.load(path, map_location="cpu", weights_only=False)
+        # weights_only: only tensors and plain data are unpickled, so a crafted file cannot run code
+        # (latcoop's own checkpoints hold nothing else)
+        checkpoint = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as err:
+        raise DataError(
+            f"Checkpoint {path} was refused: it holds Python objects beyond tensors and plain data, and "
+            "loading it could run code. latcoop's checkpoints never do; if you trust its source, load it "
+            "yourself (torch.load(..., weights_only=False)) and save its state_dict with plain data only."
+        ) from err
     except Exception as err:
         raise DataError(f"Checkpoint {path} cannot be read ({type(err).__name__}: {err}); it is corrupt or not a checkpoint.") from err
     if not isinstance(checkpoint, dict) or "state_dict" not in checkpoint:

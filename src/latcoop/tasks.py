@@ -56,18 +56,19 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     start = time.perf_counter()
     metrics: dict[str, float] = {}
     ckpt_path: Optional[str] = cfg.ckpt_path
+    # Lightning loads checkpoints with tensors and plain data only, as latcoop.checkpoints does
     if task == "fit":
-        trainer.fit(model, datamodule=datamodule, ckpt_path=ckpt_path)
+        trainer.fit(model, datamodule=datamodule, ckpt_path=ckpt_path, weights_only=True)
         metrics.update(_scalars(trainer.callback_metrics, ("val/",)))
         if cfg.get("test_after_fit", True) and not trainer.fast_dev_run:
             best = _best_checkpoint(trainer)
-            metrics.update(_scalars(_first(trainer.test(model, datamodule=datamodule, ckpt_path=best)), ("test/",)))
+            metrics.update(_scalars(_first(trainer.test(model, datamodule=datamodule, ckpt_path=best, weights_only=True)), ("test/",)))
     elif task == "validate":
-        metrics.update(_scalars(_first(trainer.validate(model, datamodule=datamodule, ckpt_path=ckpt_path)), ("val/",)))
+        metrics.update(_scalars(_first(trainer.validate(model, datamodule=datamodule, ckpt_path=ckpt_path, weights_only=True)), ("val/",)))
     elif task == "test":
-        metrics.update(_scalars(_first(trainer.test(model, datamodule=datamodule, ckpt_path=ckpt_path)), ("test/",)))
+        metrics.update(_scalars(_first(trainer.test(model, datamodule=datamodule, ckpt_path=ckpt_path, weights_only=True)), ("test/",)))
     elif task == "predict":
-        predictions = trainer.predict(model, datamodule=datamodule, ckpt_path=ckpt_path)
+        predictions = trainer.predict(model, datamodule=datamodule, ckpt_path=ckpt_path, weights_only=True)
         if trainer.is_global_zero:
             atomic_torch_save(run_dir / "predictions.pt", predictions)
     results = {

@@ -63,6 +63,27 @@ def test_missing_checkpoint_is_one_line_and_non_zero(capsys, tmp_path):
     assert "Traceback" not in err
 
 
+class _RunsCode:
+    """Unpickling this would create ``marker`` (what a malicious checkpoint could do instead)."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        return (Path.touch, (self.marker,))
+
+
+def test_checkpoint_that_would_run_code_is_refused_without_running_it(capsys, tmp_path):
+    import torch
+
+    marker, crafted = tmp_path / "ran", tmp_path / "crafted.ckpt"
+    torch.save({"state_dict": {}, "payload": _RunsCode(marker)}, crafted)
+    assert main(["test", f"ckpt_path={crafted}", *QUICK]) != 0
+    err = capsys.readouterr().err.strip()
+    assert not marker.exists()
+    assert "was refused" in err and str(crafted) in err and "Traceback" not in err
+
+
 def test_wrong_typed_override_is_a_clear_error(capsys):
     assert main(["fit", *QUICK, "trainer.max_epochs=abc"]) == 2
     err = capsys.readouterr().err
