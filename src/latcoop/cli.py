@@ -106,7 +106,7 @@ def run_hydra(task: str, rest: list[str]) -> int:
     """Run a Hydra job (or multirun) of ``task`` with the given overrides."""
     import hydra
 
-    from latcoop.launch import check_launcher, resume_overrides
+    from latcoop.launch import check_launcher, resume_overrides, run_dir_overrides
     from latcoop.searchpath import register_search_path
 
     multirun = any(a in MULTIRUN_FLAGS for a in rest)
@@ -114,6 +114,7 @@ def run_hydra(task: str, rest: list[str]) -> int:
     check_choices(overrides)
     check_launcher(overrides, multirun)
     overrides = resume_overrides(task, overrides, multirun)
+    overrides, created = run_dir_overrides(task, overrides, multirun)
     register_search_path()
     # conf/hydra/launcher/<plugin's name>.yaml are complete presets; Hydra warns that it also matches
     # them against the plugin's schema of the same name, which is what we want.
@@ -135,13 +136,30 @@ def run_hydra(task: str, rest: list[str]) -> int:
     saved = sys.argv
     # argv[0] stays the real program: Lightning's DDP re-runs sys.argv for its extra processes.
     sys.argv = [saved[0] if saved else "latcoop", *hydra_args]
+    code = 1
     try:
         job()
+        code = 2 if _failures else 0
     except SystemExit as exit_:
-        return exit_.code if isinstance(exit_.code, int) else 1
+        code = exit_.code if isinstance(exit_.code, int) else 1
     finally:
         sys.argv = saved
-    return 2 if _failures else 0
+        if code != 0 and created is not None:
+            _discard_unfinished(created)
+    return code
+
+
+# What a run folder holds once a run has produced something worth keeping (or resuming).
+_PRODUCTS = ("results.json", "checkpoints", "metrics.csv", "predictions.pt")
+
+
+def _discard_unfinished(folder: Path) -> None:
+    """A run that failed before producing anything leaves no folder that looks like a run (only
+    Hydra's config and a log would be there); a folder holding results or checkpoints is kept."""
+    import shutil
+
+    if folder.is_dir() and not any(next(folder.rglob(name), None) for name in _PRODUCTS):
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 def ddp_child_task(args: list[str]) -> Optional[str]:

@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import logging
+import os
 import sys
+import time
 from pathlib import Path
+from typing import Optional
 
 from latcoop.errors import LatcoopError
 
@@ -81,15 +84,45 @@ def resume_overrides(task: str, overrides: list[str], multirun: bool) -> list[st
     return [*kept, f"hydra.run.dir={_quoted(str(folder))}", f"ckpt_path={_quoted(str(folder / 'checkpoints' / 'last.ckpt'))}"]
 
 
-def _latest_run(overrides: list[str]) -> Path:
-    """The fit run folder (under runs_dir) whose checkpoints/last.ckpt was written last."""
-    import os
-
+def _runs_dir(overrides: list[str]) -> str:
+    """``runs_dir`` as the run will see it: the override, else $LATCOOP_RUNS, else runs."""
     runs_dir = os.environ.get("LATCOOP_RUNS", "runs")
     for override in overrides:
         key, _, value = override.partition("=")
         if key == "runs_dir":
             runs_dir = value
+    return runs_dir
+
+
+def unique_run_dir(base: Path) -> Path:
+    """Create and return ``base``, or ``base-2``, ``base-3``, ... when it exists: an exclusive
+    create, so two runs started in the same second (or instant) never share a folder."""
+    base.parent.mkdir(parents=True, exist_ok=True)
+    for number in range(1, 10_000):
+        folder = base if number == 1 else base.with_name(f"{base.name}-{number}")
+        try:
+            folder.mkdir()
+            return folder
+        except FileExistsError:
+            continue
+    raise LatcoopError(f"No free run folder next to {base}; pass hydra.run.dir=<folder>.")
+
+
+def run_dir_overrides(task: str, overrides: list[str], multirun: bool) -> tuple[list[str], Optional[Path]]:
+    """Overrides with the run (or sweep) folder made unique up front, unless the user named one;
+    returns them and the folder created (None when the user named it)."""
+    key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
+    if any(o.split("=", 1)[0].lstrip("+") == key for o in overrides):
+        return overrides, None
+    stamp = time.strftime("%Y-%m-%d_%H-%M-%S")
+    parts = ("multirun", task) if multirun else (task,)
+    folder = unique_run_dir(Path(_runs_dir(overrides)).joinpath(*parts, stamp))
+    return [*overrides, f"{key}={_quoted(str(folder))}"], folder
+
+
+def _latest_run(overrides: list[str]) -> Path:
+    """The fit run folder (under runs_dir) whose checkpoints/last.ckpt was written last."""
+    runs_dir = _runs_dir(overrides)
     candidates = sorted(Path(runs_dir).glob("fit/*/checkpoints/last.ckpt"), key=lambda p: p.stat().st_mtime)
     if not candidates:
         raise LatcoopError(

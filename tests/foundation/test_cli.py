@@ -112,3 +112,38 @@ def test_plugins_lists_every_group(capsys):
 def test_help(argv, capsys):
     assert main(argv) == 0
     assert "latcoop fit" in capsys.readouterr().out
+
+
+def _start_at(barrier_path: str, start: float, out: str) -> None:
+    import time as _time
+
+    from latcoop.launch import unique_run_dir
+
+    _time.sleep(max(0.0, start - _time.time()))
+    Path(out).write_text(str(unique_run_dir(Path(barrier_path) / "fit" / "2026-12-16_20-00-00")))
+
+
+def test_runs_started_in_the_same_instant_get_their_own_folders(tmp_path):
+    import multiprocessing
+    import time
+
+    start = time.time() + 1.0  # both processes create the same folder name at the same moment
+    context = multiprocessing.get_context("spawn")
+    outs = [tmp_path / f"out{i}.txt" for i in range(2)]
+    workers = [context.Process(target=_start_at, args=(str(tmp_path), start, str(o))) for o in outs]
+    for w in workers:
+        w.start()
+    for w in workers:
+        w.join(60)
+    folders = {o.read_text() for o in outs}
+    assert len(folders) == 2 and all(Path(f).is_dir() for f in folders)
+
+
+def test_two_fits_in_one_second_write_two_folders_and_failed_runs_leave_none(isolated_runs):
+    assert main(["fit", *QUICK, "trainer=debug", "fuser=mean"]) == 0
+    assert main(["fit", *QUICK, "trainer=debug", "fuser=max"]) == 0
+    fuser_of = {json.loads((f / "results.json").read_text())["components"]["fuser"] for f in run_folders(isolated_runs)}
+    assert fuser_of == {"mean", "max"}
+    before = sorted(isolated_runs.rglob("*"))
+    assert main(["fit", *QUICK, "trainer.max_epochs=abc"]) == 2
+    assert sorted(isolated_runs.rglob("*")) == before  # nothing left behind by the failed run
