@@ -27,6 +27,8 @@ deterministic: false
 # A checkpoint: fit resumes from it; validate/test/predict evaluate it and rebuild the model from the
 # config stored inside (only the groups/keys named on the command line override the stored ones).
 ckpt_path: null
+# validate/test/predict refuse to run without ckpt_path; true evaluates an untrained model on purpose.
+untrained: false
 # After fit, evaluate the best checkpoint on the test split.
 test_after_fit: true
 # Where run folders go (env LATCOOP_RUNS overrides).

@@ -37,10 +37,18 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     task = cfg.task
     _quiet_duplicate_logs()
+    if task != "fit" and not cfg.ckpt_path and not cfg.get("untrained", False):
+        raise ConfigError(
+            f"latcoop {task} needs a trained model: pass ckpt_path=<run folder>/checkpoints/last.ckpt "
+            "(not ckpt= or +ckpt_path=). To evaluate an untrained model on purpose, pass untrained=true."
+        )
     if cfg.ckpt_path and task != "fit":
         cfg = with_checkpoint_config(cfg, cfg.ckpt_path, HydraConfig.get().overrides.task)
     if task == "fit":
         cfg = with_learnable_latency(cfg, HydraConfig.get().overrides.task)
+        if cfg.trainer.get("max_epochs") == 0:
+            log.warning("trainer.max_epochs=0: nothing is trained; the run validates%s the initial weights.",
+                        " and tests" if cfg.get("test_after_fit", True) else "")
     L.seed_everything(cfg.seed, workers=True, verbose=False)
     if cfg.deterministic:
         torch.use_deterministic_algorithms(True, warn_only=True)

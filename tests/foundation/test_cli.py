@@ -147,3 +147,14 @@ def test_two_fits_in_one_second_write_two_folders_and_failed_runs_leave_none(iso
     before = sorted(isolated_runs.rglob("*"))
     assert main(["fit", *QUICK, "trainer.max_epochs=abc"]) == 2
     assert sorted(isolated_runs.rglob("*")) == before  # nothing left behind by the failed run
+
+
+@pytest.mark.parametrize("task", ["test", "validate", "predict"])
+def test_evaluating_without_a_checkpoint_is_refused_unless_asked(task, capsys, isolated_runs):
+    assert main([task, *QUICK]) == 2
+    err = capsys.readouterr().err
+    assert "ckpt_path=" in err and "untrained=true" in err and "Traceback" not in err
+    assert not run_folders(isolated_runs) and not list(isolated_runs.rglob("config.yaml"))
+    limit = {"test": "trainer.limit_test_batches=1", "validate": "trainer.limit_val_batches=1"}.get(task, "data.samples=2")
+    assert main([task, *QUICK, "untrained=true", limit]) == 0
+    assert len(run_folders(isolated_runs)) == 1
