@@ -52,8 +52,9 @@ def resume_overrides(task: str, overrides: list[str], multirun: bool) -> list[st
     """Turn ``resume=true|<run folder>`` (also ``+resume=...`` and ``ckpt_path=last``) into overrides that
     continue that run in its own folder: ``hydra.run.dir=<folder>`` and its ``checkpoints/last.ckpt``.
 
-    ``resume=true`` (or ``ckpt_path=last``) picks the fit run folder under ``runs_dir`` whose
-    last.ckpt is newest; ``resume=false`` (or no resume) changes nothing.
+    ``resume=true`` (or ``ckpt_path=last``) picks, among the fit runs under ``runs_dir`` started
+    with the same options (so never a quick ``trainer=debug`` check of another command), the one
+    whose last.ckpt is newest; ``resume=false`` (or no resume) changes nothing.
     """
     kept, wanted = [], None
     for override in overrides:
@@ -123,13 +124,37 @@ def run_dir_overrides(task: str, overrides: list[str], multirun: bool) -> tuple[
 def _latest_run(overrides: list[str]) -> Path:
     """The fit run folder (under runs_dir) whose checkpoints/last.ckpt was written last."""
     runs_dir = _runs_dir(overrides)
-    candidates = sorted(Path(runs_dir).glob("fit/*/checkpoints/last.ckpt"), key=lambda p: p.stat().st_mtime)
+    found = sorted(Path(runs_dir).glob("fit/*/checkpoints/last.ckpt"), key=lambda p: p.stat().st_mtime)
+    wanted = _command(overrides)
+    candidates = [p for p in found if _stored_command(p.parent.parent) == wanted]
     if not candidates:
+        others = f" ({len(found)} other fit runs have a checkpoint, started with other options)" if found else ""
         raise LatcoopError(
-            f"resume=true found no fit run with checkpoints/last.ckpt under {Path(runs_dir) / 'fit'}; pass "
-            "resume=<run folder> (e.g. a multirun point's folder)."
+            f"resume=true found no fit run under {Path(runs_dir) / 'fit'} started with these options "
+            f"({' '.join(wanted) or 'none'}) that saved checkpoints/last.ckpt{others}; pass resume=<run folder> "
+            "to continue a particular run."
         )
     return candidates[-1].parent.parent
+
+
+# Overrides that name where a run goes, not what it computes.
+_PLACE_KEYS = ("task", "hydra.run.dir", "ckpt_path", "runs_dir", "resume")
+
+
+def _command(overrides: list[str]) -> list[str]:
+    """The overrides that define what a run computes, sorted."""
+    return sorted(o for o in overrides if o.split("=", 1)[0].lstrip("+") not in _PLACE_KEYS)
+
+
+def _stored_command(folder: Path) -> Optional[list[str]]:
+    """The command of a finished or killed run, from Hydra's record of its overrides."""
+    import yaml
+
+    try:
+        stored = yaml.safe_load((folder / ".hydra" / "overrides.yaml").read_text()) or []
+    except (OSError, yaml.YAMLError):
+        return None
+    return _command([str(o) for o in stored])
 
 
 def _quoted(value: str) -> str:

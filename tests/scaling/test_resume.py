@@ -94,3 +94,27 @@ def test_resume_without_a_checkpoint_is_one_clear_line(tmp_path, capsys):
     assert main(["fit", *ARGS, f"resume={tmp_path / 'nothing'}"]) == 2
     err = capsys.readouterr().err.strip()
     assert "last.ckpt does not exist" in err and len(err.splitlines()) == 1
+
+
+def _fake_run(root: Path, name: str, overrides: list[str], mtime: float) -> Path:
+    folder = root / "fit" / name
+    (folder / ".hydra").mkdir(parents=True)
+    (folder / ".hydra" / "overrides.yaml").write_text("".join(f"- {o}\n" for o in [*overrides, "task=fit"]))
+    (folder / "checkpoints").mkdir()
+    last = folder / "checkpoints" / "last.ckpt"
+    last.write_bytes(b"")
+    os.utime(last, (mtime, mtime))
+    return folder
+
+
+def test_resume_true_picks_the_newest_run_of_the_same_command_never_a_debug_check(tmp_path):
+    from latcoop.errors import LatcoopError
+    from latcoop.launch import resume_overrides
+
+    real = _fake_run(tmp_path, "real", ["data=tiny", "trainer.max_epochs=3"], 1000.0)
+    _fake_run(tmp_path, "debug", ["data=tiny", "trainer=debug"], 2000.0)  # newer, but another command
+    _fake_run(tmp_path, "older", ["trainer.max_epochs=3", "data=tiny"], 500.0)
+    out = resume_overrides("fit", [f"runs_dir={tmp_path}", "trainer.max_epochs=3", "data=tiny", "resume=true"], False)
+    assert f"hydra.run.dir='{real.resolve()}'" in out
+    with pytest.raises(LatcoopError, match="started with these options .*3 other fit runs"):
+        resume_overrides("fit", [f"runs_dir={tmp_path}", "data=default", "resume=true"], False)
