@@ -15,7 +15,7 @@ attention_weight: 0.1
 # the stale message's: 1 = as good as none, 0 = perfect). estimate_weight: the same loss on the
 # estimate before time modulation, so the estimator learns while the confidence M is low.
 feature_loss: motion
-static_weight: 0.1
+static_weight: 0.5
 estimate_weight: 1.0
 # Received grids of a frozen (two-stage) or evaluating encoder are encoded once and looked up by
 # agent-frame after that (latcoop.feature_cache): at most this many GiB per split; 0 = off.

@@ -49,9 +49,12 @@ class Preset:
 COMMON = ["data=default", "data.batch_size=8", "logger=csv", "test_after_fit=false"]
 # The detectors' budget: 2 epochs of the default world, learning rate stepped down after the first.
 DETECTOR = ["trainer.max_epochs=2", "model.lr_milestones=[1]", "trainer.limit_val_batches=20"]
-# Stage 2 (the compensator on the frozen DiscoNet): 4 short epochs of 50 batches, each followed by a
-# validation whose skill per tau draws the learning curve (metrics.csv).
-COMPENSATOR = ["trainer.max_epochs=4", "trainer.limit_train_batches=50", "trainer.limit_val_batches=6"]
+# Stage 2 (the compensator on the frozen DiscoNet): 8 short epochs of 50 batches (400 steps), the
+# learning rate stepped down for the last two, each followed by a validation whose skill and AP draw
+# the learning curve (benchmark.md, stage2_curve.png).
+COMPENSATOR = [
+    "trainer.max_epochs=8", "trainer.limit_train_batches=50", "trainer.limit_val_batches=6", "model.lr_milestones=[6]",
+]
 
 
 def latency_free(detector: list[str], **extra) -> Preset:

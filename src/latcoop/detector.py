@@ -86,7 +86,7 @@ class CollaborativeDetector(L.LightningModule):
         teacher: Optional[str] = None,
         distill_weight: float = 1.0,
         feature_loss: str = "motion",
-        static_weight: float = 0.1,
+        static_weight: float = 0.5,
         estimate_weight: float = 1.0,
         feature_cache_gib: float = 4.0,
         config: Optional[dict] = None,

@@ -24,7 +24,7 @@ from latcoop.io import atomic_write, atomic_write_text
 AP_KEYS = ("ap@0.3", "ap@0.5", "ap@0.7")
 SKILL_KEYS = ("skill_moving", "skill_static", "confidence")
 # Protocol parts that must agree for numbers to be comparable (the latency model may differ: it is the x axis).
-SHARED_PROTOCOL = ("metric", "range_m", "gt_rule", "data", "history")
+SHARED_PROTOCOL = ("metric", "range_m", "gt_rule", "data", "history", "world")
 
 
 def latency_of(channel: dict[str, Any]) -> float:
@@ -65,6 +65,8 @@ def collect(folder: Path) -> list[dict[str, Any]]:
             reference = (path, shared)
         else:
             for key in SHARED_PROTOCOL:
+                if key == "world" and None in (shared[key], reference[1][key]):
+                    continue  # results written before worlds were fingerprinted
                 if shared[key] != reference[1][key]:
                     raise LatcoopError(
                         f"Runs with different protocols cannot share a report: '{key}' is {reference[1][key]!r} in "

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
 import logging
@@ -204,7 +205,20 @@ def protocol(cfg: DictConfig, model: Any) -> dict[str, Any]:
         "gt_rule": data.get("gt_rule"),
         "history": data.get("history"),
         "data": data.get("name"),
+        "world": world_fingerprint(data),
     }
+
+
+# Data keys that change how samples are loaded or supervised, not which scenes and frames they are.
+_LOADING_KEYS = ("batch_size", "num_workers", "cache_dir", "supervision")
+
+
+def world_fingerprint(data: dict[str, Any]) -> str:
+    """``<data name>-<hash>`` of the data config minus its loading keys: runs on different worlds
+    (tiny, default, a changed town or split) get different fingerprints."""
+    kept = {k: v for k, v in data.items() if k not in _LOADING_KEYS}
+    digest = hashlib.sha1(json.dumps(kept, sort_keys=True, default=str).encode()).hexdigest()[:12]
+    return f"{data.get('name', 'data')}-{digest}"
 
 
 def with_checkpoint_config(cfg: DictConfig, ckpt_path: str, overrides: list[str]) -> DictConfig:

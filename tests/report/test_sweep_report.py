@@ -71,3 +71,23 @@ def test_a_single_latency_report_draws_bars(sweep, tmp_path):
     with Image.open(one / "ap_by_method.png") as image:
         assert image.format == "PNG" and image.size[0] > 300
     assert [r["method"] for r in collect(one)] == ["a", "b"]
+
+
+def test_runs_on_different_worlds_do_not_share_a_report(sweep, tmp_path, capsys):
+    from latcoop.tasks import world_fingerprint
+
+    runs = sorted(sweep.rglob("results.json"))
+    worlds = {json.loads(p.read_text())["protocol"]["world"] for p in runs}
+    assert len(worlds) == 1 and next(iter(worlds)).startswith("synthetic-")
+    # the fingerprint follows the world, not how it is loaded
+    base = {"name": "synthetic", "frames": 20, "town": {"blocks": 2}, "batch_size": 4}
+    assert world_fingerprint(base) == world_fingerprint({**base, "batch_size": 16, "num_workers": 2})
+    assert world_fingerprint(base) != world_fingerprint({**base, "town": {"blocks": 3}})
+    mixed = tmp_path / "mixed"
+    shutil.copytree(sweep, mixed)
+    other = sorted(mixed.rglob("results.json"))[-1]
+    results = json.loads(other.read_text())
+    results["protocol"]["world"] = world_fingerprint({**base, "town": {"blocks": 3}})
+    other.write_text(json.dumps(results))
+    assert main(["report", str(mixed)]) == 2
+    assert "'world'" in capsys.readouterr().err
