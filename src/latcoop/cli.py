@@ -11,6 +11,7 @@
 
 from __future__ import annotations
 
+import difflib
 import logging
 import sys
 import warnings
@@ -81,6 +82,13 @@ def config_groups() -> dict[str, list[str]]:
     return {g: sorted(n) for g, n in groups.items()}
 
 
+def _root_keys() -> set[str]:
+    """The root config's own keys (seed, task, ckpt_path, ...): never misspelt groups."""
+    from omegaconf import OmegaConf
+
+    return set(OmegaConf.load(conf_root() / "config.yaml").keys()) | {"resume"}
+
+
 def check_choices(overrides: list[str]) -> None:
     """An unknown group option fails before Hydra starts, listing the options and the closest one."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
@@ -93,6 +101,13 @@ def check_choices(overrides: list[str]) -> None:
     groups = config_groups()
     for override in parsed:
         group = override.key_or_group
+        if "." not in group and group not in groups and group not in _root_keys():
+            # `compensater=x` makes Hydra advise `+compensater=x`, which would be silently ignored
+            close = difflib.get_close_matches(group, list(groups), n=1, cutoff=0.75)
+            if close:
+                raise LatcoopError(
+                    f"'{group}' is not a config group; did you mean {close[0]}= ? The groups: {', '.join(sorted(groups))}."
+                )
         if group not in groups or override.is_delete():
             continue
         value = override.value()

@@ -54,6 +54,11 @@ def check_pairing(compensator: nn.Module, fuser: nn.Module) -> None:
             f"Compensator {comp_name} works on detections, but fuser {fuser_name} fuses at the "
             f"'{stage}' stage. Use it with fuser=late (or choose a feature-level compensator)."
         )
+    if level == "feature" and not passthrough and not getattr(fuser, "uses_neighbours", True):
+        raise ConfigError(
+            f"Fuser {fuser_name} ignores the neighbours, so compensator {comp_name} would train and never be "
+            "used. Use compensator=none with it, or a collaborative fuser (disconet, v2vnet, attention, ...)."
+        )
     if level == "feature" and stage in ("input", "output") and not passthrough:
         raise ConfigError(
             f"Compensator {comp_name} estimates features, but fuser {fuser_name} fuses at the "

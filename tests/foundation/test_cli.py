@@ -158,3 +158,20 @@ def test_evaluating_without_a_checkpoint_is_refused_unless_asked(task, capsys, i
     limit = {"test": "trainer.limit_test_batches=1", "validate": "trainer.limit_val_batches=1"}.get(task, "data.samples=2")
     assert main([task, *QUICK, "untrained=true", limit]) == 0
     assert len(run_folders(isolated_runs)) == 1
+
+
+@pytest.mark.parametrize("typo", ["compensater=syncnet", "+compensater=syncnet", "+fusre=mean"])
+def test_misspelt_group_is_caught_before_hydra_advises_a_plus(typo, capsys, isolated_runs):
+    assert main(["fit", *QUICK, "trainer=debug", typo]) == 2
+    err = capsys.readouterr().err
+    assert "not a config group; did you mean" in err and "Traceback" not in err
+    assert not run_folders(isolated_runs)
+
+
+def test_top_level_keys_are_not_taken_for_typos(isolated_runs):
+    assert main(["fit", *QUICK, "trainer=debug", "untrained=false", "seed=3"]) == 0
+
+
+def test_a_compensator_beside_a_fuser_that_ignores_neighbours_is_refused(capsys):
+    assert main(["fit", *QUICK, "trainer=debug", "fuser=single", "compensator=syncnet"]) == 2
+    assert "ignores the neighbours" in capsys.readouterr().err

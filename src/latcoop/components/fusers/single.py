@@ -13,6 +13,7 @@ class SingleFuser(ParameterFreeFuser):
     """Returns the ego feature unchanged; neighbours and mask are ignored."""
 
     name = "single"
+    uses_neighbours = False  # so a learnable compensator beside it is a configuration error
 
     def fuse(self, ego: Tensor, neighbours: Tensor, mask: Tensor) -> Tensor:
         return ego
