@@ -11,6 +11,7 @@ and the BEV AP metrics; every other decision lives in a component. Three fusion 
 
 from __future__ import annotations
 
+import logging
 from typing import Any, Optional
 
 import lightning as L
@@ -25,6 +26,8 @@ from latcoop.geometry.warp import warp_to_ego
 from latcoop.metrics import BEVAveragePrecision
 from latcoop.skill import FeatureSkill, squared_errors
 from latcoop.types import CollabBatch, Compensated, Detections
+
+log = logging.getLogger("latcoop")
 
 # One latency step in seconds (5 Hz frames, as V2X-Sim).
 FRAME_SECONDS = 0.2
@@ -464,6 +467,16 @@ class CollaborativeDetector(L.LightningModule):
         own = self.state_dict()
         usable = {k: v for k, v in state.items() if k in own and own[k].shape == v.shape}
         self.load_state_dict(usable, strict=False)
+        # the parts the checkpoint does not have (a new compensator) start fresh; a shape mismatch
+        # in a part it does have means another architecture, which must not pass silently
+        mismatched = sorted(k for k, v in state.items() if k in own and own[k].shape != v.shape)
+        fresh = sorted({k.split(".", 1)[0] for k in own if k not in usable})
+        message = f"model.init_from={path}: loaded {len(usable)} of {len(own)} tensors; fresh: {', '.join(fresh) or 'none'}"
+        if mismatched:
+            log.warning("%s; %d tensors of another shape were skipped (another architecture?), e.g. %s",
+                        message, len(mismatched), ", ".join(mismatched[:3]))
+        else:
+            log.info(message)
 
     def train(self, mode: bool = True) -> CollaborativeDetector:
         # Frozen parts stay in eval mode (fixed batch-norm statistics) while the rest trains.

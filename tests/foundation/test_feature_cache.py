@@ -83,3 +83,4 @@ def test_two_stage_forward_is_unchanged_by_the_cache(tmp_path):
             torch.testing.assert_close(with_cache[name], without[name])
     assert sum(passes[0]) > batch.batch_size  # the received and current frames, once each
     assert passes[1] == [batch.batch_size]  # only the ego frames (the head needs their skips)
+
