@@ -25,7 +25,6 @@ from latcoop.data.world.scene import moved_grid
 from latcoop.data.world.voxels import unpack
 from latcoop.errors import ConfigError, DataError
 
-
 # What the compensator's feature target shows (data.supervision): ``current``, each neighbour's
 # true grid at t from its pose at t; ``motion``, its newest received grid re-rendered with the
 # traffic of t (same pose and sensor noise), so that it differs from the stale one only where cars moved.
