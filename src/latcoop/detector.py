@@ -179,7 +179,9 @@ class CollaborativeDetector(L.LightningModule):
                 attention = ego.new_zeros(b, j, 1, h, w).index_put((mask,), estimate.attention)
             out.update(estimate=estimate, link_ego=link_ego, stale=received[:, -1])
         fused = self.fuser(ego, neighbours, mask, attention)
-        out.update(raw=self.head(fused, [s[:b] for s in encoded.skips]), fused=fused, ego=ego)
+        # a training step without a detection loss (stage 2 on feature losses only) skips the head
+        skip_head = self.training and self.weights["detection"] == 0
+        out.update(raw=None if skip_head else self.head(fused, [s[:b] for s in encoded.skips]), fused=fused, ego=ego)
         return out
 
     def _forward_early(self, batch: CollabBatch) -> dict[str, Any]:
@@ -268,9 +270,12 @@ class CollaborativeDetector(L.LightningModule):
 
     # -- losses -----------------------------------------------------------------------------------
     def _losses(self, batch: CollabBatch, out: dict[str, Any]) -> dict[str, Tensor]:
-        det = self.head.loss(out["raw"], batch.gt_boxes, batch.gt_mask)
-        losses = {f"det_{name}": value for name, value in det.items() if name != "loss"}
-        total = self.weights["detection"] * det["loss"]
+        if out["raw"] is None:  # the head was skipped: no detection loss
+            losses, total = {}, out["fused"].new_zeros(())
+        else:
+            det = self.head.loss(out["raw"], batch.gt_boxes, batch.gt_mask)
+            losses = {f"det_{name}": value for name, value in det.items() if name != "loss"}
+            total = self.weights["detection"] * det["loss"]
         estimate = out.get("estimate")
         if estimate is not None and any(p.requires_grad for p in self.compensator.parameters()):
             supervision = self._supervision_losses(batch, out)

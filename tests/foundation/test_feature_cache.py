@@ -84,3 +84,20 @@ def test_two_stage_forward_is_unchanged_by_the_cache(tmp_path):
     assert sum(passes[0]) > batch.batch_size  # the received and current frames, once each
     assert passes[1] == [batch.batch_size]  # only the ego frames (the head needs their skips)
 
+
+
+def test_stage_two_without_a_detection_loss_skips_the_head(tmp_path):
+    overrides = ["data=tiny", "fuser=disconet", "compensator=syncnet", "channel=uniform",
+                 "model.freeze=[encoder,fuser,head]", "model.detection_weight=0"]
+    model = build_model(compose_config(overrides, tmp_path)).train()
+    batch = next(iter(build_datamodule(compose_config(overrides, tmp_path)).train_dataloader()))
+    calls = []
+    model.head.register_forward_hook(lambda *_: calls.append(1))
+    losses = model._losses(batch, model(batch))
+    assert not calls and "det_cls" not in losses and losses["loss"] > 0
+    losses["loss"].backward()
+    assert any(p.grad is not None for p in model.compensator.parameters())
+    model.eval()
+    with torch.no_grad():
+        model.detect(batch)  # evaluation still detects
+    assert calls
