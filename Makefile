@@ -60,8 +60,8 @@ test: $(STAMP) ## Run the default test suite (slow tests excluded)
 test-slow: $(STAMP) ## Run only the slow tests
 	$(BIN)/python -m pytest -q -m slow
 
-lint: $(STAMP) ## Ruff lint of src/ and tests/
-	$(BIN)/ruff check src tests
+lint: $(STAMP) ## Ruff lint of src/, tests/ and benchmarks/
+	$(BIN)/ruff check src tests benchmarks
 
 clean: ## Remove run folders and build artefacts (keeps .venv and the scene cache)
 	rm -rf runs build dist src/*.egg-info

@@ -11,7 +11,7 @@ data:
   batch_size: 8
 trainer:
   max_epochs: 1
-  limit_train_batches: 20
+  limit_train_batches: 40
   limit_val_batches: 2
 test_after_fit: false
 encoder:   # the coarse CPU encoder (fusion at 1/8, 4 m cells): as the step-1 checkpoint
