@@ -74,7 +74,9 @@ class FeatureCache:
                 self.tables.pop(split, None)
                 self.full.add(split)
                 return None, None
-            rows = min(max(size, 2 * rows), most)  # doubling keeps the copies few
+            # shuffled keys reach nearly the largest one in the first batch, so growing by a quarter
+            # keeps both the copies and the unused rows few
+            rows = min(max(size, rows + rows // 4), most)
             grown = encoded.new_zeros(rows, *encoded.shape[1:])
             grown_filled = torch.zeros(rows, dtype=torch.bool, device=encoded.device)
             if table is not None:
