@@ -6,6 +6,7 @@ import logging
 import os
 import sys
 import time
+from importlib import resources
 from pathlib import Path
 from typing import Optional
 
@@ -113,12 +114,36 @@ def run_dir_overrides(task: str, overrides: list[str], multirun: bool) -> tuple[
     """Overrides with the run (or sweep) folder made unique up front, unless the user named one;
     returns them and the folder created (None when the user named it)."""
     key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
-    if any(o.split("=", 1)[0].lstrip("+") == key for o in overrides):
+    if any(o.split("=", 1)[0].lstrip("+") == key for o in overrides) or _configured_dir(overrides, key):
         return overrides, None
     stamp = time.strftime("%Y-%m-%d_%H-%M-%S")
     parts = ("multirun", task) if multirun else (task,)
     folder = unique_run_dir(Path(_runs_dir(overrides)).joinpath(*parts, stamp))
     return [*overrides, f"{key}={_quoted(str(folder))}"], folder
+
+
+def _configured_dir(overrides: list[str], key: str) -> bool:
+    """Whether the composed config sets its own ``key`` (an experiment preset's folder, e.g.
+    ``experiment=demo``) instead of the root config's dated default."""
+    from hydra import compose, initialize_config_module
+    from hydra.core.global_hydra import GlobalHydra
+    from omegaconf import OmegaConf
+
+    from latcoop.searchpath import register_search_path
+
+    register_search_path()
+    root = OmegaConf.load(Path(str(resources.files("latcoop.conf"))) / "config.yaml")
+    default = OmegaConf.to_container(root.hydra, resolve=False)[key.split(".")[1]]["dir"]
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_module("latcoop.conf", version_base="1.3"):
+            cfg = compose("config", overrides=[o for o in overrides if not o.startswith("hydra/")], return_hydra_config=True)
+    except Exception:  # a bad override: Hydra reports it itself when the run starts
+        return False
+    finally:
+        GlobalHydra.instance().clear()
+    section = OmegaConf.to_container(cfg.hydra, resolve=False)[key.split(".")[1]]
+    return section.get("dir") != default
 
 
 def _latest_run(overrides: list[str]) -> Path:

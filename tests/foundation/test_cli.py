@@ -175,3 +175,12 @@ def test_top_level_keys_are_not_taken_for_typos(isolated_runs):
 def test_a_compensator_beside_a_fuser_that_ignores_neighbours_is_refused(capsys):
     assert main(["fit", *QUICK, "trainer=debug", "fuser=single", "compensator=syncnet"]) == 2
     assert "ignores the neighbours" in capsys.readouterr().err
+
+
+def test_a_preset_that_names_its_own_run_folder_keeps_it(tmp_path):
+    from latcoop.launch import run_dir_overrides
+
+    overrides, created = run_dir_overrides("fit", ["experiment=demo", f"runs_dir={tmp_path}"], multirun=False)
+    assert created is None and not any(o.startswith("hydra.run.dir=") for o in overrides)
+    overrides, created = run_dir_overrides("fit", ["data=tiny", f"runs_dir={tmp_path}"], multirun=False)
+    assert created is not None and created.parent == tmp_path / "fit"
