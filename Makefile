@@ -31,7 +31,7 @@ demo: $(STAMP) ## Train DiscoNet, then SyncNet on it; test DiscoNet at latency 0
 		logger=none hydra.run.dir=$(RUNS)/demo/latency/disconet_syncnet
 	$(BIN)/latcoop report $(RUNS)/demo/latency
 
-benchmark: $(STAMP) ## The paper's comparison on the default world -> docs/results/ (its steps took 4 h on a loaded 2-core machine; see docs/results/benchmark.md)
+benchmark: $(STAMP) ## The paper's comparison on the default world -> docs/results/ (its steps sum to 4.8 h on a 2-core machine, run up to four at a time; see docs/results/benchmark.md)
 	$(BIN)/python -m latcoop.benchmark --preset full --out docs/results
 
 benchmark-quick: $(STAMP) ## A small version of `make benchmark` for iterating -> runs/benchmark-quick-report/ (7 min on the calm world; not re-measured)
