@@ -129,7 +129,9 @@ def run_hydra(task: str, rest: list[str]) -> int:
     check_choices(overrides)
     check_launcher(overrides, multirun)
     overrides = resume_overrides(task, overrides, multirun)
-    overrides, created = run_dir_overrides(task, overrides, multirun)
+    created = None
+    if not any(a.startswith("-") for a in overrides):  # --cfg, --help, --info: no job runs, no folder
+        overrides, created = run_dir_overrides(task, overrides, multirun)
     register_search_path()
     # conf/hydra/launcher/<plugin's name>.yaml are complete presets; Hydra warns that it also matches
     # them against the plugin's schema of the same name, which is what we want.
@@ -159,7 +161,7 @@ def run_hydra(task: str, rest: list[str]) -> int:
         code = exit_.code if isinstance(exit_.code, int) else 1
     finally:
         sys.argv = saved
-        if code != 0 and created is not None:
+        if created is not None and (code != 0 or not any(created.iterdir())):
             _discard_unfinished(created)
     return code
 

@@ -184,3 +184,9 @@ def test_a_preset_that_names_its_own_run_folder_keeps_it(tmp_path):
     assert created is None and not any(o.startswith("hydra.run.dir=") for o in overrides)
     overrides, created = run_dir_overrides("fit", ["data=tiny", f"runs_dir={tmp_path}"], multirun=False)
     assert created is not None and created.parent == tmp_path / "fit"
+
+
+def test_printing_the_config_leaves_no_run_folder(isolated_runs, capsys):
+    assert main(["config", *QUICK, "fuser=mean"]) == 0
+    assert "fuser" in capsys.readouterr().out
+    assert not [p for p in isolated_runs.rglob("*") if p.is_dir()]
