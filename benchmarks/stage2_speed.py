@@ -54,7 +54,7 @@ def main() -> None:
     for batch in batches:
         step(batch)
     seconds = (time.perf_counter() - start) / len(batches)
-    link_steps = 0
+    link_steps = 0  # as latcoop.callbacks.throughput.link_steps, inline: older checkouts lack it
     for batch in batches:
         tau = batch.tau[batch.neighbour_mask]
         link_steps += int((tau[tau > 0] + batch.history - 1).sum())

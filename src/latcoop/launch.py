@@ -6,7 +6,6 @@ import logging
 import os
 import sys
 import time
-from importlib import resources
 from pathlib import Path
 from typing import Optional
 
@@ -129,10 +128,11 @@ def _configured_dir(overrides: list[str], key: str) -> bool:
     from hydra.core.global_hydra import GlobalHydra
     from omegaconf import OmegaConf
 
+    from latcoop.cli import conf_root
     from latcoop.searchpath import register_search_path
 
     register_search_path()
-    root = OmegaConf.load(Path(str(resources.files("latcoop.conf"))) / "config.yaml")
+    root = OmegaConf.load(conf_root() / "config.yaml")
     default = OmegaConf.to_container(root.hydra, resolve=False)[key.split(".")[1]]["dir"]
     GlobalHydra.instance().clear()
     try:

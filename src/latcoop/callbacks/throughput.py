@@ -12,6 +12,12 @@ import torch
 from lightning.pytorch.callbacks import Callback
 
 
+def link_steps(batch: Any) -> int:
+    """LSTM steps a recurrent compensator runs on a batch: k + tau - 1 per present link with tau > 0."""
+    tau = batch.tau[batch.neighbour_mask]
+    return int((tau[tau > 0] + batch.history - 1).sum())
+
+
 class Throughput(Callback):
     """Times every train and test batch (forward, backward and optimiser step included for training)."""
 
@@ -35,8 +41,7 @@ class Throughput(Callback):
         compensator = getattr(module, "compensator", None)
         learnable = getattr(compensator, "level", None) == "feature" and not getattr(compensator, "passthrough", False)
         if learnable and hasattr(batch, "tau"):
-            tau = batch.tau[batch.neighbour_mask]
-            self.link_steps += int((tau[tau > 0] + batch.history - 1).sum())
+            self.link_steps += link_steps(batch)
 
     def on_test_batch_start(self, trainer: L.Trainer, module: L.LightningModule, batch: Any, batch_idx: int, dataloader_idx: int = 0) -> None:
         self._begin()
