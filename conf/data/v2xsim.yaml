@@ -12,11 +12,11 @@ max_tau: 10        # samples support latencies up to this (t >= max_tau + k - 1)
 batch_size: 4
 num_workers: 4
 cache_dir: null    # converted scenes go here; null: $LATCOOP_CACHE, else ~/.cache/latcoop
-# The published 80 / 10 / 10 scene split (scene ids of V2X-Sim 2.0).
-scenes:
-  train: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47, 48, 49, 50, 51, 52, 53, 54, 55, 56, 57, 58, 59, 60, 61, 62, 63, 64, 65, 66, 67, 68, 69, 70, 71, 72, 73, 74, 75, 76, 77, 78, 79]
-  val: [80, 81, 82, 83, 84, 85, 86, 87, 88, 89]
-  test: [90, 91, 92, 93, 94, 95, 96, 97, 98, 99]
+# Scene ids of each split (e.g. data.scenes.test=[5,8]); null: that split's list of the published
+# 80 / 10 / 10 split, coperception's scene lists (shipped in latcoop/data/v2xsim/scene_split.json;
+# val 1 3 4 63 65 68 76 78 79 84, test 5 8 19 27 28 29 91 92 96 97, train the other 80), which
+# today's create_data_det.py uses to choose each scene's folder.
+scenes: {train: null, val: null, test: null}
 # Folder of each split under root (create_data_det.py --split).
 split_dirs: {train: train, val: val, test: test}
 agents: 6          # agent0 (the RSU) .. agent5; absent agents have placeholder files

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 from shapely.geometry import Point
-from v2xsim_fixture import GRID, SCENES, box_to_local, footprint, to_local
+from v2xsim_fixture import GRID, POINTLESS_CAR, SCENES, box_to_local, footprint, to_local
 
 from latcoop.data.channel.fixed import FixedChannel
 from latcoop.data.channel.ideal import IdealChannel
@@ -58,10 +58,14 @@ def test_ground_truth_is_the_known_boxes_without_the_own_car(v2xsim, tmp_path):
         np.testing.assert_allclose(dyaw, 0.0, atol=1e-4)  # heading, not only the footprint
 
 
-def overlay_fraction(item, cell: float, half: float) -> tuple[float, float]:
-    """(box cells that are occupied, occupied cells inside a box), by shapely point-in-polygon."""
+def overlay_fraction(item, cell: float, half: float, fixture) -> tuple[float, float]:
+    """(box cells that are occupied, occupied cells inside a box), by shapely point-in-polygon;
+    the fixture's car without points is left out (nothing can be occupied under it)."""
     occupied = item["ego_bev"].numpy().max(axis=0) > 0
-    boxes = [footprint(b) for b in item["gt_boxes"][item["gt_mask"]].numpy()]
+    t, ego = item["meta"]["t"], item["meta"]["ego"]
+    hidden = box_to_local(fixture.poses[0][ego, t], fixture.boxes[0][t, POINTLESS_CAR])
+    gt = item["gt_boxes"][item["gt_mask"]].numpy()
+    boxes = [footprint(b) for b in gt if np.linalg.norm(b[:2] - hidden[:2]) > 0.5]
     rows, cols = np.nonzero(occupied)
     centres = [Point(-half + (c + 0.5) * cell, -half + (r + 0.5) * cell) for r, c in zip(rows, cols, strict=True)]
     in_box = np.mean([any(b.buffer(cell).contains(p) for b in boxes) for p in centres])
@@ -77,13 +81,13 @@ def overlay_fraction(item, cell: float, half: float) -> tuple[float, float]:
 
 def test_box_cells_coincide_with_occupied_cells(v2xsim, tmp_path):
     item = module(v2xsim, tmp_path).datasets["train"][0]
-    box_cells_occupied, occupied_in_boxes = overlay_fraction(item, GRID["cell"], GRID["range"])
+    box_cells_occupied, occupied_in_boxes = overlay_fraction(item, GRID["cell"], GRID["range"], v2xsim)
     assert box_cells_occupied > 0.9 and occupied_in_boxes > 0.95
 
 
 def test_without_undoing_the_release_mirror_the_overlay_fails(v2xsim, tmp_path):
     item = module(v2xsim, tmp_path, boxes_mirrored=False).datasets["train"][0]
-    box_cells_occupied, _ = overlay_fraction(item, GRID["cell"], GRID["range"])
+    box_cells_occupied, _ = overlay_fraction(item, GRID["cell"], GRID["range"], v2xsim)
     assert box_cells_occupied < 0.5
 
 

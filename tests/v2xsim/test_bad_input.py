@@ -22,7 +22,7 @@ def copy(v2xsim, tmp_path):
 
 
 def load(root, tmp_path, **kwargs):
-    scenes = {"train": [0], "val": [1], "test": [2]} if "scenes" not in kwargs else kwargs.pop("scenes")
+    scenes = SCENES if "scenes" not in kwargs else kwargs.pop("scenes")
     dm = V2XSimDataModule(IdealChannel(), None if root is None else str(root), GRID, max_tau=2, cache_dir=str(tmp_path / "cache"), scenes=scenes, agents=4, **kwargs)
     return dm.load_split("train")
 
@@ -79,4 +79,4 @@ def test_grid_that_does_not_fit_the_data(copy, tmp_path):
 
 def test_scene_not_on_disk(copy, tmp_path):
     with pytest.raises(DataError, match="Scene 7 has no frame folders"):
-        load(copy, tmp_path, scenes={"train": [7], "val": [1], "test": [2]})
+        load(copy, tmp_path, scenes={"train": [7], "val": [1], "test": [5]})

@@ -19,7 +19,7 @@ def shrunk(root, cache) -> list[str]:
         "data.agents=4",
         "data.scenes.train=[0]",
         "data.scenes.val=[1]",
-        "data.scenes.test=[2]",
+        "data.scenes.test=[5]",
         "data.max_tau=2",
         "data.batch_size=2",
         "data.num_workers=0",

@@ -1,11 +1,22 @@
 """Test helper: WRITE a small V2X-Sim dataset in the coperception on-disk format from known boxes and points.
 
-The writer follows the release's ``create_data_det.py`` independently of latcoop's reader:
-``<root>/<split>/agent<a>/<scene>_<frame>/0.npy`` holding ``np.save``-d dicts; ``np.save(path, 0)``
-for agents not in the scene; voxel indices ``floor(p / v) - floor(min / v)`` with the strict
-extent filter of ``voxelize_occupy``; ``trans_matrices`` slot k = agent k's LiDAR -> this LiDAR
-(zeros for agents not in the scene); boxes as anchor regression targets in the release's box frame
-(x negated, heading turned about the x axis), the best anchor of each box found by shapely IoU.
+The writer follows today's ``create_data_det.py`` step by step, independently of latcoop's reader:
+
+- each scene goes to the folder of its split list (``coperception/utils/v2x_sim_scene_split``;
+  the default scenes 0, 1, 5 are train, val and test there): ``<root>/<split>/agent<a>/<scene>_<frame>/0.npy``
+  holding ``np.save``-d dicts;
+- an agent not in the scene gets ``np.save(path, 0)`` placeholders for 100 keyframes, whatever the
+  scene's length (the tool's ``for num_sample in range(100)``);
+- a keyframe whose agent sees no car is skipped: no folder, no file (``label is None``), listed in
+  ``skip``;
+- voxel indices ``floor(p / v) - floor(min / v)`` with the strict extent filter of ``voxelize_occupy``;
+- ``trans_matrices`` slot k = agent k's LiDAR -> this LiDAR (zeros for agents not in the scene);
+- boxes whose centre has ``max(|x|, |y|) <= range + 0.5`` (``obj_util``), as anchor regression
+  targets in the release's box frame (x negated, heading turned about the x axis); anchors are
+  allocated as ``generate_object_detection_gt`` does: every anchor whose centre lies within
+  ``max(1, longer side / 5)`` of the box centre and overlaps it, to the box it overlaps most, plus
+  each box's best anchor;
+- one parked car has no LiDAR points (occluded) and one car stands over the RSU's origin.
 """
 
 from __future__ import annotations
@@ -75,16 +86,26 @@ def box_to_local(pose, box) -> np.ndarray:
     return np.array([centre[0], centre[1], box[2], box[3], yaw])
 
 
+PLACEHOLDER_FRAMES = 100  # create_data_det.py: placeholders for keyframes 0..99 of an absent agent
+RSU_POSE = np.array([2.0, -5.0, 0.3])
+POINTLESS_CAR = 4  # a parked car no LiDAR sees (it is in the ground truth, with no points)
+CAR_AT_RSU = 5  # a car parked over the RSU's origin: the RSU's ground truth keeps it
+# The tool's own split lists hold the fixture's default scenes: 0 is train, 1 val, 5 test.
+TOOL_SPLITS = {"train": [0], "val": [1], "test": [5]}
+
+
 def world(frames: int, scene: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Known motion: RSU (agent 0, static, rotated), vehicles 1 and 2 (cars 0 and 1), two more cars."""
+    """Known motion: RSU (agent 0, static, rotated), vehicles 1 and 2 (cars 0 and 1), four more cars."""
     t = np.arange(frames, dtype=np.float64)
-    shift = 3.0 * scene
-    cars = np.zeros((frames, 4, 5))
+    shift = 3.0 * (scene % 4)
+    cars = np.zeros((frames, 6, 5))
     cars[:, 0] = np.stack([-12 + 1.0 * t + shift, 0 * t - 2.0, 4.5 + 0 * t, 2.0 + 0 * t, 0 * t], 1)  # vehicle 1, east
     cars[:, 1] = np.stack([6 + 0 * t, -14 + 1.5 * t, 4.2 + 0 * t, 1.9 + 0 * t, math.pi / 2 + 0.05 * t], 1)  # vehicle 2, north, turning
     cars[:, 2] = np.stack([8 + 0 * t - shift, 9 + 0 * t, 4.8 + 0 * t, 2.1 + 0 * t, 0.4 + 0 * t], 1)  # parked
     cars[:, 3] = np.stack([-4 - 0.8 * t, 12 + 0 * t, 4.0 + 0 * t, 1.8 + 0 * t, math.pi + 0 * t], 1)  # west
-    rsu = np.array([2.0, -5.0, 0.3])
+    cars[:, POINTLESS_CAR] = [-14.0, 8.0, 4.4, 1.9, 0.2]  # parked, occluded: no points
+    cars[:, CAR_AT_RSU] = [*RSU_POSE[:2], 4.5, 2.0, 0.3]  # parked under the RSU
+    rsu = RSU_POSE
     poses = np.full((4, frames, 3), np.nan)
     poses[0] = rsu
     poses[1] = cars[:, 0, [0, 1, 4]]
@@ -130,30 +151,36 @@ def encode(box_f, i: int, j: int, k: int, grid: FixtureGrid) -> np.ndarray:
 
 
 def box_targets(local_boxes: np.ndarray, grid: FixtureGrid) -> dict:
-    """Release-format box targets of boxes given in the LiDAR frame (true orientation)."""
+    """Release-format box targets of boxes given in the LiDAR frame (true orientation), with the
+    anchors allocated as ``generate_object_detection_gt`` does (shapely IoU)."""
     n, kinds = grid.cells, len(ANCHORS)
-    alloc = np.zeros((n, n, kinds), dtype=bool)
-    owner = np.full((n, n, kinds), -1)
     best_iou = np.zeros((n, n, kinds))
+    owner = np.full((n, n, kinds), -1)
     best_rows = []
     mirrored = [np.array([-b[0], b[1], b[2], b[3], -b[4]]) for b in local_boxes]  # the release's box frame
     for b, box_f in enumerate(mirrored):
         poly = footprint(box_f)
-        col = int(math.floor((box_f[0] + grid.range) / grid.cell))
-        row = int(math.floor((box_f[1] + grid.range) / grid.cell))
+        reach = max(1.0, max(box_f[2], box_f[3]) / 5.0)  # compute_overlaps_gen_gt's centre distance
         top = (-1.0, None)
-        for i in range(max(row - 1, 0), min(row + 2, n)):
-            for j in range(max(col - 1, 0), min(col + 2, n)):
+        for i in range(n):
+            y = -grid.range + (i + 0.5) * grid.cell
+            if abs(y - box_f[1]) >= reach:
+                continue
+            for j in range(n):
+                x = -grid.range + (j + 0.5) * grid.cell
+                if math.hypot(x - box_f[0], y - box_f[1]) >= reach:
+                    continue
                 for k in range(kinds):
                     anchor = footprint(anchor_box(i, j, k, grid))
                     iou = poly.intersection(anchor).area / poly.union(anchor).area
                     if iou > top[0]:
                         top = (iou, (i, j, k))
-                    if iou > 0.3 and iou > best_iou[i, j, k]:
-                        alloc[i, j, k], owner[i, j, k], best_iou[i, j, k] = True, b, iou
+                    if iou > 0 and iou > best_iou[i, j, k]:  # association_map: argmax over the boxes
+                        owner[i, j, k], best_iou[i, j, k] = b, iou
         i, j, k = top[1]
-        alloc[i, j, k], owner[i, j, k] = True, b
+        owner[i, j, k] = b  # the best anchor always (the tool forces it below the class threshold)
         best_rows.append([i, j, k, 1])
+    alloc = owner > -1
     targets = np.array([encode(mirrored[owner[i, j, k]], i, j, k, grid) for i, j, k in zip(*np.nonzero(alloc), strict=True)]).reshape(-1, 1, 6)
     return {
         "allocation_mask": alloc,
@@ -164,43 +191,70 @@ def box_targets(local_boxes: np.ndarray, grid: FixtureGrid) -> dict:
     }
 
 
+def in_release_range(local_boxes: np.ndarray, grid: FixtureGrid) -> np.ndarray:
+    """obj_util's rule: a box is kept if max(|x|, |y|) of its centre is at most range + 0.5 m."""
+    return np.abs(local_boxes[:, :2]).max(1) <= grid.range + 0.5
+
+
 def write_v2xsim(
     root: Path,
     grid: FixtureGrid | None = None,
     scenes: dict[str, list[int]] | None = None,
     frames: int = 10,
     skip: tuple[tuple[int, int, int], ...] = ((0, 2, 6),),
+    copies: dict[str, list[int]] | None = None,
 ) -> Fixture:
-    """Write scenes (default: 0 in train/, 1 in val/, 2 in test/) of 4 agent folders: the RSU,
-    two vehicles and agent 3, absent (placeholders). ``skip`` lists (scene, agent, frame) keyframes
-    the preprocessing dropped (no file, no folder)."""
+    """Write scenes (default: 0 in train/, 1 in val/, 5 in test/, as the tool's lists place them) of
+    4 agent folders: the RSU, two vehicles and agent 3, absent (100 placeholders). ``skip`` lists
+    (scene, agent, frame) keyframes the preprocessing dropped (no file, no folder). ``copies``:
+    more scene ids per split whose files repeat the first written scene's (cheap, to lay out all
+    100 scenes of the tool's lists)."""
     grid = grid or FixtureGrid()
-    scenes = scenes or {"train": [0], "val": [1], "test": [2]}
+    scenes = scenes or TOOL_SPLITS
     agents, slots = 4, 6
     fixture = Fixture(Path(root), grid, agents, own_car={1: 0, 2: 1}, skipped=set(skip))
+    template: dict[tuple[int, int], object] = {}
     for split, ids in scenes.items():
         for scene in ids:
             cars, poses, heights = world(frames, scene)
             fixture.poses[scene], fixture.boxes[scene] = poses, cars
-            in_scene = [0, 1, 2]
             for agent in range(agents):
-                for t in range(frames):
-                    folder = root / split / f"agent{agent}" / f"{scene}_{t}"
+                for t in range(PLACEHOLDER_FRAMES if agent not in IN_SCENE else frames):
                     if (scene, agent, t) in fixture.skipped:
                         continue
-                    folder.mkdir(parents=True, exist_ok=True)
-                    if agent not in in_scene:
-                        np.save(folder / "0.npy", 0)
-                        continue
-                    np.save(folder / "0.npy", _record(fixture, scene, agent, t, cars[t], poses[:, t], heights, in_scene, slots), allow_pickle=True)
+                    record = 0 if agent not in IN_SCENE else _record(fixture, scene, agent, t, cars[t], poses[:, t], heights, slots)
+                    template.setdefault((agent, t), record)
+                    _save(root / split / f"agent{agent}" / f"{scene}_{t}", record)
+    for split, ids in (copies or {}).items():
+        for scene in ids:
+            for (agent, t), record in template.items():
+                _save(root / split / f"agent{agent}" / f"{scene}_{t}", record)
     return fixture
 
 
-def _record(fixture: Fixture, scene: int, agent: int, t: int, cars, poses, heights, in_scene, slots) -> dict:
+IN_SCENE = (0, 1, 2)  # the RSU and the two vehicles; agent 3 is absent
+
+
+def _save(folder: Path, record) -> None:
+    folder.mkdir(parents=True, exist_ok=True)
+    np.save(folder / "0.npy", record, allow_pickle=not isinstance(record, int))
+
+
+def tool_split_lists() -> dict[str, list[int]]:
+    """The scene ids of coperception's split lists, as latcoop ships them (read independently here)."""
+    import json
+
+    import latcoop.data.v2xsim
+
+    data = json.loads((Path(latcoop.data.v2xsim.__file__).parent / "scene_split.json").read_text())
+    return {split: data[split] for split in ("train", "val", "test")}
+
+
+def _record(fixture: Fixture, scene: int, agent: int, t: int, cars, poses, heights, slots) -> dict:
     grid = fixture.grid
     pose = poses[agent]
     own = fixture.own_car.get(agent, -1)
-    points = np.concatenate([car_points(b) for c, b in enumerate(cars) if c != own])
+    points = np.concatenate([car_points(b) for c, b in enumerate(cars) if c not in (own, POINTLESS_CAR)])
     local = np.column_stack([to_local(pose, points[:, :2]), points[:, 2] - heights[agent]])
     z_min = grid.rsu_z_min if agent == 0 else grid.vehicle_z_min
     indices = voxel_indices(local, grid, z_min)
@@ -209,11 +263,11 @@ def _record(fixture: Fixture, scene: int, agent: int, t: int, cars, poses, heigh
     fixture.occupancy[scene, agent, t] = occ
     trans = np.zeros((slots, 4, 4))
     me = se2_matrix(pose, heights[agent])
-    for k in in_scene:
+    for k in IN_SCENE:
         trans[k] = np.linalg.inv(me) @ se2_matrix(poses[k], heights[k])
     no_cross = np.concatenate([trans[1:], np.zeros((1, 4, 4))])
     local_boxes = np.array([box_to_local(pose, b) for b in cars])
-    near = np.abs(local_boxes[:, :2]).max(1) <= grid.range + 6.0  # the release keeps boxes up to 6 m outside
+    near = in_release_range(local_boxes, grid)
     record = {
         "voxel_indices_0": indices,
         "voxel_indices_teacher": indices,
@@ -221,7 +275,7 @@ def _record(fixture: Fixture, scene: int, agent: int, t: int, cars, poses, heigh
         "trans_matrices": trans,
         "trans_matrices_no_cross_road": no_cross,
         "target_agent_id": agent,
-        "num_sensor": len(in_scene),
+        "num_sensor": len(IN_SCENE),
         "vis_occupy_indices": np.zeros((4, 0), dtype=np.uint8),
         "vis_free_indices": np.zeros((4, 0), dtype=np.uint8),
     }
@@ -231,4 +285,4 @@ def _record(fixture: Fixture, scene: int, agent: int, t: int, cars, poses, heigh
 
 # The adapter settings that fit ``write_v2xsim``'s default fixture.
 GRID = {"range": 32.0, "cell": 1.0, "z_cells": 5}
-SCENES = {"train": [0], "val": [1], "test": [2]}
+SCENES = TOOL_SPLITS

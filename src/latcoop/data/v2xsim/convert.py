@@ -51,9 +51,13 @@ def convert_scene(
     boxes_mirrored: bool = True,
     own_car: bool = False,
 ) -> dict[str, np.ndarray]:
-    """Read every file of one scene and build its scene dict (``own_car=False`` drops each agent's own box)."""
+    """Read every file of one scene and build its scene dict.
+
+    ``own_car=False`` drops each vehicle's own box (the box whose footprint holds its sensor); the
+    RSU keeps every box, as the release does (a car parked over the RSU's origin is a real car).
+    """
     files = scene_files(root, split_dir, agents, scene)
-    frames = 1 + max(max(f) for f in files)
+    frames = 1 + max(max(f) for f in files if f)
     n, z = grid.cells, grid.z_cells
     bev = np.zeros((agents, frames, (z * n * n + 7) // 8), dtype=np.uint8)
     pose = np.zeros((agents, frames, 3), dtype=np.float32)
@@ -71,7 +75,7 @@ def convert_scene(
             # Pose in the RSU frame: the inverse of "RSU -> this agent" from this agent's own file.
             pose[agent, t] = pose_from_matrix(np.linalg.inv(record.transforms[rsu_agent]))
             present[agent, t] = True
-            boxes[agent, t] = record.boxes if own_car else drop_own_car(record.boxes)
+            boxes[agent, t] = record.boxes if own_car or agent == rsu_agent else drop_own_car(record.boxes)
     if not present.any():
         raise DataError(f"Scene {scene} under '{root / split_dir}' has only placeholder files: no agent is in it.")
     most = max([len(b) for b in boxes.values()] + [1])

@@ -9,6 +9,7 @@ converts every scene of every split once into the cache (``data.cache_dir``, els
 from __future__ import annotations
 
 import copy
+import json
 from pathlib import Path
 from typing import Any, Optional
 
@@ -27,8 +28,15 @@ from latcoop.data.world.config import GridConfig, _plain
 from latcoop.errors import ConfigError
 from latcoop.registry import register
 
-# The published V2X-Sim 2.0 split: 80 / 10 / 10 scenes (coperception's create_data ranges).
-PUBLISHED_SCENES = {"train": list(range(0, 80)), "val": list(range(80, 90)), "test": list(range(90, 100))}
+# The published V2X-Sim 2.0 split (80 / 10 / 10 scenes): coperception's scene lists, which its
+# create_data_det.py reads to put each scene in its split folder (source named in the file).
+SCENE_SPLIT_FILE = Path(__file__).with_name("scene_split.json")
+
+
+def published_scenes() -> dict[str, list[int]]:
+    """{split: scene ids} of the tool's lists (train 80, val 10, test 10 scenes)."""
+    lists = json.loads(SCENE_SPLIT_FILE.read_text())
+    return {split: list(lists[split]) for split in SPLITS}
 
 
 @register("dataset", "v2xsim")
@@ -133,14 +141,15 @@ class V2XSimDataModule(SyntheticDataModule):
 
 
 def _scene_lists(scenes: Any) -> dict[str, list[int]]:
-    """{split: [scene ids]}; the published 80/10/10 split when not given; splits must not share scenes."""
-    given = dict(_plain(scenes) or PUBLISHED_SCENES)
-    missing = [s for s in SPLITS if s not in given]
-    if missing:
-        raise ConfigError(f"data.scenes needs a list of scene ids for each of {', '.join(SPLITS)}; missing: {', '.join(missing)}.")
-    lists = {}
+    """{split: [scene ids]}; a split not given (or null) takes the tool's list; splits must not share scenes."""
+    given = dict(_plain(scenes) or {})
+    unknown = sorted(set(given) - set(SPLITS))
+    if unknown:
+        raise ConfigError(f"data.scenes has unknown split(s) {', '.join(map(str, unknown))}; it takes {', '.join(SPLITS)}.")
+    lists, published = {}, published_scenes()
     for split in SPLITS:
-        values = given[split]
+        values = given.get(split)
+        values = published[split] if values is None else values
         if not isinstance(values, (list, tuple)) or not values or not all(isinstance(v, int) and not isinstance(v, bool) for v in values):
             raise ConfigError(f"data.scenes.{split} must be a non-empty list of integer scene ids, got {values!r}.")
         lists[split] = [int(v) for v in values]

@@ -6,7 +6,9 @@ The shared dataset builds every sample; this subclass adds what real data needs:
 - a neighbour slot is masked (``neighbour_mask`` False, zeros everywhere) when the agent is not in
   the scene (placeholder files) or lacks any of its k received keyframes or its keyframe at t;
 - ground truth is each agent's own box list (V2X-Sim has no box identities across agents): the
-  ego's cars at t within the grid square, and each neighbour's cars at its received keyframes.
+  ego's cars at t whose centre lies within the grid square plus ``RELEASE_MARGIN`` (the release
+  keeps ``max(|x|, |y|) <= 32.5`` m, coperception ``obj_util.generate_object_detection_gt``), and
+  each neighbour's cars at its received keyframes by the same rule.
 """
 
 from __future__ import annotations
@@ -19,6 +21,9 @@ from latcoop.data.dataset import SyntheticCollabDataset
 from latcoop.data.groundtruth import compact
 from latcoop.data.world.config import GridConfig, WorldConfig
 from latcoop.errors import ConfigError
+
+# The release keeps a box whose centre is at most half a metre outside the grid square.
+RELEASE_MARGIN = 0.5
 
 
 class V2XSimCollabDataset(SyntheticCollabDataset):
@@ -53,7 +58,7 @@ class V2XSimCollabDataset(SyntheticCollabDataset):
         item["neighbour_mask"] = torch.from_numpy(usable)
         item["motion_mask"] = None  # V2X-Sim boxes carry no identity across frames: motion is unknown
 
-        limit = self.world.grid.range
+        limit = self.world.grid.range + RELEASE_MARGIN
         gt, gt_mask = compact(*_in_square(scene["agent_boxes"][ego, t][None], scene["agent_box_mask"][ego, t][None], limit))
         hist_boxes = scene["agent_boxes"][neighbours[:, None], frames]  # [J, k, M, 5], each in its own frame
         hist_mask = scene["agent_box_mask"][neighbours[:, None], frames] & usable[:, None, None]
@@ -65,6 +70,6 @@ class V2XSimCollabDataset(SyntheticCollabDataset):
 
 
 def _in_square(boxes: np.ndarray, mask: np.ndarray, limit: float) -> tuple[np.ndarray, np.ndarray]:
-    """Keep boxes whose centre lies in the grid square (the shared 'all' rule)."""
+    """Keep boxes whose centre lies in the square of half-side ``limit``."""
     inside = mask & (np.abs(boxes[..., 0]) <= limit) & (np.abs(boxes[..., 1]) <= limit)
     return np.where(inside[..., None], boxes, 0.0).astype(np.float32), inside

@@ -1,7 +1,8 @@
 """Where the files of a V2X-Sim scene lie: ``<root>/<split_dir>/agent<a>/<scene>_<frame>/0.npy``.
 
 Frame numbers come from the folder names, so a keyframe the preprocessing skipped (the release
-writes nothing for a keyframe without a car in range) is a gap in time, never bridged.
+writes nothing for a keyframe without a car in range) is a gap in time, never bridged. A vehicle
+in the scene whose every keyframe was skipped has no folder of that scene at all: it is absent.
 """
 
 from __future__ import annotations
@@ -36,7 +37,8 @@ def check_root(root: str | Path | None) -> Path:
 
 
 def scene_files(root: Path, split_dir: str, agents: int, scene: int) -> list[dict[int, Path]]:
-    """For each agent 0..agents-1, ``{frame: file}`` of one scene; DataError for missing folders/files."""
+    """For each agent 0..agents-1, ``{frame: file}`` of one scene (empty for an agent without any of
+    its frame folders); DataError for missing agent folders or files, or a scene no agent has."""
     found = []
     for agent in range(agents):  # a handful of agent folders
         folder = agent_dir(root, split_dir, agent)
@@ -50,13 +52,14 @@ def scene_files(root: Path, split_dir: str, agents: int, scene: int) -> list[dic
             match = _FOLDER.match(entry.name)
             if match and int(match.group(1)) == scene and entry.is_dir():
                 frames[int(match.group(2))] = entry / FILE_NAME
-        if not frames:
-            raise DataError(
-                f"Scene {scene} has no frame folders '{scene}_<frame>' in '{folder}'. Check the scene lists in "
-                "data.scenes against the data on disk (placeholder files are expected even for absent agents)."
-            )
         missing = [str(p) for p in frames.values() if not p.is_file()]
         if missing:
             raise DataError(f"V2X-Sim frame folder(s) without their {FILE_NAME}: {', '.join(missing[:3])}.")
         found.append(frames)
+    if not any(found):
+        raise DataError(
+            f"Scene {scene} has no frame folders '{scene}_<frame>' in any agent folder under '{root / split_dir}'. "
+            "Check the scene lists in data.scenes against the data on disk (the tool writes each scene into the "
+            "folder of its split list; placeholder files are expected even for absent agents)."
+        )
     return found
