@@ -7,6 +7,8 @@
     latcoop plugins                                      (every registered component)
     latcoop data generate data=default                  (fill the scene cache)
     latcoop data show data=tiny                         (a PNG of a scene)
+    latcoop data stats data=default                     (how much latency can matter on a world)
+    latcoop data check data=v2xsim data.root=...        (do real V2X-Sim files fit the adapter?)
 """
 
 from __future__ import annotations
@@ -188,17 +190,21 @@ def ddp_child_task(args: list[str]) -> Optional[str]:
 
 
 def data_command(rest: list[str]) -> int:
-    """`latcoop data generate|show [overrides]` on the composed data config."""
-    if not rest or rest[0] not in ("generate", "show", "stats"):
-        raise LatcoopError("Usage: latcoop data generate|show|stats [overrides...] (e.g. latcoop data generate data=default).")
+    """`latcoop data generate|show|stats|check [overrides]` on the composed data config."""
+    if not rest or rest[0] not in ("generate", "show", "stats", "check"):
+        raise LatcoopError(
+            "Usage: latcoop data generate|show|stats|check [overrides...] (e.g. latcoop data generate data=default; "
+            "latcoop data check data=v2xsim data.root=/path/to/V2X-Sim-det [split=train] [scene=0] [out=check.png])."
+        )
     from hydra import compose, initialize_config_module
 
     from latcoop.data import commands
     from latcoop.searchpath import register_search_path
 
     action, overrides = rest[0], rest[1:]
-    options = [o for o in overrides if o.startswith("out=")]
-    overrides = [o for o in overrides if not o.startswith("out=")]
+    keys = ("out=", "split=", "scene=") if action == "check" else ("out=",)
+    options = dict(o.split("=", 1) for o in overrides if o.startswith(keys))
+    overrides = [o for o in overrides if not o.startswith(keys)]
     check_choices(overrides)
     register_search_path()
     with initialize_config_module("latcoop.conf", version_base="1.3"):
@@ -207,8 +213,15 @@ def data_command(rest: list[str]) -> int:
         files = commands.generate(cfg.data)
         print(f"{len(files)} scene files ready in the cache.")
     elif action == "show":
-        out = Path(options[0].split("=", 1)[1]) if options else Path("scene.png")
-        print(f"wrote {commands.show(cfg.data, out)}")
+        print(f"wrote {commands.show(cfg.data, Path(options.get('out', 'scene.png')))}")
+    elif action == "check":
+        from latcoop.data.v2xsim.check import check
+
+        scene = options.get("scene")
+        if scene is not None and not scene.lstrip("-").isdigit():
+            raise LatcoopError(f"scene={scene}: give a scene id (an integer), e.g. scene=0.")
+        result = check(cfg.data, Path(options.get("out", "v2xsim_check.png")), options.get("split", "train"), None if scene is None else int(scene))
+        print("\n".join(result.lines()))
     else:
         from latcoop.data.stats import print_stats
 

@@ -4,6 +4,7 @@ the ground-truth radius and a vehicle whose every keyframe was skipped."""
 from __future__ import annotations
 
 import shutil
+from pathlib import Path
 
 import numpy as np
 from v2xsim_fixture import GRID, SCENES, FixtureGrid, box_targets, box_to_local, write_v2xsim
@@ -79,3 +80,24 @@ def test_a_vehicle_whose_every_keyframe_was_skipped_is_absent(v2xsim, tmp_path):
     assert scene["agent_car"].tolist() == [-1, 1, -1, -1] and not scene["present"][2].any()
     item = data[0]
     assert not item["neighbour_mask"][list(item["meta"]["neighbours"]).index(2)]
+
+
+def test_data_check_finds_the_mirror_and_the_matrix_direction(v2xsim, tmp_path, capsys):
+    from omegaconf import OmegaConf
+
+    from latcoop.cli import main
+    from latcoop.data.v2xsim.check import check
+
+    out = tmp_path / "check.png"
+    args = ["data", "check", "data=v2xsim", f"data.root={v2xsim.root}", "data.grid.cell=1.0", "data.grid.z_cells=5", "data.agents=4"]
+    assert main([*args, f"out={out}"]) == 0
+    text = capsys.readouterr().out
+    assert "data.boxes_mirrored=true fits" in text and "the matrices fit latcoop's reading" in text
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    cfg = OmegaConf.load(Path(__file__).parents[2] / "conf" / "data" / "v2xsim.yaml")
+    cfg.merge_with({"root": str(v2xsim.root), "grid": GRID, "agents": 4})
+    result = check(cfg, tmp_path / "direct.png")
+    assert result.box_fit[True] > 0.8 > 0.5 > result.box_fit[False]
+    assert result.overlay["as documented"] > 0.6 > 0.3 > result.overlay["inverted"]
+    assert main([*args, "scene=99"]) == 2  # not on disk: one clear line
+    assert "Scene 99" in capsys.readouterr().err
