@@ -3,12 +3,17 @@
     latcoop fit compensator=syncnet fuser=disconet
     latcoop fit -m compensator=none,ve,syncnet          (-m may stand anywhere on the line)
     latcoop test ckpt_path=runs/fit/.../checkpoints/last.ckpt channel=fixed channel.tau=5
+    latcoop validate ckpt_path=...                      (the validation split; same overrides as test)
+    latcoop predict ckpt_path=...                       (detections of the test split -> predictions.pt)
+    latcoop test ... untrained=true                     (evaluate random weights on purpose)
+    latcoop report runs/multirun/test/<date>            (AP table, CSV and plots of many runs; --help)
     latcoop config fuser=v2vnet                         (print the composed config)
     latcoop plugins                                      (every registered component)
     latcoop data generate data=default                  (fill the scene cache)
     latcoop data show data=tiny                         (a PNG of a scene)
     latcoop data stats data=default                     (how much latency can matter on a world)
     latcoop data check data=v2xsim data.root=...        (do real V2X-Sim files fit the adapter?)
+    latcoop --version
 """
 
 from __future__ import annotations
@@ -39,6 +44,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
     if not args or args[0] in ("-h", "--help", "help"):
         print(__doc__)
+        return 0
+    if args[0] in ("-V", "--version", "version"):
+        import torch
+
+        from latcoop import __version__
+
+        print(f"latcoop {__version__} (torch {torch.__version__}, Python {sys.version.split()[0]})")
         return 0
     command, rest = args[0], args[1:]
     try:

@@ -59,6 +59,11 @@ def collect(folder: Path) -> list[dict[str, Any]]:
             results = json.loads(path.read_text())
         except (OSError, json.JSONDecodeError) as err:
             raise LatcoopError(f"{path} cannot be read as JSON ({err}); delete it or rerun that job.") from err
+        if not isinstance(results, dict) or not isinstance(results.get("metrics"), dict) or not results["metrics"]:
+            raise LatcoopError(
+                f"{path} is not a latcoop results file (expected an object with 'metrics', 'protocol' and 'method', "
+                "as `latcoop fit` / `latcoop test` write it); delete it or rerun that job."
+            )
         protocol = results.get("protocol", {})
         shared = {k: protocol.get(k) for k in SHARED_PROTOCOL}
         if reference is None:
@@ -222,12 +227,22 @@ def write_report(folder: Path, out: Optional[Path] = None) -> dict[str, Path]:
     return paths
 
 
+REPORT_USAGE = """Usage: latcoop report <runs or multirun folder> [out=<folder>]
+
+Collects every results.json under the folder (one row per run, which must share one protocol and
+world), prints the AP table and writes report.md, report.csv and the plots (AP against latency,
+skill against latency where a compensator logged it) into out= (default: the folder itself)."""
+
+
 def report_main(args: list[str]) -> int:
     """CLI: ``latcoop report <folder> [out=<folder>]``."""
+    if any(a in ("-h", "--help") for a in args):
+        print(REPORT_USAGE)
+        return 0
     folders = [a for a in args if not a.startswith("out=")]
     outs = [a.split("=", 1)[1] for a in args if a.startswith("out=")]
     if len(folders) != 1:
-        raise LatcoopError("Usage: latcoop report <runs or multirun folder> [out=<folder>].")
+        raise LatcoopError(REPORT_USAGE.splitlines()[0])
     paths = write_report(Path(folders[0]), Path(outs[0]) if outs else None)
     print(paths["markdown"].read_text())
     for kind, path in paths.items():

@@ -36,6 +36,7 @@ ALL = ["none", *RECURRENT]
 FORMS = {
     "paper": {"residual": False, "frame_differences": False},
     "residual": {"residual": True, "frame_differences": True},
+    "warp": {"residual": True, "frame_differences": True, "warp": True},
 }
 
 
@@ -43,7 +44,7 @@ def trained_like(module):
     """Randomise the zero-initialised last layers of the decoders, as training would move them."""
     generator = torch.Generator().manual_seed(7)
     with torch.no_grad():
-        for decoder in (module.decode_feature, getattr(module, "decode_attention", None)):
+        for decoder in (module.decode_feature, getattr(module, "decode_attention", None), module.decode_flow):
             if decoder is not None:
                 decoder[-1].weight.copy_(0.3 * torch.randn(decoder[-1].weight.shape, generator=generator))
                 decoder[-1].bias.copy_(0.1 * torch.randn(decoder[-1].bias.shape, generator=generator))
@@ -140,9 +141,10 @@ def test_each_link_costs_only_its_own_tau(name, make_inputs):
 
 @pytest.mark.parametrize("name", RECURRENT)
 @pytest.mark.parametrize("with_attention", [True, False])
-def test_residual_form_starts_equal_to_none(name, with_attention, attention_net, make_inputs):
-    """Untrained, a residual compensator returns the newest received map (and its attention) exactly."""
-    module = build(name, time_modulation=True, **FORMS["residual"])
+@pytest.mark.parametrize("form", ["residual", "warp"])
+def test_residual_form_starts_equal_to_none(name, with_attention, form, attention_net, make_inputs):
+    """Untrained, a residual (or warping) compensator returns the newest received map (and its attention) exactly."""
+    module = build(name, time_modulation=True, **FORMS[form])
     history, ego = make_inputs()
     attention_fn = attention_net(C) if with_attention else None
     out = module(history, TAU, ego, attention_fn)
@@ -155,6 +157,34 @@ def test_residual_form_starts_equal_to_none(name, with_attention, attention_net,
     assert module.decode_feature[-1].weight.grad.abs().sum() > 0
 
 
+@pytest.mark.parametrize("name", RECURRENT)
+@pytest.mark.parametrize("with_attention", [True, False])
+def test_warp_moves_the_newest_map_along_the_composed_flow(name, with_attention, attention_net, make_inputs):
+    """A constant flow of one cell per frame (its decoder forced) moves the newest map (and its
+    attention) by exactly tau cells: the per-step flows compose, and nothing else changes it."""
+    module = build(name, **FORMS["warp"], max_flow=2.0, time_modulation=False)  # no blend with the stale map
+    with torch.no_grad():  # step = 2 tanh(b) = -1 cell in x: the estimate at p reads p - 1
+        module.decode_flow[-1].bias.copy_(torch.tensor([float(torch.atanh(torch.tensor(-0.5))), 0.0]))
+    history, ego = make_inputs()
+    attention_fn = attention_net(C) if with_attention else None
+    out = module(history, TAU, ego, attention_fn)
+    newest_attention = attention_fn(ego, history[:, -1]) if with_attention else None
+    for e, tau in enumerate(TAU.tolist()):
+        for got, newest in ((out.feature, history[:, -1]), (out.attention, newest_attention)):
+            if got is None:
+                continue
+            expected = torch.zeros_like(newest[e])
+            expected[..., tau:] = newest[e][..., : newest.shape[-1] - tau]  # moved +tau cells in x, zeros enter
+            torch.testing.assert_close(got[e], expected, atol=1e-5, rtol=1e-5)
+
+
+def test_warp_needs_a_positive_max_flow():
+    from latcoop.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="max_flow"):
+        build("ve", warp=True, max_flow=0.0)
+
+
 @pytest.mark.parametrize("bias, low, high", [(-2.0, 0.0, 0.3), (0.0, 0.3, 0.7)])
 def test_confidence_starts_at_its_bias(bias, low, high, attention_net, make_inputs):
     module = trained_like(build("syncnet", confidence_bias=bias))
@@ -163,11 +193,33 @@ def test_confidence_starts_at_its_bias(bias, low, high, attention_net, make_inpu
     assert out.confidence.shape == (4, 1, 8, 8) and low < out.confidence.mean().item() < high
 
 
+def bilinear(maps, flow, border=False):
+    """maps [1, c, h, w] read at p + flow(p) (flow [1, 2, h, w], cells), by explicit bilinear weights:
+    zeros outside the map, or the source point clamped to the map (``border``)."""
+    _, c, h, w = maps.shape
+    ys, xs = torch.meshgrid(torch.arange(h, dtype=maps.dtype), torch.arange(w, dtype=maps.dtype), indexing="ij")
+    sx, sy = xs + flow[0, 0], ys + flow[0, 1]
+    if border:
+        sx, sy = sx.clamp(0, w - 1), sy.clamp(0, h - 1)
+    x0, y0 = sx.floor(), sy.floor()
+    out = torch.zeros_like(maps)
+    for dx in (0, 1):
+        for dy in (0, 1):
+            cx, cy = x0 + dx, y0 + dy
+            weight = (1 - (sx - cx).abs()) * (1 - (sy - cy).abs())
+            valid = (cx >= 0) & (cx < w) & (cy >= 0) & (cy < h)
+            value = maps[0][:, cy.clamp(0, h - 1).long(), cx.clamp(0, w - 1).long()]
+            out[0] += torch.where(valid, weight, torch.zeros_like(weight)) * value
+    return out
+
+
 def reference_algorithm_1(module, history, tau, ego, attention_fn):
     """One link at a time, literally: warm up on k frames, tau-1 feedback steps, read out, modulate.
 
     Residual form: each read-out adds d(h) to the previous estimate (the newest frame first);
-    frame differences: the input also carries the change from the previous frame (zero at first).
+    frame differences: the input also carries the change from the previous frame (zero at first);
+    warp: each read-out also moves the newest map along the flow so far composed with this step's
+    flow, and adds d(h) to that.
     """
     features, attentions = [], []
     symbiotic = module.symbiotic and attention_fn is not None
@@ -180,8 +232,14 @@ def reference_algorithm_1(module, history, tau, ego, attention_fn):
             parts.append(w if symbiotic else torch.zeros_like(f[:, :1]))
         return torch.cat(parts, 1)
 
-    def read(decoder, h, previous):
+    def read(decoder, h, previous, moved=None):
+        if moved is not None:
+            return moved + decoder(h)
         return previous + decoder(h) if module.residual else decoder(h)
+
+    def flow_after(h, total):
+        step = module.max_flow * torch.tanh(module.decode_flow(h))
+        return step if total is None else step + bilinear(total, step, border=True)
 
     for e in range(history.shape[0]):
         frames = history[e : e + 1]
@@ -200,14 +258,21 @@ def reference_algorithm_1(module, history, tau, ego, attention_fn):
             x = inputs(frames[:, q], previous, received_w[q])
             sf = module.cell_feature(x, sf)
             sw = module.cell_attention(x, sw) if symbiotic else None
-        f_est, f_prev = read(module.decode_feature, sf[0], frames[:, -1]), frames[:, -1]
-        w_est = read(module.decode_attention, sw[0], received_w[-1]) if symbiotic else None
+        total = moved_f = moved_w = None
+        if module.warp:
+            total = flow_after(sf[0], None)
+            moved_f, moved_w = bilinear(frames[:, -1], total), bilinear(received_w[-1], total)
+        f_est, f_prev = read(module.decode_feature, sf[0], frames[:, -1], moved_f), frames[:, -1]
+        w_est = read(module.decode_attention, sw[0], received_w[-1], moved_w) if symbiotic else None
         for _ in range(t - 1):
             x = inputs(f_est, f_prev, w_est)
             sf = module.cell_feature(x, sf)
             sw = module.cell_attention(x, sw) if symbiotic else None
-            f_prev, f_est = f_est, read(module.decode_feature, sf[0], f_est)
-            w_est = read(module.decode_attention, sw[0], w_est) if symbiotic else None
+            if module.warp:
+                total = flow_after(sf[0], total)
+                moved_f, moved_w = bilinear(frames[:, -1], total), bilinear(received_w[-1], total)
+            f_prev, f_est = f_est, read(module.decode_feature, sf[0], f_est, moved_f)
+            w_est = read(module.decode_attention, sw[0], w_est, moved_w) if symbiotic else None
         if module.time_modulation:
             f_est = module.modulate_feature(f_est, frames[:, -1], tau[e : e + 1])
             if symbiotic:

@@ -25,12 +25,12 @@ def moving_blobs(n: int, generator: torch.Generator):
     return maps[:, :K], tau, maps[:, K]
 
 
-@pytest.mark.parametrize("residual", [True, False])
-def test_ve_learns_to_move_the_blob(residual):
+@pytest.mark.parametrize("residual, warp", [(True, False), (False, False), (True, True)])
+def test_ve_learns_to_move_the_blob(residual, warp):
     torch.manual_seed(0)
     generator = torch.Generator().manual_seed(0)
     model = VanillaEstimation(
-        channels=1, history=K, hidden=8, scales=2, residual=residual, frame_differences=residual
+        channels=1, history=K, hidden=8, scales=2, residual=residual, frame_differences=residual, warp=warp
     )
     optimiser = torch.optim.Adam(model.parameters(), lr=1e-2)
     for _ in range(100):

@@ -111,7 +111,16 @@ def test_plugins_lists_every_group(capsys):
 @pytest.mark.parametrize("argv", [["--help"], []])
 def test_help(argv, capsys):
     assert main(argv) == 0
-    assert "latcoop fit" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    for command in ("latcoop fit", "latcoop validate", "latcoop test", "latcoop predict", "latcoop report", "latcoop data stats", "latcoop data check"):
+        assert command in out, command
+
+
+def test_version(capsys):
+    import latcoop
+
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.startswith(f"latcoop {latcoop.__version__} (torch ")
 
 
 def _start_at(barrier_path: str, start: float, out: str) -> None:

@@ -46,6 +46,23 @@ def test_report_refuses_a_folder_without_runs(tmp_path, capsys):
     assert "No runs under" in err and str(tmp_path) in err
 
 
+@pytest.mark.parametrize("content", ["{}", "[1, 2]", '{"metrics": {}}', '"text"'])
+def test_report_refuses_a_results_file_that_is_not_one(sweep, tmp_path, capsys, content):
+    broken = tmp_path / "broken"
+    shutil.copytree(sweep, broken)
+    bad = sorted(broken.rglob("results.json"))[0]
+    bad.write_text(content)
+    assert main(["report", str(broken)]) == 2
+    err = capsys.readouterr().err
+    assert str(bad) in err and "not a latcoop results file" in err and "Traceback" not in err
+    assert not (broken / "report.md").exists()
+
+
+def test_report_help(capsys):
+    assert main(["report", "--help"]) == 0
+    assert "Usage: latcoop report" in capsys.readouterr().out
+
+
 def test_report_refuses_mismatched_protocols(sweep, tmp_path, capsys):
     mixed = tmp_path / "mixed"
     shutil.copytree(sweep, mixed)

@@ -24,6 +24,12 @@ kept for the ablation):
 - ``frame_differences``: the LSTM also reads ``F(t) - F(t-1)`` (zero for the oldest frame; the
   estimate's own change during the roll-out): the motion is in the differences.
 
+A third, ``warp``, changes what the estimator outputs: besides the (residual) change, each step
+predicts a flow (cells per frame, zero-initialised) and the estimate is the newest received map
+*moved* along the accumulated flow (bilinear sampling, once per step from the newest map, so the
+blur does not compound), plus the learnt change. Regressing a moved car's feature from an LSTM
+state gives a blur; moving it keeps it sharp (docs/compensators.md).
+
 A batch with different taus rolls to the largest one; the links still rolling shrink at every step
 and each link keeps the read-out of its own step, so no loop runs over links and a link costs only
 its own tau. No batch-statistics layers are used, so links never influence each other.
@@ -34,6 +40,7 @@ from __future__ import annotations
 from typing import Optional
 
 import torch
+import torch.nn.functional as F
 from torch import Tensor, nn
 
 from latcoop.components.compensators.inputs import check_feature_inputs
@@ -75,6 +82,10 @@ class RecurrentCompensator(nn.Module):
         input_width: a 1x1 conv squeezes the LSTM input e to this many channels before the gates
             (0 = none, the paper's form). The gate convs dominate the cost, and they scale with
             their input width: at C = 64 with frame differences, 16 makes each step ~4x cheaper.
+        warp: each step also predicts a flow and the estimate is the newest map moved along the
+            accumulated flow (plus the learnt change); false: the change alone.
+        max_flow: the largest flow of one step, in cells per frame (a tanh bound; 2 cells of 2 m
+            per 0.2 s frame is 20 m/s).
     """
 
     level = "feature"
@@ -97,6 +108,8 @@ class RecurrentCompensator(nn.Module):
         frame_differences: bool = True,
         confidence_bias: float = -2.0,
         input_width: int = 0,
+        warp: bool = False,
+        max_flow: float = 2.0,
     ) -> None:
         super().__init__()
         for key, value in (
@@ -109,6 +122,9 @@ class RecurrentCompensator(nn.Module):
         ):
             if value < 1:
                 raise ConfigError(f"compensator.{key}={value}: it must be a positive integer.")
+        if warp and not max_flow > 0:
+            raise ConfigError(f"compensator.max_flow={max_flow}: it must be positive (cells per frame).")
+        self.warp, self.max_flow = bool(warp), float(max_flow)
         self.channels, self.history, self.time_modulation = channels, history, time_modulation
         self.residual, self.frame_differences = bool(residual), bool(frame_differences)
         # e = F (| F - F_prev) (| W for FASE), optionally squeezed by a 1x1 conv (shared by both branches)
@@ -118,13 +134,15 @@ class RecurrentCompensator(nn.Module):
             self.squeeze = nn.Sequential(nn.Conv2d(in_channels, input_width, 1), nn.ReLU(inplace=True))
             in_channels = input_width
         self.cell_feature = PyramidConvLSTMCell(in_channels, hidden, scales, kernel_size)
-        self.decode_feature = _decoder(hidden, channels, zero=self.residual)
+        self.decode_feature = _decoder(hidden, channels, zero=self.residual or self.warp)
+        # the flow is read from the feature branch's state and moves feature and attention alike
+        self.decode_flow = _decoder(hidden, 2, zero=True) if self.warp else None
         self.modulate_feature = (
             TimeModulation(channels, modulation_hidden, max_tau, confidence_bias) if time_modulation else None
         )
         if self.symbiotic:
             self.cell_attention = PyramidConvLSTMCell(in_channels, hidden, scales, kernel_size)
-            self.decode_attention = _decoder(hidden, 1, zero=self.residual)
+            self.decode_attention = _decoder(hidden, 1, zero=self.residual or self.warp)
             self.modulate_attention = (
                 TimeModulation(1, modulation_hidden, max_tau, confidence_bias) if time_modulation else None
             )
@@ -178,10 +196,24 @@ class RecurrentCompensator(nn.Module):
             parts.append(attention)
         return self.squeeze(parts[0] if len(parts) == 1 else torch.cat(parts, dim=1))
 
-    def _read_out(self, decoder: nn.Module, hidden: Tensor, previous: Tensor) -> Tensor:
-        """The next estimate: previous + d(h) (residual) or d(h) (the paper's form)."""
+    def _read_out(
+        self, decoder: nn.Module, hidden: Tensor, previous: Tensor, moved: Optional[Tensor] = None
+    ) -> Tensor:
+        """The next estimate: moved + d(h) (warp), previous + d(h) (residual) or d(h) (the paper's form)."""
         change = decoder(hidden)
+        if moved is not None:
+            return moved + change
         return previous + change if self.residual else change
+
+    def _flow(self, hidden: Tensor, total: Optional[Tensor]) -> Tensor:
+        """The accumulated backward flow [n, 2, h, w] (cells; x then y) after one more step.
+
+        The estimate at cell p is the newest map at p + total(p). One step's flow f moves the
+        previous estimate, so total'(p) = f(p) + total(p + f(p)): the flows compose exactly and
+        the newest map is sampled once per read-out, whatever tau.
+        """
+        step = self.max_flow * torch.tanh(self.decode_flow(hidden))
+        return step if total is None else step + _sample(total, step, padding="border")
 
     def _step(
         self, e: Tensor, state_f: Optional[LSTMState], state_w: Optional[LSTMState], with_attention: bool
@@ -214,10 +246,16 @@ class RecurrentCompensator(nn.Module):
             )
             previous = links[:, q]
         newest = links[:, -1]
-        feature = self._read_out(self.decode_feature, state_f[0], newest)  # read-out for tau = 1
+        newest_w = link_attention[:, -1] if with_attention else None
+        flow = moved_f = moved_w = None
+        if self.warp:
+            flow = self._flow(state_f[0], None)
+            moved_f = _sample(newest, flow)
+            moved_w = _sample(newest_w, flow) if with_attention else None
+        feature = self._read_out(self.decode_feature, state_f[0], newest, moved_f)  # read-out for tau = 1
         attention = None
         if with_attention:
-            attention = self._read_out(self.decode_attention, state_w[0], link_attention[:, -1])
+            attention = self._read_out(self.decode_attention, state_w[0], newest_w, moved_w)
         previous = newest
         for step in range(1, max_tau + 1):
             if step > 1:  # roll-out: feed back the own estimate (second loop), for links with tau >= step
@@ -229,14 +267,38 @@ class RecurrentCompensator(nn.Module):
                 state_f, state_w = self._step(
                     self._inputs(feature, previous, attention), state_f, state_w, with_attention
                 )
-                previous, feature = feature, self._read_out(self.decode_feature, state_f[0], feature)
+                if self.warp:
+                    newest, flow = newest[keep], self._flow(state_f[0], flow[keep])
+                    moved_f = _sample(newest, flow)
+                    if with_attention:
+                        newest_w = newest_w[keep]
+                        moved_w = _sample(newest_w, flow)
+                previous, feature = feature, self._read_out(self.decode_feature, state_f[0], feature, moved_f)
                 if with_attention:
-                    attention = self._read_out(self.decode_attention, state_w[0], attention)
+                    attention = self._read_out(self.decode_attention, state_w[0], attention, moved_w)
             done = link_tau == step  # these links read out now
             out_f = out_f.index_put((index[done],), feature[done])
             if with_attention:
                 out_w = out_w.index_put((index[done],), attention[done])
         return out_f, out_w
+
+
+def _sample(maps: Tensor, flow: Tensor, padding: str = "zeros") -> Tensor:
+    """``maps`` [n, c, h, w] read at p + flow(p) (``flow`` [n, 2, h, w] in cells, x then y), bilinear.
+
+    Zeros outside the map for features (nothing is known there); ``border`` for a flow field.
+    """
+    n, _, h, w = flow.shape
+    ys, xs = torch.meshgrid(
+        torch.arange(h, device=flow.device, dtype=flow.dtype),
+        torch.arange(w, device=flow.device, dtype=flow.dtype),
+        indexing="ij",
+    )
+    # cell centres to grid_sample's normalised coordinates (align_corners=False): (2 p + 1) / size - 1
+    x = (2 * (xs + flow[:, 0]) + 1) / w - 1
+    y = (2 * (ys + flow[:, 1]) + 1) / h - 1
+    grid = torch.stack([x, y], dim=-1)
+    return F.grid_sample(maps, grid, mode="bilinear", padding_mode=padding, align_corners=False)
 
 
 def _rows(state: Optional[LSTMState], keep: Tensor) -> Optional[LSTMState]:

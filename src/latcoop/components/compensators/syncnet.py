@@ -33,8 +33,10 @@ class SyncNet(RecurrentCompensator):
         frame_differences: bool = True,
         confidence_bias: float = -2.0,
         input_width: int = 0,
+        warp: bool = False,
+        max_flow: float = 2.0,
     ) -> None:
         super().__init__(
             channels, history, hidden, scales, kernel_size, time_modulation, max_tau, modulation_hidden,
-            residual, frame_differences, confidence_bias, input_width,
+            residual, frame_differences, confidence_bias, input_width, warp, max_flow,
         )
