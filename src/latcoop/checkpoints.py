@@ -40,3 +40,25 @@ def stored_config(checkpoint: dict[str, Any], path: str | Path) -> dict[str, Any
     if not config:
         raise DataError(f"Checkpoint {path} holds no latcoop config; it was not written by `latcoop fit`.")
     return config
+
+
+def check_fits(model: torch.nn.Module, path: str | Path) -> None:
+    """DataError (one paragraph) if the checkpoint's tensors do not fit ``model``: names missing or
+    unexpected, or shapes that differ (a checkpoint of another architecture)."""
+    theirs = load_checkpoint(path)["state_dict"]
+    ours = model.state_dict()
+    missing = sorted(set(ours) - set(theirs))
+    unexpected = sorted(set(theirs) - set(ours))
+    reshaped = sorted(k for k in set(ours) & set(theirs) if tuple(ours[k].shape) != tuple(theirs[k].shape))
+    if not (missing or unexpected or reshaped):
+        return
+    parts = [
+        f"{len(names)} {what} (e.g. {', '.join(names[:2])})"
+        for names, what in ((missing, "tensors the model needs are missing"), (unexpected, "tensors are unexpected"), (reshaped, "have another shape"))
+        if names
+    ]
+    raise DataError(
+        f"Checkpoint {path} does not fit the model this command builds: {'; '.join(parts)}. It was trained with "
+        "other components or sizes; evaluate it without overriding its architecture (its stored config is used), "
+        "or train the architecture you named."
+    )

@@ -76,6 +76,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except LatcoopError as err:
         print_error(str(err))
         return 2
+    except KeyboardInterrupt:
+        print_error("interrupted (Ctrl-C); files written so far are complete (every write is atomic).")
+        return 130
 
 
 def print_error(message: str) -> None:
@@ -209,8 +212,9 @@ def data_command(rest: list[str]) -> int:
             "latcoop data check data=v2xsim data.root=/path/to/V2X-Sim-det [split=train] [scene=0] [out=check.png])."
         )
     from hydra import compose, initialize_config_module
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
 
-    from latcoop.data import commands
     from latcoop.searchpath import register_search_path
 
     action, overrides = rest[0], rest[1:]
@@ -219,8 +223,21 @@ def data_command(rest: list[str]) -> int:
     overrides = [o for o in overrides if not o.startswith(keys)]
     check_choices(overrides)
     register_search_path()
-    with initialize_config_module("latcoop.conf", version_base="1.3"):
-        cfg = compose("config", overrides=overrides)
+    try:
+        with initialize_config_module("latcoop.conf", version_base="1.3"):
+            cfg = compose("config", overrides=overrides)
+    except (HydraException, OmegaConfBaseException) as err:
+        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise LatcoopError(f"{first} Check the override's spelling (`latcoop config` prints every key).") from None
+    try:
+        return _data_action(action, cfg, options)
+    except OSError as err:
+        raise LatcoopError(f"latcoop data {action} could not write or read '{err.filename}': {err.strerror}.") from None
+
+
+def _data_action(action: str, cfg, options: dict) -> int:
+    from latcoop.data import commands
+
     if action == "generate":
         files = commands.generate(cfg.data)
         print(f"{len(files)} scene files ready in the cache.")

@@ -22,7 +22,7 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 
 from latcoop.build import build_datamodule, build_model, build_trainer, plain
 from latcoop.callbacks.throughput import Throughput
-from latcoop.checkpoints import load_checkpoint, stored_config
+from latcoop.checkpoints import check_fits, load_checkpoint, stored_config
 from latcoop.errors import ConfigError
 from latcoop.io import atomic_torch_save, atomic_write_text
 
@@ -50,6 +50,8 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         if cfg.trainer.get("max_epochs") == 0:
             log.warning("trainer.max_epochs=0: nothing is trained; the run validates%s the initial weights.",
                         " and tests" if cfg.get("test_after_fit", True) else "")
+    if not isinstance(cfg.seed, int) or isinstance(cfg.seed, bool) or not 0 <= cfg.seed < 2**32:
+        raise ConfigError(f"seed={cfg.seed!r}: it must be an integer in [0, 2**32), e.g. seed=1.")
     L.seed_everything(cfg.seed, workers=True, verbose=False)
     if cfg.deterministic:
         torch.use_deterministic_algorithms(True, warn_only=True)
@@ -58,6 +60,8 @@ def run(cfg: DictConfig) -> dict[str, Any]:
 
     datamodule = build_datamodule(cfg)
     model = build_model(cfg)
+    if cfg.ckpt_path:
+        check_fits(model, cfg.ckpt_path)
     earlier_metrics = _metrics_before_resume(run_dir, cfg.ckpt_path) if task == "fit" else None
     trainer = build_trainer(cfg)
     check_launch(trainer)

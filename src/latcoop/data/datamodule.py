@@ -75,8 +75,10 @@ class SyntheticDataModule(L.LightningDataModule):
         self.max_tau = int(max_tau)
         self.gt_rule = check_rule(gt_rule)
         self.cache_dir, self.shuffle_seed = cache_dir, int(shuffle_seed)
-        if self.batch_size < 1 or self.num_workers < 0:
-            raise ConfigError(f"data.batch_size={batch_size} must be >= 1 and data.num_workers={num_workers} >= 0.")
+        if self.batch_size < 1 or self.num_workers < 0 or self.history < 1:
+            raise ConfigError(
+                f"data.batch_size={batch_size} and data.history={history} must be >= 1 and data.num_workers={num_workers} >= 0."
+            )
         self.channel = channel  # val / test / predict
         self._train_channel = copy.deepcopy(channel)  # the curriculum may replace this one
         self.datasets: dict[str, SyntheticCollabDataset] = {}

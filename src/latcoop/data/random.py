@@ -11,6 +11,7 @@ import torch
 from torch.utils.data import DataLoader, Dataset
 
 from latcoop.data.resumable import ResumableDataLoader
+from latcoop.errors import ConfigError
 from latcoop.registry import register
 from latcoop.types import CollabBatch
 
@@ -77,6 +78,10 @@ class RandomDataModule(L.LightningDataModule):
         seed: int = 0,
     ) -> None:
         super().__init__()
+        for key, value, least in (("history", history, 1), ("agents", agents, 2), ("max_boxes", max_boxes, 1),
+                                  ("batch_size", batch_size, 1), ("samples", samples, 1), ("num_workers", num_workers, 0)):
+            if not isinstance(value, int) or isinstance(value, bool) or value < least:
+                raise ConfigError(f"data.{key}={value!r}: it must be an integer >= {least}.")
         self.channel, self.grid, self.history, self.agents = channel, dict(grid), history, agents
         self.max_boxes, self.batch_size, self.samples, self.num_workers, self.seed = max_boxes, batch_size, samples, num_workers, seed
 

@@ -1,0 +1,48 @@
+"""Careless input through main(argv): each case exits 2 with one `latcoop: error:` line, no
+traceback, and leaves no folder that looks like a finished run."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from latcoop.cli import main
+
+QUICK = ["data=random", "data.grid.cell=2.0", "logger=none", "trainer=debug"]
+
+CASES = {
+    "negative batch size": (["fit", *QUICK, "data.batch_size=-1"], "data.batch_size=-1"),
+    "no history": (["fit", *QUICK, "data.history=0"], "data.history=0"),
+    "seed not a number": (["fit", *QUICK, "seed=abc"], "seed='abc'"),
+    "misspelt group": (["fit", *QUICK, "compensater=syncnet"], "compensater"),
+    "compensator nobody uses": (["fit", *QUICK, "fuser=single", "compensator=syncnet"], "ignores the neighbours"),
+    "test without checkpoint": (["test", *QUICK], "ckpt_path"),
+    "checkpoint typo": (["test", *QUICK, "+ckpt=x.ckpt"], "ckpt_path"),
+    "misspelt data key": (["data", "generate", "data=tiny", "data.frams=3"], "data.frams"),
+    "picture where nothing can be written": (["data", "show", "data=tiny", "out=/proc/x/y.png"], "/proc/x"),
+    "unknown data action": (["data", "draw"], "generate|show|stats|check"),
+    "report of a missing folder": (["report", "/nonexistent/runs"], "/nonexistent/runs"),
+}
+
+
+def _check(argv, expected, capsys, runs: Path) -> None:
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    lines = [line for line in err.splitlines() if line.startswith("latcoop: error:")]
+    assert len(lines) == 1 and expected in lines[0], err
+    assert "Traceback" not in err
+    assert not list(runs.rglob("results.json")) and not list(runs.rglob("config.yaml"))
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_bad_input_is_one_line(case, capsys, isolated_runs):
+    argv, expected = CASES[case]
+    _check(argv, expected, capsys, isolated_runs)
+
+
+def test_a_checkpoint_of_another_architecture_is_one_line(capsys, isolated_runs, tmp_path):
+    assert main(["fit", *QUICK, "fuser=mean", f"hydra.run.dir={tmp_path / 'trained'}"]) == 0
+    ckpt = tmp_path / "trained" / "checkpoints" / "last.ckpt"
+    assert ckpt.is_file()
+    _check(["test", *QUICK, f"ckpt_path={ckpt}", "fuser=v2vnet"], "does not fit the model", capsys, isolated_runs)
