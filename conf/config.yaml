@@ -24,6 +24,9 @@ task: fit
 seed: 42
 # Deterministic algorithms (slower; bit-for-bit repeatable runs on the same machine).
 deterministic: false
+# Show Lightning's own notices (devices, limits, checkpoint restores, its model summary and test
+# table) and library deprecation warnings; false prints latcoop's lines and progress only.
+verbose: false
 # A checkpoint: fit resumes from it; validate/test/predict evaluate it and rebuild the model from the
 # config stored inside (only the groups/keys named on the command line override the stored ones).
 ckpt_path: null

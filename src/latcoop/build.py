@@ -90,6 +90,8 @@ def build_trainer(cfg: DictConfig) -> L.Trainer:
     registry.check_arguments(L.Trainer, args, where="trainer", prefix="trainer")
     if not any(hasattr(c, "monitor") for c in callbacks):
         args.setdefault("enable_checkpointing", False)
+    # latcoop's start line gives the parameter count; Lightning's table comes with verbose=true
+    args.setdefault("enable_model_summary", bool(cfg.get("verbose", False)))
     try:
         return L.Trainer(**args, callbacks=callbacks, logger=loggers or False, enable_progress_bar=bar)
     except MisconfigurationException as err:  # e.g. trainer=gpu on a machine without a GPU

@@ -9,6 +9,7 @@ import json
 import logging
 import platform
 import time
+import warnings
 from pathlib import Path
 from typing import Any, Optional
 
@@ -63,9 +64,14 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     if cfg.ckpt_path:
         check_fits(model, cfg.ckpt_path)
     earlier_metrics = _metrics_before_resume(run_dir, cfg.ckpt_path) if task == "fit" else None
+    quiet = not cfg.get("verbose", False)
+    if quiet:
+        _quiet_lightning()
     trainer = build_trainer(cfg)
     check_launch(trainer)
-    log.info("%s: %s | run folder %s", task, describe(cfg), run_dir)
+    trainable = sum(p.numel() for p in model.parameters() if p.requires_grad)
+    total = sum(p.numel() for p in model.parameters())
+    log.info("%s: %s | %s parameters (%s trainable) | run folder %s", task, describe(cfg), _count(total), _count(trainable), run_dir)
     start = time.perf_counter()
     metrics: dict[str, float] = {}
     ckpt_path: Optional[str] = cfg.ckpt_path
@@ -75,11 +81,11 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         metrics.update(_scalars(trainer.callback_metrics, ("val/",)))
         if cfg.get("test_after_fit", True) and not trainer.fast_dev_run:
             best = _best_checkpoint(trainer)
-            metrics.update(_scalars(_first(trainer.test(model, datamodule=datamodule, ckpt_path=best, weights_only=True)), ("test/",)))
+            metrics.update(_scalars(_first(trainer.test(model, datamodule=datamodule, ckpt_path=best, weights_only=True, verbose=not quiet)), ("test/",)))
     elif task == "validate":
-        metrics.update(_scalars(_first(trainer.validate(model, datamodule=datamodule, ckpt_path=ckpt_path, weights_only=True)), ("val/",)))
+        metrics.update(_scalars(_first(trainer.validate(model, datamodule=datamodule, ckpt_path=ckpt_path, weights_only=True, verbose=not quiet)), ("val/",)))
     elif task == "test":
-        metrics.update(_scalars(_first(trainer.test(model, datamodule=datamodule, ckpt_path=ckpt_path, weights_only=True)), ("test/",)))
+        metrics.update(_scalars(_first(trainer.test(model, datamodule=datamodule, ckpt_path=ckpt_path, weights_only=True, verbose=not quiet)), ("test/",)))
     elif task == "predict":
         predictions = trainer.predict(model, datamodule=datamodule, ckpt_path=ckpt_path, weights_only=True)
         if trainer.is_global_zero:
@@ -155,6 +161,27 @@ def check_launch(trainer: L.Trainer) -> None:
             "trainer=ddp_spawn for a local sweep, or hydra/launcher=submitit_slurm (one SLURM task per GPU), "
             "or run the points one by one (docs/scaling.md)."
         )
+
+
+def _count(n: int) -> str:
+    """12345 -> '12.3 K' (parameter counts, as Lightning's summary writes them)."""
+    for unit, size in (("M", 1e6), ("K", 1e3)):
+        if n >= size:
+            return f"{n / size:.1f} {unit}"
+    return str(n)
+
+
+def _quiet_lightning() -> None:
+    """Hide Lightning's notices (GPU/TPU lines, tips, ``limit_*`` echoes, restores) and warnings that
+    do not concern a latcoop user; ``verbose=true`` shows them. Warnings about the user's run stay."""
+    for name in ("lightning.pytorch.utilities.rank_zero", "lightning.fabric.utilities.rank_zero"):
+        logging.getLogger(name).setLevel(logging.WARNING)
+    # the run folder already holds latcoop's config.yaml when the CSV logger starts: not stale logs
+    warnings.filterwarnings("ignore", message=r"Experiment logs directory .* exists and is not empty")
+    warnings.filterwarnings("ignore", message=r".*isinstance\(treespec, LeafSpec\)", category=DeprecationWarning)
+    warnings.filterwarnings("ignore", message=r".*LeafSpec.*is deprecated")
+    # model.freeze puts the frozen parts in eval mode on purpose (no dropout, fixed statistics)
+    warnings.filterwarnings("ignore", message=r"Found \d+ module\(s\) in eval mode at the start of training")
 
 
 def _metrics_before_resume(run_dir: Path, ckpt_path: Optional[str]) -> Optional[list[dict[str, str]]]:
