@@ -2,6 +2,7 @@
 PYTHON ?= python3
 VENV   ?= .venv
 TORCH  ?= torch==2.13.0
+TORCH_INDEX ?=
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 RUNS   ?= $(or $(LATCOOP_RUNS),runs)
@@ -15,11 +16,11 @@ help: ## List the targets
 $(STAMP): pyproject.toml setup.py
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q "$(TORCH)"
+	$(BIN)/python -m pip install -q "$(TORCH)" $(if $(TORCH_INDEX),--index-url $(TORCH_INDEX))
 	$(BIN)/python -m pip install -q -e ".[dev]"
 	@touch $(STAMP)
 
-install: $(STAMP) ## Create .venv (if missing) and install latcoop with dev tools; TORCH=... picks the torch build
+install: $(STAMP) ## Create .venv (if missing) and install latcoop with dev tools; TORCH=... pins torch, TORCH_INDEX=<url> picks the wheel index (e.g. a CUDA build)
 	@echo "latcoop installed in $(VENV) ($$($(BIN)/python -c 'import torch; print("torch", torch.__version__)'))"
 
 demo: $(STAMP) ## Train DiscoNet, then SyncNet on it; test DiscoNet at latency 0 and 5 frames and SyncNet at 5; print the table
@@ -64,4 +65,4 @@ lint: $(STAMP) ## Ruff lint of src/, tests/ and benchmarks/
 	$(BIN)/ruff check src tests benchmarks
 
 clean: ## Remove run folders and build artefacts (keeps .venv and the scene cache)
-	rm -rf runs build dist src/*.egg-info
+	rm -rf $(RUNS) build dist src/*.egg-info
