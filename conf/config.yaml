@@ -24,6 +24,12 @@ task: fit
 seed: 42
 # Deterministic algorithms (slower; bit-for-bit repeatable runs on the same machine).
 deterministic: false
+# The AP protocol of validation and test (docs/metrics.md). Evaluating a checkpoint uses these, not
+# the ones it was trained with: `latcoop test ckpt_path=... metric.sort=frame`. fit picks its best
+# checkpoint by val/ap@0.5, so keep 0.5 in the list when training.
+metric:
+  iou_thresholds: [0.3, 0.5, 0.7]
+  sort: global          # global: rank every detection of the split together; frame: OpenCOOD's per-frame order
 # Show Lightning's own notices (devices, limits, checkpoint restores, its model summary and test
 # table) and library deprecation warnings; false prints latcoop's lines and progress only.
 verbose: false

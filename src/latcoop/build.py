@@ -29,7 +29,8 @@ def build_model(cfg: DictConfig) -> CollaborativeDetector:
     parts = {group: registry.build(group, plain(cfg[group])) for group in COMPONENT_GROUPS}
     model_args = plain(cfg.model)
     registry.check_arguments(CollaborativeDetector, {**parts, **model_args}, where="model", prefix="model")
-    return CollaborativeDetector(**parts, **model_args, config=stored_part(cfg))
+    metric = plain(cfg.metric) if cfg.get("metric") is not None else None
+    return CollaborativeDetector(**parts, **model_args, metric=metric, config=stored_part(cfg))
 
 
 def model_from_checkpoint(path: str) -> CollaborativeDetector:

@@ -97,6 +97,7 @@ class CollaborativeDetector(L.LightningModule):
         static_weight: float = 0.5,
         estimate_weight: float = 1.0,
         feature_cache_gib: float = 4.0,
+        metric: Optional[dict] = None,
         config: Optional[dict] = None,
     ) -> None:
         super().__init__()
@@ -124,7 +125,11 @@ class CollaborativeDetector(L.LightningModule):
         self.feature_loss, self.static_weight = feature_loss, float(static_weight)
         # A frozen (or evaluating) encoder's features of received grids, by agent-frame key.
         self.feature_cache = FeatureCache(feature_cache_gib) if feature_cache_gib > 0 else None
-        self.metrics = nn.ModuleDict({s: BEVAveragePrecision() for s in ("val", "test")})
+        metric = dict(metric or {})  # the AP protocol (root config `metric`): iou_thresholds, sort
+        unknown = sorted(set(metric) - {"iou_thresholds", "sort"})
+        if unknown:
+            raise ConfigError(f"metric has unknown key(s) {', '.join(unknown)}; it takes iou_thresholds and sort.")
+        self.metrics = nn.ModuleDict({s: BEVAveragePrecision(**metric) for s in ("val", "test")})
         self.skill = nn.ModuleDict({s: FeatureSkill() for s in ("val", "test")})
         if init_from:
             self._load_init(init_from)

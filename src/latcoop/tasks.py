@@ -180,6 +180,8 @@ def _quiet_lightning() -> None:
     warnings.filterwarnings("ignore", message=r"Experiment logs directory .* exists and is not empty")
     warnings.filterwarnings("ignore", message=r".*isinstance\(treespec, LeafSpec\)", category=DeprecationWarning)
     warnings.filterwarnings("ignore", message=r".*LeafSpec.*is deprecated")
+    # evaluating a checkpoint from another run folder: Lightning notes it will not reload that folder's bookkeeping
+    warnings.filterwarnings("ignore", message=r"The dirpath has changed from")
     # model.freeze puts the frozen parts in eval mode on purpose (no dropout, fixed statistics)
     warnings.filterwarnings("ignore", message=r"Found \d+ module\(s\) in eval mode at the start of training")
 

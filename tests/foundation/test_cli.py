@@ -40,6 +40,19 @@ def test_fit_then_test_rebuilds_the_model_from_the_checkpoint(isolated_runs):
     assert {"test/ap@0.5", "test/ap@0.7"} <= set(results["metrics"])
 
 
+def test_the_ap_protocol_is_set_at_test_time(isolated_runs, tmp_path):
+    """`metric.*` on a test command changes the AP protocol, whatever the checkpoint was trained with."""
+    assert main(["fit", *QUICK, "fuser=mean", "trainer=debug", f"hydra.run.dir={tmp_path / 'trained'}"]) == 0
+    ckpt = tmp_path / "trained" / "checkpoints" / "last.ckpt"
+    args = ["test", f"ckpt_path={ckpt}", "logger=none", "trainer.limit_test_batches=1", "metric.sort=frame", "metric.iou_thresholds=[0.4]"]
+    assert main(args) == 0
+    (folder,) = [f for f in run_folders(isolated_runs) if "trained" not in str(f)]
+    results = json.loads((folder / "results.json").read_text())
+    assert results["protocol"]["metric"]["sort"] == "frame"
+    assert results["protocol"]["metric"]["iou_thresholds"] == [0.4]
+    assert "test/ap@0.4" in results["metrics"] and "test/ap@0.5" not in results["metrics"]
+
+
 def test_multirun_flag_anywhere_creates_one_folder_per_option(isolated_runs):
     assert main(["fit", "fuser=mean,max", *QUICK, "-m", "trainer=debug"]) == 0
     folders = run_folders(isolated_runs / "multirun")
