@@ -11,6 +11,14 @@ from typing import Any
 import torch
 
 
+def usual_mode(tmp: str | Path) -> None:
+    """Give a temporary file the mode a plain ``open`` would (0666 less the umask): ``mkstemp``
+    makes it 0600, which would hide results and shared caches from the other users of a machine."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
+
+
 def atomic_write(path: str | Path, write: Callable[[Path], None]) -> Path:
     """Call ``write(tmp)`` on a temporary file beside ``path``, then rename it onto ``path``."""
     path = Path(path)
@@ -19,6 +27,7 @@ def atomic_write(path: str | Path, write: Callable[[Path], None]) -> Path:
     os.close(fd)
     try:
         write(Path(tmp))
+        usual_mode(tmp)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

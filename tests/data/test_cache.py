@@ -98,6 +98,17 @@ def test_file_of_another_config_is_not_loaded(micro, tmp_path):
         read_scene(path, "0" * 16)
 
 
+def test_a_file_copied_over_another_scene_is_caught_and_regenerated(micro, tmp_path):
+    first, scene_0, _ = ensure_scene(micro, tmp_path, "train", 0, 0)
+    second, scene_1, _ = ensure_scene(micro, tmp_path, "train", 0, 1)
+    second.write_bytes(first.read_bytes())  # same world key and a valid checksum: only the identity differs
+    with pytest.raises(DataError, match="holds scene train-seed0-0000, not train-seed0-0001"):
+        read_scene(second, micro.key(), second.stem)
+    with pytest.warns(CorruptSceneWarning, match="copied over another"):
+        _, again, generated = ensure_scene(micro, tmp_path, "train", 0, 1)
+    assert generated and all(np.array_equal(scene_1[k], again[k]) for k in scene_1)
+
+
 def test_interrupted_write_leaves_nothing(micro, tmp_path, monkeypatch):
     path = scene_path(tmp_path, micro, "train", 0, 3)
 
@@ -126,3 +137,15 @@ def test_npz_is_a_zip_with_meta(micro, tmp_path):
     names = zipfile.ZipFile(path).namelist()
     assert {"__format__.npy", "__key__.npy", "__checksum__.npy", "bev.npy"} <= set(names)
     assert os.path.getsize(path) > 0
+
+
+def test_written_files_get_the_usual_mode_not_mkstemps_0600(micro, tmp_path):
+    from latcoop.io import atomic_write_text
+
+    umask = os.umask(0o022)
+    try:
+        path, _, _ = ensure_scene(micro, tmp_path, "train", 0, 0)
+        text = atomic_write_text(tmp_path / "results.json", "{}")
+        assert path.stat().st_mode & 0o777 == 0o644 and text.stat().st_mode & 0o777 == 0o644
+    finally:
+        os.umask(umask)

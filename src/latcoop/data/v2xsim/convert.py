@@ -36,6 +36,7 @@ from latcoop.data.world.cache import read_scene, save_scene
 from latcoop.data.world.config import GridConfig
 from latcoop.data.world.voxels import pack
 from latcoop.errors import DataError
+from latcoop.io import usual_mode
 
 FORMAT_VERSION = 1
 
@@ -157,6 +158,7 @@ def store_scene(cache: Path, key: str, scene: dict[str, np.ndarray]) -> None:
     try:
         with os.fdopen(fd, "wb") as handle:
             np.save(handle, np.ascontiguousarray(scene["bev"]))
+        usual_mode(tmp)
         os.replace(tmp, folder / "bev.npy")
     except BaseException:
         if os.path.exists(tmp):

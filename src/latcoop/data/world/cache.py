@@ -23,8 +23,10 @@ import numpy as np
 from latcoop.data.world.config import FORMAT_VERSION, WorldConfig
 from latcoop.data.world.scene import generate_scene, scene_seed
 from latcoop.errors import DataError
+from latcoop.io import usual_mode
 
 _META = ("__format__", "__key__", "__checksum__")
+_IDENTITY = "__scene__"  # which scene a file holds ("<split>-seed<seed>-<index>"); files of older versions lack it
 
 
 class CorruptSceneWarning(UserWarning):
@@ -55,7 +57,7 @@ def checksum(arrays: dict[str, np.ndarray]) -> str:
     """SHA-256 over every array's name, dtype, shape and bytes (in name order)."""
     digest = hashlib.sha256()
     for name in sorted(arrays):
-        if name in _META:
+        if name in _META or name == _IDENTITY:
             continue
         value = np.ascontiguousarray(arrays[name])
         digest.update(f"{name}|{value.dtype.str}|{value.shape}|".encode())
@@ -63,10 +65,13 @@ def checksum(arrays: dict[str, np.ndarray]) -> str:
     return digest.hexdigest()
 
 
-def save_scene(path: Path, scene: dict[str, np.ndarray], key: str) -> None:
-    """Write ``scene`` atomically with its format version, config key and checksum."""
+def save_scene(path: Path, scene: dict[str, np.ndarray], key: str, identity: str | None = None) -> None:
+    """Write ``scene`` atomically with its format version, config key, checksum and (for the
+    synthetic world) the identity of the scene, so a file copied over another scene's is caught."""
     path.parent.mkdir(parents=True, exist_ok=True)
     payload = dict(scene)
+    if identity is not None:
+        payload[_IDENTITY] = np.array(identity)
     payload["__format__"] = np.array(FORMAT_VERSION)
     payload["__key__"] = np.array(key)
     payload["__checksum__"] = np.array(checksum(scene))
@@ -76,6 +81,7 @@ def save_scene(path: Path, scene: dict[str, np.ndarray], key: str) -> None:
             np.savez_compressed(handle, **payload)
             handle.flush()
             os.fsync(handle.fileno())
+        usual_mode(tmp)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -83,7 +89,7 @@ def save_scene(path: Path, scene: dict[str, np.ndarray], key: str) -> None:
         raise
 
 
-def read_scene(path: Path, key: str) -> dict[str, np.ndarray]:
+def read_scene(path: Path, key: str, identity: str | None = None) -> dict[str, np.ndarray]:
     """Load and verify a scene file; DataError saying what is wrong if any check fails."""
     try:
         with np.load(path, allow_pickle=False) as data:
@@ -100,7 +106,9 @@ def read_scene(path: Path, key: str) -> dict[str, np.ndarray]:
         raise DataError(f"Scene file '{path}' was made from another world config (key {arrays['__key__']}, expected {key}).")
     if str(arrays["__checksum__"]) != checksum(arrays):
         raise DataError(f"Scene file '{path}' fails its checksum (corrupt or truncated).")
-    return {k: v for k, v in arrays.items() if k not in _META}
+    if identity is not None and _IDENTITY in arrays and str(arrays[_IDENTITY]) != identity:
+        raise DataError(f"Scene file '{path}' holds scene {arrays[_IDENTITY]}, not {identity} (a file copied over another).")
+    return {k: v for k, v in arrays.items() if k not in _META and k != _IDENTITY}
 
 
 def ensure_scene(
@@ -112,13 +120,13 @@ def ensure_scene(
     ``load=False`` an existing valid file is only verified, and None is returned for it.
     """
     path = scene_path(root, cfg, split, split_seed, index)
-    key = cfg.key()
+    key, identity = cfg.key(), path.stem
     if path.exists():
         try:
-            scene = read_scene(path, key)
+            scene = read_scene(path, key, identity)
             return path, (scene if load else None), False
         except DataError as err:
             warnings.warn(f"{err} Regenerating it.", CorruptSceneWarning, stacklevel=2)
     scene = generate_scene(cfg, scene_seed(split_seed, index))
-    save_scene(path, scene, key)
+    save_scene(path, scene, key, identity)
     return path, scene, True
