@@ -98,14 +98,20 @@ def _runs_dir(overrides: list[str]) -> str:
 def unique_run_dir(base: Path) -> Path:
     """Create and return ``base``, or ``base-2``, ``base-3``, ... when it exists: an exclusive
     create, so two runs started in the same second (or instant) never share a folder."""
-    base.parent.mkdir(parents=True, exist_ok=True)
-    for number in range(1, 10_000):
-        folder = base if number == 1 else base.with_name(f"{base.name}-{number}")
-        try:
-            folder.mkdir()
-            return folder
-        except FileExistsError:
-            continue
+    try:
+        base.parent.mkdir(parents=True, exist_ok=True)
+        for number in range(1, 10_000):
+            folder = base if number == 1 else base.with_name(f"{base.name}-{number}")
+            try:
+                folder.mkdir()
+                return folder
+            except FileExistsError:
+                continue
+    except OSError as err:
+        raise LatcoopError(
+            f"The run folder {base} cannot be created ({err.strerror or err}). Set LATCOOP_RUNS (or runs_dir=) "
+            "to a folder you can write, or pass hydra.run.dir=<folder>."
+        ) from None
     raise LatcoopError(f"No free run folder next to {base}; pass hydra.run.dir=<folder>.")
 
 

@@ -9,17 +9,40 @@ from latcoop import __version__
 from latcoop.plugins import problems
 from latcoop.registry import GROUPS, REGISTRY
 
+# The registry's group for data modules is `dataset`; on the command line it is the config group `data`.
+CONFIG_GROUP = {"dataset": "data"}
+
+
+def config_options(group: str) -> dict[str, list[str]]:
+    """{registered name: the config options (``conf/<group>/*.yaml``) that build it}."""
+    from omegaconf import OmegaConf
+
+    from latcoop.searchpath import config_roots
+
+    found: dict[str, list[str]] = {}
+    for root in config_roots():
+        folder = root / CONFIG_GROUP.get(group, group)
+        for file in sorted(folder.glob("*.yaml")) if folder.is_dir() else []:
+            name = OmegaConf.load(file).get("name")
+            if name is not None:
+                found.setdefault(str(name), []).append(file.stem)
+    return found
+
 
 def print_plugins() -> None:
-    """Print the component table and any plugin that failed to register."""
+    """Print the component table (with the command-line options that build each component) and
+    any plugin that failed to register."""
     console = Console()
     table = Table(title="latcoop components")
-    for column in ("group", "name", "package", "version"):
+    for column in ("group", "name", "command-line options", "package", "version"):
         table.add_column(column)
     for group in GROUPS:
+        options = config_options(group)
+        config_group = CONFIG_GROUP.get(group, group)
         for name, entry in sorted(REGISTRY.entries(group).items()):
             version = entry.version or (__version__ if entry.package == "latcoop" else "")
-            table.add_row(group, name, entry.package, version)
+            chosen = ", ".join(f"{config_group}={o}" for o in options.get(name, [])) or f"{config_group}.name={name} (no preset)"
+            table.add_row(config_group, name, chosen, entry.package, version)
     console.print(table)
     for problem in problems:
         console.print(f"[red]plugin problem[/red] {problem.package} ({problem.entry}): {problem.reason}")

@@ -46,3 +46,12 @@ def test_a_checkpoint_of_another_architecture_is_one_line(capsys, isolated_runs,
     ckpt = tmp_path / "trained" / "checkpoints" / "last.ckpt"
     assert ckpt.is_file()
     _check(["test", *QUICK, f"ckpt_path={ckpt}", "fuser=v2vnet"], "does not fit the model", capsys, isolated_runs)
+
+
+def test_a_runs_folder_that_cannot_be_written_is_one_line(capsys, tmp_path, monkeypatch):
+    blocked = tmp_path / "file"
+    blocked.write_text("a file where the runs folder should be")  # unwritable even for root
+    monkeypatch.setenv("LATCOOP_RUNS", str(blocked / "runs"))
+    assert main(["fit", *QUICK]) == 2
+    err = capsys.readouterr().err
+    assert "cannot be created" in err and "LATCOOP_RUNS" in err and "Traceback" not in err
