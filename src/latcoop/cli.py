@@ -223,6 +223,11 @@ def data_command(rest: list[str]) -> int:
     overrides = [o for o in overrides if not o.startswith(keys)]
     check_choices(overrides)
     register_search_path()
+    if not log.handlers:  # outside a Hydra job nothing prints latcoop's progress lines
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("[%(asctime)s][latcoop] %(message)s", "%H:%M:%S"))
+        log.addHandler(handler)
+        log.setLevel(logging.INFO)
     try:
         with initialize_config_module("latcoop.conf", version_base="1.3"):
             cfg = compose("config", overrides=overrides)

@@ -79,3 +79,25 @@ def test_visibility_shares_match_a_count_car_by_car():
 def test_print_stats_takes_a_data_config(capsys):
     result = print_stats(OmegaConf.load(TINY), split="val", speed_scenes=1)
     assert "only by neighbours and moving" in capsys.readouterr().out and result["generation"]["agent_frames_per_s"] > 0
+
+
+def test_progress_without_a_terminal_logs_about_ten_lines(caplog):
+    import logging
+
+    from latcoop.data.progress import progress
+
+    with caplog.at_level(logging.INFO, logger="latcoop"):
+        assert list(progress(list(range(25)), "scenes")) == list(range(25))
+    lines = [r.getMessage() for r in caplog.records if r.name == "latcoop"]
+    assert 10 <= len(lines) <= 13 and lines[-1].startswith("scenes: 25/25")
+
+
+def test_the_terminal_bar_counts_epochs_from_one():
+    from types import SimpleNamespace
+
+    from latcoop.callbacks.progress import EpochBar
+
+    bar = EpochBar()
+    bar._trainer = SimpleNamespace(max_epochs=2)
+    assert bar._get_train_description(0).strip() == "Epoch 1/2"
+    assert bar._get_train_description(1).strip() == "Epoch 2/2"

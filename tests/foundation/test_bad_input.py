@@ -55,3 +55,15 @@ def test_a_runs_folder_that_cannot_be_written_is_one_line(capsys, tmp_path, monk
     assert main(["fit", *QUICK]) == 2
     err = capsys.readouterr().err
     assert "cannot be created" in err and "LATCOOP_RUNS" in err and "Traceback" not in err
+
+
+def test_ctrl_c_during_data_generate_is_one_line(capsys, monkeypatch):
+    from latcoop.data import commands
+
+    def interrupted(cfg_data):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(commands, "generate", interrupted)
+    assert main(["data", "generate", "data=tiny"]) == 130
+    err = capsys.readouterr().err
+    assert err.strip().startswith("latcoop: error: interrupted") and "Traceback" not in err

@@ -48,8 +48,19 @@ class EpochLog(Callback):
         log.info("%s (%.1f s)  %s", what, time.perf_counter() - self._start, metrics)
 
 
+class EpochBar(RichProgressBar):
+    """Lightning's rich bar, counting epochs from 1 of max_epochs as latcoop's log lines do
+    ("Epoch 1/2", not Lightning's "Epoch 0/1")."""
+
+    def _get_train_description(self, current_epoch: int) -> str:
+        description = f"Epoch {current_epoch + 1}"
+        if self.trainer.max_epochs is not None and self.trainer.max_epochs > 0:
+            description += f"/{self.trainer.max_epochs}"
+        return f"{description:{len(self.validation_description)}}"
+
+
 def progress_callbacks() -> tuple[list[Callback], bool]:
     """Callbacks for the progress display, and whether Lightning's own bar stays enabled."""
     if sys.stdout.isatty():
-        return [RichProgressBar(leave=True)], True
+        return [EpochBar(leave=True)], True
     return [EpochLog()], False

@@ -13,13 +13,13 @@ from pathlib import Path
 from typing import Any, Optional
 
 import lightning as L
-from rich.progress import track
 from torch.utils.data import DataLoader
 
 from latcoop.data.channel.base import Channel
 from latcoop.data.collate import collate
 from latcoop.data.dataset import EpochSampler, SyntheticCollabDataset
 from latcoop.data.groundtruth import check_rule
+from latcoop.data.progress import progress
 from latcoop.data.resumable import ResumableDataLoader
 from latcoop.data.world.cache import cache_root, ensure_scene
 from latcoop.data.world.config import WorldConfig, _plain, world_config
@@ -120,7 +120,7 @@ class SyntheticDataModule(L.LightningDataModule):
         root = cache_root(self.cache_dir)
         jobs = [(split, seed, i) for split, (seed, count) in self.plan.items() for i in range(count)]
         paths = []
-        for split, seed, i in track(jobs, description=f"scenes world-{self.world.key()}", transient=True):
+        for split, seed, i in progress(jobs, f"scenes world-{self.world.key()}"):
             path, _, _ = ensure_scene(self.world, root, split, seed, i, load=False)
             paths.append(path)
         return paths

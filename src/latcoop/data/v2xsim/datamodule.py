@@ -15,10 +15,10 @@ from typing import Any, Optional
 
 import lightning as L
 import numpy as np
-from rich.progress import track
 
 from latcoop.data.channel.base import Channel
 from latcoop.data.datamodule import SPLITS, SyntheticDataModule
+from latcoop.data.progress import progress
 from latcoop.data.v2xsim.convert import cache_key, cached_scene, convert_scene, store_scene
 from latcoop.data.v2xsim.dataset import V2XSimCollabDataset
 from latcoop.data.v2xsim.format import RELEASE_ANCHORS
@@ -125,7 +125,7 @@ class V2XSimDataModule(SyntheticDataModule):
         """Convert every scene of every split that is not cached yet."""
         check_root(self.root)
         jobs = [(split, scene) for split in SPLITS for scene in self.scenes[split]]
-        for split, scene in track(jobs, description="V2X-Sim scenes", transient=True):
+        for split, scene in progress(jobs, "V2X-Sim scenes"):
             self._scene(split, scene, load=False)
         return []
 
