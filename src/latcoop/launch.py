@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import logging
 import os
 import sys
 import time
@@ -10,9 +9,6 @@ from pathlib import Path
 from typing import Optional
 
 from latcoop.errors import LatcoopError
-
-log = logging.getLogger("latcoop")
-
 
 # hydra/launcher option -> (plugin module, its PyPI package, the latcoop extra that installs it)
 LAUNCHER_EXTRAS = {
@@ -81,7 +77,8 @@ def resume_overrides(task: str, overrides: list[str], multirun: bool) -> list[st
             "+callbacks.model_checkpoint.every_n_train_steps=N to checkpoint inside epochs)."
         )
     folder = folder.resolve()
-    log.info("resuming %s from %s", folder, last)
+    # before Hydra configures logging, so straight to the console
+    print(f"latcoop: resuming {folder} from {last}", file=sys.stderr)
     return [*kept, f"hydra.run.dir={_quoted(str(folder))}", f"ckpt_path={_quoted(str(folder / 'checkpoints' / 'last.ckpt'))}"]
 
 

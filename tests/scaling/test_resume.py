@@ -107,7 +107,7 @@ def _fake_run(root: Path, name: str, overrides: list[str], mtime: float) -> Path
     return folder
 
 
-def test_resume_true_picks_the_newest_run_of_the_same_command_never_a_debug_check(tmp_path):
+def test_resume_true_picks_the_newest_run_of_the_same_command_never_a_debug_check(tmp_path, capsys):
     from latcoop.errors import LatcoopError
     from latcoop.launch import resume_overrides
 
@@ -116,5 +116,6 @@ def test_resume_true_picks_the_newest_run_of_the_same_command_never_a_debug_chec
     _fake_run(tmp_path, "older", ["trainer.max_epochs=3", "data=tiny"], 500.0)
     out = resume_overrides("fit", [f"runs_dir={tmp_path}", "trainer.max_epochs=3", "data=tiny", "resume=true"], False)
     assert f"hydra.run.dir='{real.resolve()}'" in out
+    assert f"resuming {real.resolve()} from" in capsys.readouterr().err  # says which folder, before Hydra starts
     with pytest.raises(LatcoopError, match="started with these options .*3 other fit runs"):
         resume_overrides("fit", [f"runs_dir={tmp_path}", "data=default", "resume=true"], False)

@@ -80,3 +80,11 @@ def test_grid_that_does_not_fit_the_data(copy, tmp_path):
 def test_scene_not_on_disk(copy, tmp_path):
     with pytest.raises(DataError, match="Scene 7 has no frame folders"):
         load(copy, tmp_path, scenes={"train": [7], "val": [1], "test": [5]})
+
+
+@pytest.mark.parametrize("split_dir", ["../elsewhere", "/abs/train", ""])
+def test_split_folders_stay_inside_the_root(v2xsim, split_dir):
+    from latcoop.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="inside data.root"):
+        V2XSimDataModule(IdealChannel(), str(v2xsim.root), GRID, scenes=SCENES, agents=4, split_dirs={"train": split_dir})

@@ -74,6 +74,13 @@ class V2XSimDataModule(SyntheticDataModule):
         self.root = root
         self.scenes = _scene_lists(scenes)
         self.split_dirs = {s: str((_plain(split_dirs) or {}).get(s, s)) for s in SPLITS}
+        for split, name in self.split_dirs.items():
+            # the reader opens pickles (which can run code) only from folders inside data.root
+            if not name or Path(name).is_absolute() or ".." in Path(name).parts:
+                raise ConfigError(
+                    f"data.split_dirs.{split}={name!r}: name a folder inside data.root (e.g. {split}); "
+                    "absolute paths and '..' are refused, so files are only read from the configured root."
+                )
         self.agents, self.rsu_agent = int(agents), int(rsu_agent)
         if self.agents < 2 or not 0 <= self.rsu_agent < self.agents:
             raise ConfigError(f"data.agents={agents} must be >= 2 and data.rsu_agent={rsu_agent} one of them (0 in the release).")
