@@ -125,11 +125,14 @@ class CollaborativeDetector(L.LightningModule):
         self.feature_loss, self.static_weight = feature_loss, float(static_weight)
         # A frozen (or evaluating) encoder's features of received grids, by agent-frame key.
         self.feature_cache = FeatureCache(feature_cache_gib) if feature_cache_gib > 0 else None
-        metric = dict(metric or {})  # the AP protocol (root config `metric`): iou_thresholds, sort
-        unknown = sorted(set(metric) - {"iou_thresholds", "sort"})
+        metric = dict(metric or {})  # the AP protocol (root config `metric`): iou_thresholds, sort, distance_bins
+        unknown = sorted(set(metric) - {"iou_thresholds", "sort", "distance_bins"})
         if unknown:
-            raise ConfigError(f"metric has unknown key(s) {', '.join(unknown)}; it takes iou_thresholds and sort.")
-        self.metrics = nn.ModuleDict({s: BEVAveragePrecision(**metric) for s in ("val", "test")})
+            raise ConfigError(f"metric has unknown key(s) {', '.join(unknown)}; it takes iou_thresholds, sort and distance_bins.")
+        bins = metric.pop("distance_bins", None)  # test only: binning repeats the matching per bin
+        self.metrics = nn.ModuleDict({
+            "val": BEVAveragePrecision(**metric), "test": BEVAveragePrecision(**metric, distance_bins=bins),
+        })
         self.skill = nn.ModuleDict({s: FeatureSkill() for s in ("val", "test")})
         if init_from:
             self._load_init(init_from)

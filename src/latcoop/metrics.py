@@ -95,7 +95,11 @@ class BEVAveragePrecision(Metric):
     full_state_update = False
 
     def __init__(
-        self, iou_thresholds: Sequence[float] = (0.3, 0.5, 0.7), sort: SortMode = "global", **kwargs
+        self,
+        iou_thresholds: Sequence[float] = (0.3, 0.5, 0.7),
+        sort: SortMode = "global",
+        distance_bins: Optional[Sequence[float]] = None,
+        **kwargs,
     ) -> None:
         super().__init__(**kwargs)
         thresholds = [float(x) for x in iou_thresholds]
@@ -111,6 +115,20 @@ class BEVAveragePrecision(Metric):
         self.add_state("tp", default=[], dist_reduce_fx="cat")
         self.add_state("frame", default=[], dist_reduce_fx="cat")
         self.add_state("n_gt", default=[], dist_reduce_fx="cat")
+        # AP by distance from the ego: boxes (detections and ground truth alike) whose centre lies at
+        # a Euclidean distance in [edge_i, edge_i+1) m, the last bin open-ended, each bin matched alone.
+        edges = [float(x) for x in (distance_bins or [])]
+        if edges and (edges[0] != 0.0 or any(b <= a for a, b in zip(edges[:-1], edges[1:], strict=True))):
+            raise ConfigError(f"metric.distance_bins must start at 0 and increase (metres), e.g. [0, 10, 20, 32]; got {edges}.")
+        self.distance_edges = edges
+        for i in range(len(edges)):
+            for name in ("scores", "tp", "frame", "n_gt"):
+                self.add_state(f"{name}_bin{i}", default=[], dist_reduce_fx="cat")
+
+    def bin_labels(self) -> list[str]:
+        """'0-10m', '10-20m', ..., 'Xm+' for the open last bin."""
+        e = self.distance_edges
+        return [f"{a:g}-{b:g}m" for a, b in zip(e[:-1], e[1:], strict=True)] + ([f"{e[-1]:g}m+"] if e else [])
 
     def protocol(self) -> dict:
         """What this metric measures, to be recorded with every result."""
@@ -123,6 +141,7 @@ class BEVAveragePrecision(Metric):
             "interpolation": "all-point (VOC 2010+)",
             "sort": self.sort,
             "empty_frames": "counted: their ground truth are misses",
+            "distance_bins_m": list(self.distance_edges),
         }
 
     def _frame_offset(self) -> int:
@@ -168,19 +187,42 @@ class BEVAveragePrecision(Metric):
         else:
             raise DataError(f"BEVAveragePrecision.update needs frame_ids [B] = [{b}], got {tuple(frame_ids.shape)}.")
         self._frames_seen += b
-        self.scores.append(torch.gather(scores.detach(), 1, order)[valid].to(torch.float64))
-        self.tp.append(tp[valid].to(torch.uint8))
-        self.frame.append(frame.unsqueeze(1).expand_as(valid)[valid])
-        self.n_gt.append(gt_mask.sum(1))
+        self._store("", scores, order, valid, tp, frame, gt_mask)
+        if self.distance_edges:
+            edges = torch.tensor([*self.distance_edges, float("inf")], device=scores.device, dtype=boxes.dtype)
+            det_bin = torch.bucketize(boxes[..., :2].detach().norm(dim=-1), edges, right=True) - 1
+            gt_bin = torch.bucketize(gt_boxes[..., :2].norm(dim=-1).to(boxes.dtype), edges, right=True) - 1
+            for i in range(len(self.distance_edges)):
+                in_mask, in_gt = mask & (det_bin == i), gt_mask & (gt_bin == i)
+                order_i, valid_i, tp_i = match_detections(boxes.detach(), scores.detach(), in_mask, gt_boxes, in_gt, thresholds)
+                self._store(f"_bin{i}", scores, order_i, valid_i, tp_i, frame, in_gt)
+
+    def _store(self, suffix: str, scores, order, valid, tp, frame, gt_mask) -> None:
+        getattr(self, f"scores{suffix}").append(torch.gather(scores.detach(), 1, order)[valid].to(torch.float64))
+        getattr(self, f"tp{suffix}").append(tp[valid].to(torch.uint8))
+        getattr(self, f"frame{suffix}").append(frame.unsqueeze(1).expand_as(valid)[valid])
+        getattr(self, f"n_gt{suffix}").append(gt_mask.sum(1))
 
     def compute(self) -> dict[str, Tensor]:
-        """AP per threshold over everything seen since the last reset."""
+        """AP per threshold over everything seen since the last reset; with distance bins also
+        ``ap@<iou>/<bin>`` and the bin's ground-truth count ``gt/<bin>``."""
+        out = self._average_precisions("")
+        for i, label in enumerate(self.bin_labels()):
+            for key, value in self._average_precisions(f"_bin{i}").items():
+                out[f"{key}/{label}"] = value
+            n_gt = getattr(self, f"n_gt_bin{i}")
+            empty = (isinstance(n_gt, list) and not n_gt) or (torch.is_tensor(n_gt) and n_gt.numel() == 0)
+            out[f"gt/{label}"] = torch.zeros((), device=self.device) if empty else dim_zero_cat(n_gt).sum().to(torch.float32)
+        return out
+
+    def _average_precisions(self, suffix: str) -> dict[str, Tensor]:
         n_t = len(self.iou_thresholds)
-        if (isinstance(self.n_gt, list) and not self.n_gt) or (torch.is_tensor(self.n_gt) and self.n_gt.numel() == 0):  # a list before DDP sync, a tensor after
+        n_gt_state = getattr(self, f"n_gt{suffix}")
+        if (isinstance(n_gt_state, list) and not n_gt_state) or (torch.is_tensor(n_gt_state) and n_gt_state.numel() == 0):  # a list before DDP sync, a tensor after
             return {self._key(x): torch.zeros((), device=self.device) for x in self.iou_thresholds}
-        scores, frame = dim_zero_cat(self.scores), dim_zero_cat(self.frame)
-        tp = dim_zero_cat(self.tp).reshape(-1, n_t)
-        n_gt = int(dim_zero_cat(self.n_gt).sum())
+        scores, frame = dim_zero_cat(getattr(self, f"scores{suffix}")), dim_zero_cat(getattr(self, f"frame{suffix}"))
+        tp = dim_zero_cat(getattr(self, f"tp{suffix}")).reshape(-1, n_t)
+        n_gt = int(dim_zero_cat(n_gt_state).sum())
         rank = torch.sort(scores, descending=True, stable=True).indices
         if self.sort == "frame":  # frames in order, each frame's detections by score
             rank = rank[torch.sort(frame[rank], stable=True).indices]

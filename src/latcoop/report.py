@@ -86,6 +86,8 @@ def collect(folder: Path) -> list[dict[str, Any]]:
             "latency": latency_of(channel),
             **{key: metrics.get(f"{stage}/{key}", float("nan")) for key in AP_KEYS},
             **{key: metrics.get(f"{stage}/{key}", float("nan")) for key in SKILL_KEYS},
+            # AP@0.5 by distance from the ego (test runs with metric.distance_bins): "ap@0.5/0-10m", ...
+            **{k.split("/", 1)[1]: v for k, v in metrics.items() if k.startswith(f"{stage}/ap@0.5/")},
             "split": stage,
             "run": str(path.parent.relative_to(folder)) or ".",
         })
@@ -116,12 +118,39 @@ def markdown(rows: list[dict[str, Any]]) -> str:
         + f" | {r['split']} | {r['run']} |"
         for r in rows
     ]
+    return header + "\n".join(lines) + "\n" + distance_markdown(rows)
+
+
+def distance_columns(rows: list[dict[str, Any]]) -> list[str]:
+    """The AP-by-distance keys present in any row, nearest bin first."""
+    keys = {k for r in rows for k in r if k.startswith("ap@0.5/")}
+    return sorted(keys, key=lambda k: float(k.split("/", 1)[1].split("-")[0].rstrip("m+")))
+
+
+def distance_markdown(rows: list[dict[str, Any]]) -> str:
+    """AP@0.5 by distance from the ego, one row per run that measured it ('' when none did)."""
+    columns = distance_columns(rows)
+    if not columns:
+        return ""
+    header = (
+        "\nAP@0.5 by distance from the ego (ground truth and detections whose centre lies in the bin):\n\n"
+        "| method | channel | latency (frames) | " + " | ".join(c.split("/", 1)[1] for c in columns) + " |\n"
+        "|---|---|---:|" + "---:|" * len(columns) + "\n"
+    )
+    lines = [
+        f"| {r['method']} | {r['channel']} | {r['latency']:g} | "
+        + " | ".join("" if r.get(c, float("nan")) != r.get(c, float("nan")) else f"{100 * r[c]:.1f}" for c in columns)
+        + " |"
+        for r in rows
+        if any(c in r for c in columns)
+    ]
     return header + "\n".join(lines) + "\n"
 
 
 def to_csv(rows: list[dict[str, Any]]) -> str:
     buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=list(rows[0]))
+    fields = list(dict.fromkeys(k for r in rows for k in r))  # runs with and without distance bins
+    writer = csv.DictWriter(buffer, fieldnames=fields, restval="")
     writer.writeheader()
     writer.writerows(rows)
     return buffer.getvalue()

@@ -212,3 +212,42 @@ def test_states_concatenate_like_ddp_and_forward_keeps_accumulating():
     for key in expected:
         assert float(merged[key]) == pytest.approx(float(expected[key]))
     assert all(getattr(fx, "__name__", "") == "dim_zero_cat" for fx in whole._reductions.values())
+
+
+@pytest.mark.parametrize("sort", ["global", "frame"])
+def test_ap_by_distance_is_the_oracle_on_each_bins_boxes_alone(sort):
+    """Each bin's AP equals the independent implementation fed only the detections and ground truth
+    whose centre lies in that bin; the bins' ground-truth counts add up to all of it."""
+    rng = np.random.default_rng(3)
+    edges = [0.0, 8.0, 16.0]
+    metric = BEVAveragePrecision(sort=sort, distance_bins=edges)
+    frames = []
+    for b, m, d in ((3, 6, 10), (2, 4, 12), (4, 3, 5)):
+        det, scores, dmask, gt, gmask = _random_batch(rng, b, m, d)
+        metric.update(Detections(torch.tensor(det), torch.tensor(scores), torch.tensor(dmask)), torch.tensor(gt, dtype=torch.float32), torch.tensor(gmask))
+        for i in range(b):
+            frames.append((det[i][dmask[i]], scores[i][dmask[i]], gt[i][gmask[i]]))
+    ours = metric.compute()
+    bounds = [(0.0, 8.0, "0-8m"), (8.0, 16.0, "8-16m"), (16.0, math.inf, "16m+")]
+    total = 0
+    for low, high, label in bounds:
+        def inside(boxes, low=low, high=high):
+            r = np.hypot(boxes[:, 0], boxes[:, 1])
+            return (r >= low) & (r < high)
+
+        binned = [(db[inside(db)], ds[inside(db)], gb[inside(gb)]) for db, ds, gb in frames]
+        ref = _oracle(binned, (0.3, 0.5, 0.7), sort)
+        for key, value in ref.items():
+            assert abs(float(ours[f"{key}/{label}"]) - value) < 1e-6, (label, key, float(ours[f"{key}/{label}"]), value)
+        count = sum(len(gb) for _, _, gb in binned)
+        assert int(ours[f"gt/{label}"]) == count
+        total += count
+    assert total == sum(len(gb) for _, _, gb in frames)
+    assert any(0.05 < float(ours[f"ap@0.5/{label}"]) < 0.95 for *_, label in bounds)
+    assert metric.protocol()["distance_bins_m"] == edges
+
+
+@pytest.mark.parametrize("edges", [[5.0, 10.0], [0.0, 10.0, 10.0], [0.0, 20.0, 10.0]])
+def test_bad_distance_bins_are_config_errors(edges):
+    with pytest.raises(ConfigError, match="distance_bins"):
+        BEVAveragePrecision(distance_bins=edges)

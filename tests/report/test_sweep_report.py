@@ -27,9 +27,12 @@ def sweep(tmp_path_factory):
 
 def test_report_has_one_row_per_run_and_a_png(sweep, capsys):
     assert main(["report", str(sweep)]) == 0
-    table = (sweep / "report.md").read_text().strip().splitlines()
+    main_table, distance = (sweep / "report.md").read_text().split("AP@0.5 by distance")
+    table = main_table.strip().splitlines()
     assert len(table) == 2 + 3  # header, separator, one row per latency
     assert [float(line.split("|")[3]) for line in table[2:]] == [0, 2, 4]
+    distance_rows = [line for line in distance.splitlines() if line.startswith("| ") and "method" not in line]
+    assert len(distance_rows) == 3 and "0-10m" in distance and "32m+" in distance
     csv_rows = (sweep / "report.csv").read_text().strip().splitlines()
     assert len(csv_rows) == 1 + 3
     with Image.open(sweep / "ap_vs_latency.png") as image:
@@ -50,6 +53,7 @@ def test_report_refuses_a_folder_without_runs(tmp_path, capsys):
 def test_report_refuses_a_results_file_that_is_not_one(sweep, tmp_path, capsys, content):
     broken = tmp_path / "broken"
     shutil.copytree(sweep, broken)
+    (broken / "report.md").unlink(missing_ok=True)  # from an earlier test's report of the sweep
     bad = sorted(broken.rglob("results.json"))[0]
     bad.write_text(content)
     assert main(["report", str(broken)]) == 2
