@@ -12,5 +12,5 @@ residual: true          # estimate = newest map + learnt change, zero-initialise
 frame_differences: true # the LSTM also reads F(t) - F(t-1): the motion is in the differences
 confidence_bias: -2.0   # initial logit of the time-modulation confidence M (-2: M = 0.12, trust the stale map first)
 input_width: 16         # a 1x1 conv squeezes the LSTM input to this many channels (0 = none, the paper's form; the gate convs cost scales with it)
-warp: false             # also predict a flow and move the newest map along it (plus the change); false: the change alone
+warp: true              # also decode a flow and move the newest map along it (plus the change); false: the change alone
 max_flow: 2.0           # largest flow of one step, cells per frame (tanh bound; 2 cells of 2 m per 0.2 s = 20 m/s)

@@ -34,8 +34,8 @@ RECURRENT = ["ve", "fase", "syncnet"]
 ALL = ["none", *RECURRENT]
 # The paper's plain form (estimate = d(h) of the LSTM state) and latcoop's default residual form.
 FORMS = {
-    "paper": {"residual": False, "frame_differences": False},
-    "residual": {"residual": True, "frame_differences": True},
+    "paper": {"residual": False, "frame_differences": False, "warp": False},
+    "residual": {"residual": True, "frame_differences": True, "warp": False},
     "warp": {"residual": True, "frame_differences": True, "warp": True},
 }
 

@@ -15,7 +15,7 @@ So tau = 1 is a one-step-ahead prediction straight from the warm-up state (no fe
 tau = 0 returns the newest received feature (and its attention) exactly.
 
 Two choices, each a constructor key, turn the paper's plain form into one that starts as the
-identity and learns a correction (``residual=false, frame_differences=false`` is the paper's form,
+identity and learns a correction (``warp=false, residual=false, frame_differences=false`` is the paper's form,
 kept for the ablation):
 
 - ``residual``: each step *adds* ``d_F(h)`` to the previous estimate, starting from the newest
@@ -83,7 +83,7 @@ class RecurrentCompensator(nn.Module):
             (0 = none, the paper's form). The gate convs dominate the cost, and they scale with
             their input width: at C = 64 with frame differences, 16 makes each step ~4x cheaper.
         warp: each step also predicts a flow and the estimate is the newest map moved along the
-            accumulated flow (plus the learnt change); false: the change alone.
+            accumulated flow (plus the learnt change); false: the change alone (with ``residual``).
         max_flow: the largest flow of one step, in cells per frame (a tanh bound; 2 cells of 2 m
             per 0.2 s frame is 20 m/s).
     """
@@ -108,7 +108,7 @@ class RecurrentCompensator(nn.Module):
         frame_differences: bool = True,
         confidence_bias: float = -2.0,
         input_width: int = 0,
-        warp: bool = False,
+        warp: bool = True,
         max_flow: float = 2.0,
     ) -> None:
         super().__init__()

@@ -33,7 +33,7 @@ class SyncNet(RecurrentCompensator):
         frame_differences: bool = True,
         confidence_bias: float = -2.0,
         input_width: int = 0,
-        warp: bool = False,
+        warp: bool = True,
         max_flow: float = 2.0,
     ) -> None:
         super().__init__(
