@@ -27,3 +27,7 @@ freeze: []
 # feature of the latency-free merged scene supervises the fused map (weight distill_weight).
 teacher: null
 distill_weight: 1.0
+# Evaluation only: replace the neighbours' features by the supervision target (data.supervision),
+# i.e. what a perfect compensator would send; `latcoop test ... model.oracle=true data.supervision=motion`
+# gives the ceiling of any compensator that moves the traffic of the newest received map.
+oracle: false

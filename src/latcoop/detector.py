@@ -98,6 +98,7 @@ class CollaborativeDetector(L.LightningModule):
         estimate_weight: float = 1.0,
         feature_cache_gib: float = 4.0,
         metric: Optional[dict] = None,
+        oracle: bool = False,
         config: Optional[dict] = None,
     ) -> None:
         super().__init__()
@@ -123,6 +124,9 @@ class CollaborativeDetector(L.LightningModule):
                 f"{' or '.join(FEATURE_LOSSES)} and 0 <= static_weight <= 1."
             )
         self.feature_loss, self.static_weight = feature_loss, float(static_weight)
+        # Evaluation only: the neighbours' features are replaced by the supervision target, what a
+        # perfect compensator would send (the ceiling of compensation for that target).
+        self.oracle = bool(oracle)
         # A frozen (or evaluating) encoder's features of received grids, by agent-frame key.
         self.feature_cache = FeatureCache(feature_cache_gib) if feature_cache_gib > 0 else None
         metric = dict(metric or {})  # the AP protocol (root config `metric`): iou_thresholds, sort, distance_bins
@@ -182,10 +186,15 @@ class CollaborativeDetector(L.LightningModule):
             else:
                 attention_fn = self.fuser.attention if getattr(self.fuser, "has_attention", False) else None
                 estimate = self.compensator(received, batch.tau[mask], link_ego, attention_fn)
+            out.update(estimate=estimate, link_ego=link_ego, stale=received[:, -1], ego=ego)
+            if self.oracle:
+                targets = self._targets(batch, out)
+                estimate = Compensated(feature=targets["feature"], attention=None)
+                if targets["attention"] is not None:
+                    attention = targets["attention"]
             neighbours = neighbours.index_put((mask,), estimate.feature)
             if estimate.attention is not None:
                 attention = ego.new_zeros(b, j, 1, h, w).index_put((mask,), estimate.attention)
-            out.update(estimate=estimate, link_ego=link_ego, stale=received[:, -1])
         fused = self.fuser(ego, neighbours, mask, attention)
         # a training step without a detection loss (stage 2 on feature losses only) skips the head
         skip_head = self.training and self.weights["detection"] == 0

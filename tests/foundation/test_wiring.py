@@ -97,3 +97,29 @@ def test_late_fusion_drops_boxes_outside_the_ego_view():
     kept = _in_ego_view(boxes, mask, range_m=32.0)
     assert kept.tolist() == [[[True, False, False, True, False]]]
     assert not _in_ego_view(boxes, torch.zeros_like(mask), 32.0).any()
+
+
+@pytest.mark.parametrize("compensator", ["none", "syncnet"])
+def test_the_oracle_fuses_the_supervision_target_instead_of_the_estimate(compensator, tmp_path):
+    """model.oracle=true: the fuser receives exactly the neighbours' target features (a perfect
+    compensator), not the stale or estimated ones; without it, the stale ones differ from them."""
+    overrides = [*BASE, "fuser=disconet", f"compensator={compensator}", "channel=fixed", "channel.tau=2"]
+    seen = {}
+    for oracle in (False, True):
+        torch.manual_seed(0)
+        model = build_model(compose_config([*overrides, f"model.oracle={str(oracle).lower()}"], tmp_path)).eval()
+        batch = first_batch(compose_config(overrides, tmp_path))
+        def keep_first(_module, args, _out, oracle=oracle) -> None:  # the fused call; _targets calls the fuser again
+            seen.setdefault(oracle, args[1].clone())
+
+        handle = model.fuser.register_forward_hook(keep_first)
+        with torch.no_grad():
+            out = model(batch)
+            target = model._targets(batch, out)["feature"]
+        handle.remove()
+        mask = batch.neighbour_mask
+        fused_in = seen[oracle][mask]
+        if oracle:
+            torch.testing.assert_close(fused_in, target)
+        else:
+            assert not torch.allclose(fused_in, target)
