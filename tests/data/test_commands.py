@@ -87,9 +87,12 @@ def test_progress_without_a_terminal_logs_about_ten_lines(caplog):
     from latcoop.data.progress import progress
 
     with caplog.at_level(logging.INFO, logger="latcoop"):
-        assert list(progress(list(range(25)), "scenes")) == list(range(25))
-    lines = [r.getMessage() for r in caplog.records if r.name == "latcoop"]
-    assert 10 <= len(lines) <= 13 and lines[-1].startswith("scenes: 25/25")
+        assert list(progress(list(range(25)), "scenes", quiet_s=0.0)) == list(range(25))
+        lines = [r.getMessage() for r in caplog.records if r.name == "latcoop"]
+        assert 10 <= len(lines) <= 13 and lines[-1].startswith("scenes: 25/25")
+        caplog.clear()
+        assert list(progress(list(range(25)), "scenes")) == list(range(25))  # quick: nothing to report
+        assert not [r for r in caplog.records if r.name == "latcoop"]
 
 
 def test_the_terminal_bar_counts_epochs_from_one():

@@ -15,15 +15,17 @@ log = logging.getLogger("latcoop")
 T = TypeVar("T")
 
 
-def progress(items: Sequence[T], description: str) -> Iterator[T]:
-    """Iterate ``items`` showing progress: a transient bar on a TTY, else a log line every tenth."""
+def progress(items: Sequence[T], description: str, quiet_s: float = 2.0) -> Iterator[T]:
+    """Iterate ``items`` showing progress: a transient bar on a TTY, else a log line every tenth,
+    once the work has taken ``quiet_s`` seconds (checking a warm cache stays silent)."""
     if sys.stdout.isatty():
         yield from track(items, description=description, transient=True)
         return
     total, start = len(items), time.perf_counter()
-    every = max(1, total // 10)
+    every, logged = max(1, total // 10), False
     for done, item in enumerate(items, 1):
         yield item
-        if done % every == 0 or done == total:
-            elapsed = time.perf_counter() - start
+        elapsed = time.perf_counter() - start
+        if (done % every == 0 or done == total) and (elapsed >= quiet_s or (logged and done == total)):
             log.info("%s: %d/%d (%.1f s)", description, done, total, elapsed)
+            logged = True
