@@ -31,6 +31,9 @@ metric:
   iou_thresholds: [0.3, 0.5, 0.7]
   sort: global          # global: rank every detection of the split together; frame: OpenCOOD's per-frame order
   distance_bins: [0, 10, 20, 32]   # test AP by distance from the ego (m; bins 0-10, 10-20, 20-32, 32+), null: none
+# A label for a variant of one component set (e.g. tag=nowarp): appended to the method name in
+# results.json and reports, so `latcoop report` keeps the variants apart.
+tag: null
 # Show Lightning's own notices (devices, limits, checkpoint restores, its model summary and test
 # table) and library deprecation warnings; false prints latcoop's lines and progress only.
 verbose: false

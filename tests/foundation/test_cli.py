@@ -40,6 +40,12 @@ def test_fit_then_test_rebuilds_the_model_from_the_checkpoint(isolated_runs):
     assert {"test/ap@0.5", "test/ap@0.7"} <= set(results["metrics"])
 
 
+def test_a_tag_names_the_variant_in_results(isolated_runs):
+    assert main(["fit", *QUICK, "trainer=debug", "tag=nowarp"]) == 0
+    (folder,) = run_folders(isolated_runs)
+    assert json.loads((folder / "results.json").read_text())["method"] == "bev_unet/disconet+none/anchor [nowarp]"
+
+
 def test_the_ap_protocol_is_set_at_test_time(isolated_runs, tmp_path):
     """`metric.*` on a test command changes the AP protocol, whatever the checkpoint was trained with."""
     assert main(["fit", *QUICK, "fuser=mean", "trainer=debug", f"hydra.run.dir={tmp_path / 'trained'}"]) == 0
