@@ -1,0 +1,148 @@
+"""The compensation round of 2026-12-17: SyncNet with and without warp, VE and FASE, and the ceiling.
+
+Runs nothing itself: it lists the exact commands that made the runs (run them first, one or two at
+a time), then writes ``<out>/report.md`` (``latcoop report`` of the evaluations), the recovery and
+skill tables computed from those results, and the stage-2 learning curves (``stage2_curve.png``).
+
+    python benchmarks/compensation_report.py --runs runs --out docs/results/compensation
+    python benchmarks/compensation_report.py --runs runs --plan     (the commands only)
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+from pathlib import Path
+
+from latcoop.io import atomic_write_text
+from latcoop.learning_curve import learning_curves
+from latcoop.report import collect, write_report
+
+TRAIN = (
+    "channel=exponential data=default data.batch_size=8 logger=csv test_after_fit=false trainer.max_epochs=8 "
+    "trainer.limit_train_batches=50 trainer.limit_val_batches=6 'model.lr_milestones=[6]'"
+)
+DETECTOR = (
+    "data=default data.batch_size=8 logger=csv test_after_fit=false trainer.max_epochs=2 'model.lr_milestones=[1]' "
+    "trainer.limit_val_batches=20"
+)
+
+
+# Where each training ran (the folders of the commands below; the no-warp SyncNet ran when warp was
+# still off by default, in the benchmark's own syncnet folder).
+FOLDERS = {
+    "disconet": "benchmark/train/disconet",
+    "syncnet": "diag/syncnet_warp",
+    "syncnet_nowarp": "benchmark/train/syncnet",
+    "syncnet_motion": "diag/syncnet_warp_motion",
+    "ve": "benchmark/train/ve",
+    "fase": "benchmark/train/fase",
+}
+
+
+def commands(runs: Path) -> list[tuple[str, str]]:
+    """(name, command) of every run this report reads, in the order they ran (``runs``: the runs root)."""
+    folder = {name: runs / path for name, path in FOLDERS.items()}
+    last = {name: path / "checkpoints" / "last.ckpt" for name, path in folder.items()}
+    evaluate = runs / "benchmark" / "eval-full"
+    stage2 = f"model=two_stage model.init_from={last['disconet']} {TRAIN}"
+
+    def sweep(name: str, path: Path, taus: str, extra: str = "") -> str:
+        return (f"latcoop test -m ckpt_path={path} {extra}channel=fixed channel.tau={taus} logger=none "
+                f"hydra.sweep.dir={evaluate / name}")
+
+    return [
+        ("train-disconet", f"latcoop fit method=disconet {DETECTOR} hydra.run.dir={folder['disconet']}"),
+        ("train-syncnet_nowarp", f"latcoop fit method=disconet_syncnet {stage2} compensator.warp=false hydra.run.dir={folder['syncnet_nowarp']}"),
+        ("train-syncnet", f"latcoop fit method=disconet_syncnet {stage2} hydra.run.dir={folder['syncnet']}"),
+        ("train-syncnet_motion (stopped after 200 of 400 steps)", f"latcoop fit method=disconet_syncnet {stage2} data.supervision=motion hydra.run.dir={folder['syncnet_motion']}"),
+        ("train-ve", f"latcoop fit method=disconet_ve {stage2} hydra.run.dir={folder['ve']}"),
+        ("train-fase", f"latcoop fit method=disconet_fase {stage2} hydra.run.dir={folder['fase']}"),
+        ("test-disconet", sweep("disconet", last["disconet"], "0,1,3,5,7,10")),
+        ("test-disconet_syncnet", sweep("disconet_syncnet", last["syncnet"], "0,1,3,5,7,10")),
+        ("test-disconet_syncnet_nowarp", sweep("disconet_syncnet_nowarp", last["syncnet_nowarp"], "0,1,3,5,7,10", "tag=nowarp ")),
+        ("test-disconet_oracle_motion", sweep("disconet_oracle_motion", last["disconet"], "1,3,5,7,10", "model.oracle=true data.supervision=motion ")),
+        ("test-disconet_ve", sweep("disconet_ve", last["ve"], "1,5")),
+        ("test-disconet_fase", sweep("disconet_fase", last["fase"], "1,5")),
+    ]
+
+
+def recovery_table(rows: list[dict]) -> str:
+    """AP@0.5 per method and tau, with recovery = (method - DiscoNet) / (DiscoNet at 0 - DiscoNet)."""
+    ap = {(r["method"], r["latency"]): r for r in rows}
+    base = "bev_unet/disconet+none/anchor"
+    taus = sorted({r["latency"] for r in rows if r["method"] == base})
+    methods = sorted({r["method"] for r in rows}, key=lambda m: (m != base, m))
+    lines = [
+        "| method | " + " | ".join(f"tau = {t:g}" for t in taus) + " |",
+        "|---|" + "---:|" * len(taus),
+    ]
+    for method in methods:
+        cells = []
+        for tau in taus:
+            row = ap.get((method, tau))
+            if row is None:
+                cells.append("")
+                continue
+            cell = f"{100 * row['ap@0.5']:.1f}"
+            if method != base and tau > 0 and (base, tau) in ap and (base, 0) in ap:
+                lost = ap[base, 0]["ap@0.5"] - ap[base, tau]["ap@0.5"]
+                cell += f" ({100 * (row['ap@0.5'] - ap[base, tau]['ap@0.5']) / lost:.0f} %)"
+            if row.get("skill_moving") == row.get("skill_moving"):
+                cell += f" s={row['skill_moving']:.2f}"
+            cells.append(cell)
+        lines.append(f"| {method} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--runs", type=Path, default=Path("runs"), help="the runs root (LATCOOP_RUNS)")
+    parser.add_argument("--out", type=Path, default=Path("docs/results/compensation"))
+    parser.add_argument("--plan", action="store_true", help="print the commands and stop")
+    args = parser.parse_args(argv)
+    plan = commands(args.runs.resolve())
+    if args.plan:
+        print("\n".join(f"{name}\t{command}" for name, command in plan))
+        return 0
+    args.out.mkdir(parents=True, exist_ok=True)
+    evaluate = args.runs / "benchmark" / "eval-full"
+    write_report(evaluate, args.out)
+    rows = collect(evaluate)
+    stage2 = ("syncnet", "syncnet_nowarp", "syncnet_motion", "ve", "fase")
+    curves = learning_curves({n: args.runs / FOLDERS[n] for n in stage2}, args.out)
+    walls = {r["run"]: json.loads((evaluate / r["run"] / "results.json").read_text()).get("wall_s") for r in rows}
+    text = [
+        "# Compensation round (generated by benchmarks/compensation_report.py)",
+        "",
+        f"Written {time.strftime('%Y-%m-%d %H:%M')} on {platform.node()} ({platform.machine()}); the runs ran one or two at a "
+        "time on this 2-core machine (1 thread each), so wall times are indicative only.",
+        "",
+        "## AP@0.5 on the test split, fixed tau on every link (recovery of DiscoNet's loss in brackets, s = skill on moving cells)",
+        "",
+        recovery_table(rows),
+        "Full table (AP@0.3/0.5/0.7, skill, confidence M, AP by distance): [report.md](report.md), [report.csv](report.csv).",
+        "",
+        "## Stage-2 learning curves (validation: 6 batches at the training latency, every 50 steps)",
+        "",
+        curves["markdown"] or "(no curves found)",
+        "![stage-2 curves](stage2_curve.png)" if curves["plot"] else "",
+        "",
+        "## Commands",
+        "",
+        *[f"- {name}: `{command}`" for name, command in plan],
+        "",
+        "## Wall time of each evaluation (s)",
+        "",
+        *[f"- {run}: {wall}" for run, wall in sorted(walls.items())],
+        "",
+    ]
+    atomic_write_text(args.out / "benchmark.md", "\n".join(text))
+    print(f"wrote {args.out / 'benchmark.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
