@@ -223,21 +223,36 @@ def data_command(rest: list[str]) -> int:
     overrides = [o for o in overrides if not o.startswith(keys)]
     check_choices(overrides)
     register_search_path()
-    if not log.handlers:  # outside a Hydra job nothing prints latcoop's progress lines
-        handler = logging.StreamHandler(sys.stderr)
-        handler.setFormatter(logging.Formatter("[%(asctime)s][latcoop] %(message)s", "%H:%M:%S"))
-        log.addHandler(handler)
-        log.setLevel(logging.INFO)
     try:
         with initialize_config_module("latcoop.conf", version_base="1.3"):
             cfg = compose("config", overrides=overrides)
     except (HydraException, OmegaConfBaseException) as err:
         first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         raise LatcoopError(f"{first} Check the override's spelling (`latcoop config` prints every key).") from None
+    # outside a Hydra job nothing would print latcoop's progress lines: a console handler for this command
+    handler, level = _ConsoleHandler(), log.level
+    handler.setFormatter(logging.Formatter("[%(asctime)s][latcoop] %(message)s", "%H:%M:%S"))
+    log.addHandler(handler)
+    log.setLevel(logging.INFO)
     try:
         return _data_action(action, cfg, options)
     except OSError as err:
         raise LatcoopError(f"latcoop data {action} could not write or read '{err.filename}': {err.strerror}.") from None
+    finally:
+        log.removeHandler(handler)
+        log.setLevel(level)
+
+
+class _ConsoleHandler(logging.StreamHandler):
+    """Writes to whatever ``sys.stderr`` is when a record is emitted (it may be replaced meanwhile)."""
+
+    @property
+    def stream(self):
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, _value) -> None:
+        pass
 
 
 def _data_action(action: str, cfg, options: dict) -> int:

@@ -35,7 +35,11 @@ def print_plugins() -> None:
     console = Console()
     table = Table(title="latcoop components")
     for column in ("group", "name", "command-line options", "package", "version"):
-        table.add_column(column)
+        # names never wrap or shorten (scripts and tests grep them); the options column folds
+        if column == "command-line options":
+            table.add_column(column, overflow="fold")
+        else:
+            table.add_column(column, no_wrap=True)
     for group in GROUPS:
         options = config_options(group)
         config_group = CONFIG_GROUP.get(group, group)
