@@ -134,6 +134,53 @@ def check_choices(overrides: list[str]) -> None:
                 raise LatcoopError(unknown_choice_message(f"{group} option", choice, groups[group]))
 
 
+def check_keys(overrides: list[str]) -> None:
+    """A misspelt config key (`trainer.max_epoch=1`, `ckpt=x`) fails before Hydra starts, naming the
+    closest key: Hydra would advise `+key=...`, which adds a key that nothing reads."""
+    from hydra import compose, initialize_config_module
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+    from omegaconf import OmegaConf
+
+    from latcoop.searchpath import register_search_path
+
+    try:
+        parsed = OverridesParser.create().parse_overrides([o for o in overrides if not o.startswith("-")])
+    except HydraException:
+        return
+    groups, roots = config_groups(), _root_keys()
+    plain_keys = [o for o in parsed if o.is_force_add() is False and not o.is_add() and not o.is_delete()
+                  and not o.key_or_group.startswith("hydra") and "@" not in o.key_or_group
+                  and o.key_or_group not in groups and ("." in o.key_or_group or o.key_or_group not in roots)]
+    if not plain_keys:
+        return
+    # compose with the group choices only (their first value in a sweep): presets may add keys
+    choices = []
+    for o in parsed:
+        if o.key_or_group in groups and not o.is_delete() and not o.is_add():
+            value = o.value()
+            first = getattr(value, "list", [value])[0]
+            choices.append(f"{o.key_or_group}={first}")
+    register_search_path()
+    try:
+        with initialize_config_module("latcoop.conf", version_base="1.3"):
+            cfg = compose("config", overrides=choices)
+    except HydraException:
+        return  # Hydra reports a broken composition itself
+    for o in plain_keys:
+        key = o.key_or_group
+        parent, _, leaf = key.rpartition(".")
+        node = OmegaConf.select(cfg, parent) if parent else cfg
+        if node is None or not OmegaConf.is_dict(node) or leaf in node:
+            continue
+        close = difflib.get_close_matches(leaf, [str(k) for k in node.keys()], n=1, cutoff=0.6)
+        hint = f"; did you mean {parent + '.' if parent else ''}{close[0]}=" if close else ""
+        raise LatcoopError(
+            f"'{key}' is not a config key{hint}? `latcoop config` prints every key (a '+' would add a key "
+            "that nothing reads)."
+        )
+
+
 def run_hydra(task: str, rest: list[str]) -> int:
     """Run a Hydra job (or multirun) of ``task`` with the given overrides."""
     import hydra
@@ -144,6 +191,7 @@ def run_hydra(task: str, rest: list[str]) -> int:
     multirun = any(a in MULTIRUN_FLAGS for a in rest)
     overrides = [a for a in rest if a not in MULTIRUN_FLAGS]
     check_choices(overrides)
+    check_keys(overrides)
     check_launcher(overrides, multirun)
     overrides = resume_overrides(task, overrides, multirun)
     created = None
