@@ -310,6 +310,15 @@ def print_results(results: dict[str, Any]) -> None:
     table = Table()
     table.add_column("metric")
     table.add_column("value", justify="right")
+    # the headline metrics; per-latency and per-distance breakdowns stay in results.json / metrics.csv
+    by_distance = {}
     for key, value in sorted(results["metrics"].items()):
+        stage, _, name = key.partition("/")
+        if name.startswith("ap@0.5/"):
+            by_distance[name.split("/", 1)[1]] = value
+        if "/" in name or "@tau" in name:
+            continue
         table.add_row(key, f"{value:.4f}")
     console.print(table)
+    if by_distance:
+        console.print("AP@0.5 by distance from the ego: " + " | ".join(f"{b} {100 * v:.1f}" for b, v in by_distance.items()))
