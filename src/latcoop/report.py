@@ -45,8 +45,9 @@ def latency_of(channel: dict[str, Any]) -> float:
     return float("nan")
 
 
-def collect(folder: Path) -> list[dict[str, Any]]:
-    """One row per run under ``folder`` (recursively), checked for a common protocol."""
+def collect(folder: Path, mixed: bool = False) -> list[dict[str, Any]]:
+    """One row per run under ``folder`` (recursively), checked for a common protocol (``mixed``:
+    not checked; each row then names its world)."""
     folder = Path(folder)
     if not folder.is_dir():
         raise LatcoopError(f"{folder} is not a folder; pass a runs or multirun folder, e.g. runs/multirun/test/<date>.")
@@ -68,14 +69,15 @@ def collect(folder: Path) -> list[dict[str, Any]]:
         shared = {k: protocol.get(k) for k in SHARED_PROTOCOL}
         if reference is None:
             reference = (path, shared)
-        else:
+        elif not mixed:
             for key in SHARED_PROTOCOL:
                 if key == "world" and None in (shared[key], reference[1][key]):
                     continue  # results written before worlds were fingerprinted
                 if shared[key] != reference[1][key]:
                     raise LatcoopError(
                         f"Runs with different protocols cannot share a report: '{key}' is {reference[1][key]!r} in "
-                        f"{reference[0]} but {shared[key]!r} in {path}. Report them separately."
+                        f"{reference[0]} but {shared[key]!r} in {path}. Report them separately, or pass "
+                        "mixed=true to put them in one table anyway (each row then names its world)."
                     )
         metrics = results.get("metrics", {})
         stage = "test" if any(k.startswith("test/") for k in metrics) else "val"
@@ -89,6 +91,7 @@ def collect(folder: Path) -> list[dict[str, Any]]:
             # AP@0.5 by distance from the ego (test runs with metric.distance_bins): "ap@0.5/0-10m", ...
             **{k.split("/", 1)[1]: v for k, v in metrics.items() if k.startswith(f"{stage}/ap@0.5/")},
             "split": stage,
+            **({"world": protocol.get("world")} if mixed else {}),
             "run": str(path.parent.relative_to(folder)) or ".",
         })
     rows.sort(key=lambda r: (r["method"], r["channel"], r["latency"]))
@@ -241,9 +244,9 @@ def bars(rows: list[dict[str, Any]], path: Path) -> Path:
     return path
 
 
-def write_report(folder: Path, out: Optional[Path] = None) -> dict[str, Path]:
+def write_report(folder: Path, out: Optional[Path] = None, mixed: bool = False) -> dict[str, Path]:
     """Write report.md, report.csv and the plot (see the module docstring) into ``out`` (default: ``folder``)."""
-    rows = collect(folder)
+    rows = collect(folder, mixed)
     out = Path(out or folder)
     one_latency = len({r["latency"] for r in rows}) == 1
     paths = {
@@ -256,11 +259,12 @@ def write_report(folder: Path, out: Optional[Path] = None) -> dict[str, Path]:
     return paths
 
 
-REPORT_USAGE = """Usage: latcoop report <runs or multirun folder> [out=<folder>]
+REPORT_USAGE = """Usage: latcoop report <runs or multirun folder> [out=<folder>] [mixed=true]
 
 Collects every results.json under the folder (one row per run, which must share one protocol and
-world), prints the AP table and writes report.md, report.csv and the plots (AP against latency,
-skill against latency where a compensator logged it) into out= (default: the folder itself)."""
+world unless mixed=true), prints the AP table and writes report.md, report.csv and the plots (AP
+against latency, skill against latency where a compensator logged it) into out= (default: the
+folder itself)."""
 
 
 def report_main(args: list[str]) -> int:
@@ -268,11 +272,12 @@ def report_main(args: list[str]) -> int:
     if any(a in ("-h", "--help") for a in args):
         print(REPORT_USAGE)
         return 0
-    folders = [a for a in args if not a.startswith("out=")]
+    folders = [a for a in args if not a.startswith(("out=", "mixed="))]
     outs = [a.split("=", 1)[1] for a in args if a.startswith("out=")]
-    if len(folders) != 1:
+    mixed = [a.split("=", 1)[1].lower() for a in args if a.startswith("mixed=")]
+    if len(folders) != 1 or any(m not in ("true", "false") for m in mixed):
         raise LatcoopError(REPORT_USAGE.splitlines()[0])
-    paths = write_report(Path(folders[0]), Path(outs[0]) if outs else None)
+    paths = write_report(Path(folders[0]), Path(outs[0]) if outs else None, mixed=bool(mixed) and mixed[-1] == "true")
     print(paths["markdown"].read_text())
     for kind, path in paths.items():
         print(f"{kind}: {path}")

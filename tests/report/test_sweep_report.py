@@ -77,6 +77,8 @@ def test_report_refuses_mismatched_protocols(sweep, tmp_path, capsys):
     assert main(["report", str(mixed)]) == 2
     err = capsys.readouterr().err
     assert "different protocols" in err and "gt_rule" in err
+    assert main(["report", str(mixed), "mixed=true"]) == 0  # told to: one table, each row naming its world
+    assert "world" in (mixed / "report.csv").read_text().splitlines()[0]
 
 
 def test_a_single_latency_report_draws_bars(sweep, tmp_path):
