@@ -288,7 +288,7 @@ def _sample(maps: Tensor, flow: Tensor, padding: str = "zeros") -> Tensor:
 
     Zeros outside the map for features (nothing is known there); ``border`` for a flow field.
     """
-    n, _, h, w = flow.shape
+    h, w = flow.shape[-2:]
     ys, xs = torch.meshgrid(
         torch.arange(h, device=flow.device, dtype=flow.dtype),
         torch.arange(w, device=flow.device, dtype=flow.dtype),
