@@ -13,21 +13,19 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import shlex
 import time
 from pathlib import Path
 
+from latcoop.benchmark import COMMON, COMPENSATOR
+from latcoop.benchmark import DETECTOR as BENCH_DETECTOR
 from latcoop.io import atomic_write_text
 from latcoop.learning_curve import learning_curves
 from latcoop.report import collect, write_report
 
-TRAIN = (
-    "channel=exponential data=default data.batch_size=8 logger=csv test_after_fit=false trainer.max_epochs=8 "
-    "trainer.limit_train_batches=50 trainer.limit_val_batches=6 'model.lr_milestones=[6]'"
-)
-DETECTOR = (
-    "data=default data.batch_size=8 logger=csv test_after_fit=false trainer.max_epochs=2 'model.lr_milestones=[1]' "
-    "trainer.limit_val_batches=20"
-)
+# The benchmark's own budgets, so this round trains exactly as `make benchmark` does.
+DETECTOR = shlex.join([*COMMON, *BENCH_DETECTOR])
+TRAIN = shlex.join(["channel=exponential", *COMMON, *COMPENSATOR])
 
 
 # Where each training ran (the folders of the commands below; the no-warp SyncNet ran when warp was

@@ -42,10 +42,9 @@ def stored_config(checkpoint: dict[str, Any], path: str | Path) -> dict[str, Any
     return config
 
 
-def check_fits(model: torch.nn.Module, path: str | Path) -> None:
-    """DataError (one paragraph) if the checkpoint's tensors do not fit ``model``: names missing or
-    unexpected, or shapes that differ (a checkpoint of another architecture)."""
-    theirs = load_checkpoint(path)["state_dict"]
+def check_fits(model: torch.nn.Module, theirs: dict[str, torch.Tensor], path: str | Path) -> None:
+    """DataError (one paragraph) if a checkpoint's ``state_dict`` (read from ``path``) does not fit
+    ``model``: names missing or unexpected, or shapes that differ (another architecture)."""
     ours = model.state_dict()
     missing = sorted(set(ours) - set(theirs))
     unexpected = sorted(set(theirs) - set(ours))

@@ -106,8 +106,9 @@ def _root_keys() -> set[str]:
     return set(OmegaConf.load(conf_root() / "config.yaml").keys()) | {"resume"}
 
 
-def check_choices(overrides: list[str]) -> None:
-    """An unknown group option fails before Hydra starts, listing the options and the closest one."""
+def check_choices(overrides: list[str], keys: bool = False) -> None:
+    """An unknown group option fails before Hydra starts, listing the options and the closest one;
+    with ``keys``, so does a misspelt config key (see ``_check_keys``)."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.errors import HydraException
 
@@ -115,10 +116,10 @@ def check_choices(overrides: list[str]) -> None:
         parsed = OverridesParser.create().parse_overrides([o for o in overrides if not o.startswith("-")])
     except HydraException:
         return  # malformed overrides: Hydra reports them itself, clearly
-    groups = config_groups()
+    groups, roots = config_groups(), _root_keys()
     for override in parsed:
         group = override.key_or_group
-        if "." not in group and group not in groups and group not in _root_keys():
+        if "." not in group and group not in groups and group not in roots:
             # `compensater=x` makes Hydra advise `+compensater=x`, which would be silently ignored
             close = difflib.get_close_matches(group, list(groups), n=1, cutoff=0.75)
             if close:
@@ -132,35 +133,35 @@ def check_choices(overrides: list[str]) -> None:
         for choice in choices:
             if isinstance(choice, str) and choice not in groups[group] and choice != "null":
                 raise LatcoopError(unknown_choice_message(f"{group} option", choice, groups[group]))
+    if keys:
+        _check_keys(parsed, groups, roots)
 
 
-def check_keys(overrides: list[str]) -> None:
-    """A misspelt config key (`trainer.max_epoch=1`, `ckpt=x`) fails before Hydra starts, naming the
-    closest key: Hydra would advise `+key=...`, which adds a key that nothing reads."""
+def _check_keys(parsed: list, groups: dict[str, list[str]], roots: set[str]) -> None:
+    """A misspelt config key (`trainer.max_epoch=1`, `ckpt=x`) fails naming the closest key: Hydra
+    would advise `+key=...`, which adds a key that nothing reads. Composes the config once (with
+    the command's group choices, the first of a sweep: presets may add keys), only when a plain key
+    is overridden."""
     from hydra import compose, initialize_config_module
-    from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.errors import HydraException
     from omegaconf import OmegaConf
 
     from latcoop.searchpath import register_search_path
 
-    try:
-        parsed = OverridesParser.create().parse_overrides([o for o in overrides if not o.startswith("-")])
-    except HydraException:
-        return
-    groups, roots = config_groups(), _root_keys()
-    plain_keys = [o for o in parsed if o.is_force_add() is False and not o.is_add() and not o.is_delete()
-                  and not o.key_or_group.startswith("hydra") and "@" not in o.key_or_group
-                  and o.key_or_group not in groups and ("." in o.key_or_group or o.key_or_group not in roots)]
+    def adds_or_deletes(o) -> bool:
+        return o.is_add() or o.is_force_add() or o.is_delete()
+
+    plain_keys = [
+        o for o in parsed
+        if not adds_or_deletes(o) and not o.key_or_group.startswith("hydra") and "@" not in o.key_or_group
+        and o.key_or_group not in groups and ("." in o.key_or_group or o.key_or_group not in roots)
+    ]
     if not plain_keys:
         return
-    # compose with the group choices only (their first value in a sweep): presets may add keys
-    choices = []
-    for o in parsed:
-        if o.key_or_group in groups and not o.is_delete() and not o.is_add():
-            value = o.value()
-            first = getattr(value, "list", [value])[0]
-            choices.append(f"{o.key_or_group}={first}")
+    choices = [
+        f"{o.key_or_group}={getattr(o.value(), 'list', [o.value()])[0]}"
+        for o in parsed if o.key_or_group in groups and not adds_or_deletes(o)
+    ]
     register_search_path()
     try:
         with initialize_config_module("latcoop.conf", version_base="1.3"):
@@ -190,8 +191,7 @@ def run_hydra(task: str, rest: list[str]) -> int:
 
     multirun = any(a in MULTIRUN_FLAGS for a in rest)
     overrides = [a for a in rest if a not in MULTIRUN_FLAGS]
-    check_choices(overrides)
-    check_keys(overrides)
+    check_choices(overrides, keys=True)
     check_launcher(overrides, multirun)
     overrides = resume_overrides(task, overrides, multirun)
     created = None
@@ -278,7 +278,7 @@ def data_command(rest: list[str]) -> int:
         first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         raise LatcoopError(f"{first} Check the override's spelling (`latcoop config` prints every key).") from None
     # outside a Hydra job nothing would print latcoop's progress lines: a console handler for this command
-    handler, level = _ConsoleHandler(), log.level
+    handler, level = logging.StreamHandler(sys.stderr), log.level
     handler.setFormatter(logging.Formatter("[%(asctime)s][latcoop] %(message)s", "%H:%M:%S"))
     log.addHandler(handler)
     log.setLevel(logging.INFO)
@@ -289,18 +289,6 @@ def data_command(rest: list[str]) -> int:
     finally:
         log.removeHandler(handler)
         log.setLevel(level)
-
-
-class _ConsoleHandler(logging.StreamHandler):
-    """Writes to whatever ``sys.stderr`` is when a record is emitted (it may be replaced meanwhile)."""
-
-    @property
-    def stream(self):
-        return sys.stderr
-
-    @stream.setter
-    def stream(self, _value) -> None:
-        pass
 
 
 def _data_action(action: str, cfg, options: dict) -> int:

@@ -78,6 +78,11 @@ def average_precision(tp: Tensor, n_gt: int) -> Tensor:
     return ((mrec[1:] - mrec[:-1]) * mpre[1:]).sum()
 
 
+def _empty(state) -> bool:
+    """Whether a "cat" state holds nothing: a list before DDP sync, a tensor after."""
+    return (isinstance(state, list) and not state) or (torch.is_tensor(state) and state.numel() == 0)
+
+
 class BEVAveragePrecision(Metric):
     """Single-class rotated BEV AP at several IoU thresholds.
 
@@ -211,14 +216,13 @@ class BEVAveragePrecision(Metric):
             for key, value in self._average_precisions(f"_bin{i}").items():
                 out[f"{key}/{label}"] = value
             n_gt = getattr(self, f"n_gt_bin{i}")
-            empty = (isinstance(n_gt, list) and not n_gt) or (torch.is_tensor(n_gt) and n_gt.numel() == 0)
-            out[f"gt/{label}"] = torch.zeros((), device=self.device) if empty else dim_zero_cat(n_gt).sum().to(torch.float32)
+            out[f"gt/{label}"] = torch.zeros((), device=self.device) if _empty(n_gt) else dim_zero_cat(n_gt).sum().to(torch.float32)
         return out
 
     def _average_precisions(self, suffix: str) -> dict[str, Tensor]:
         n_t = len(self.iou_thresholds)
         n_gt_state = getattr(self, f"n_gt{suffix}")
-        if (isinstance(n_gt_state, list) and not n_gt_state) or (torch.is_tensor(n_gt_state) and n_gt_state.numel() == 0):  # a list before DDP sync, a tensor after
+        if _empty(n_gt_state):
             return {self._key(x): torch.zeros((), device=self.device) for x in self.iou_thresholds}
         scores, frame = dim_zero_cat(getattr(self, f"scores{suffix}")), dim_zero_cat(getattr(self, f"frame{suffix}"))
         tp = dim_zero_cat(getattr(self, f"tp{suffix}")).reshape(-1, n_t)

@@ -142,7 +142,7 @@ def distance_markdown(rows: list[dict[str, Any]]) -> str:
     )
     lines = [
         f"| {r['method']} | {r['channel']} | {r['latency']:g} | "
-        + " | ".join("" if r.get(c, float("nan")) != r.get(c, float("nan")) else f"{100 * r[c]:.1f}" for c in columns)
+        + " | ".join(f"{100 * r[c]:.1f}" if c in r and r[c] == r[c] else "" for c in columns)
         + " |"
         for r in rows
         if any(c in r for c in columns)

@@ -18,6 +18,7 @@ import torch
 from hydra.core.hydra_config import HydraConfig
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.types import RunMode
+from lightning.pytorch.utilities.model_summary import get_human_readable_count
 from lightning.pytorch.utilities.rank_zero import rank_zero_only
 from omegaconf import DictConfig, OmegaConf, open_dict
 
@@ -44,8 +45,10 @@ def run(cfg: DictConfig) -> dict[str, Any]:
             f"latcoop {task} needs a trained model: pass ckpt_path=<run folder>/checkpoints/last.ckpt "
             "(not ckpt= or +ckpt_path=). To evaluate an untrained model on purpose, pass untrained=true."
         )
-    if cfg.ckpt_path and task != "fit":
-        cfg = with_checkpoint_config(cfg, cfg.ckpt_path, HydraConfig.get().overrides.task)
+    # read once: its config (evaluation), its tensors' fit to the model, its step (a resume)
+    checkpoint = load_checkpoint(cfg.ckpt_path) if cfg.ckpt_path else None
+    if checkpoint is not None and task != "fit":
+        cfg = with_checkpoint_config(cfg, checkpoint, cfg.ckpt_path, HydraConfig.get().overrides.task)
     if task == "fit":
         cfg = with_learnable_latency(cfg, HydraConfig.get().overrides.task)
         if cfg.trainer.get("max_epochs") == 0:
@@ -61,9 +64,9 @@ def run(cfg: DictConfig) -> dict[str, Any]:
 
     datamodule = build_datamodule(cfg)
     model = build_model(cfg)
-    if cfg.ckpt_path:
-        check_fits(model, cfg.ckpt_path)
-    earlier_metrics = _metrics_before_resume(run_dir, cfg.ckpt_path) if task == "fit" else None
+    if checkpoint is not None:
+        check_fits(model, checkpoint["state_dict"], cfg.ckpt_path)
+    earlier_metrics = _metrics_before_resume(run_dir, cfg.ckpt_path, checkpoint) if task == "fit" else None
     quiet = not cfg.get("verbose", False)
     if quiet:
         _quiet_lightning()
@@ -71,7 +74,8 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     check_launch(trainer)
     trainable = sum(p.numel() for p in model.parameters() if p.requires_grad)
     total = sum(p.numel() for p in model.parameters())
-    log.info("%s: %s | %s parameters (%s trainable) | run folder %s", task, describe(cfg), _count(total), _count(trainable), run_dir)
+    log.info("%s: %s | %s parameters (%s trainable) | run folder %s", task, describe(cfg),
+             get_human_readable_count(total), get_human_readable_count(trainable), run_dir)
     start = time.perf_counter()
     metrics: dict[str, float] = {}
     ckpt_path: Optional[str] = cfg.ckpt_path
@@ -163,14 +167,6 @@ def check_launch(trainer: L.Trainer) -> None:
         )
 
 
-def _count(n: int) -> str:
-    """12345 -> '12.3 K' (parameter counts, as Lightning's summary writes them)."""
-    for unit, size in (("M", 1e6), ("K", 1e3)):
-        if n >= size:
-            return f"{n / size:.1f} {unit}"
-    return str(n)
-
-
 def _quiet_lightning() -> None:
     """Hide Lightning's notices (GPU/TPU lines, tips, ``limit_*`` echoes, restores) and warnings that
     do not concern a latcoop user; ``verbose=true`` shows them. Warnings about the user's run stay."""
@@ -186,13 +182,13 @@ def _quiet_lightning() -> None:
     warnings.filterwarnings("ignore", message=r"Found \d+ module\(s\) in eval mode at the start of training")
 
 
-def _metrics_before_resume(run_dir: Path, ckpt_path: Optional[str]) -> Optional[list[dict[str, str]]]:
+def _metrics_before_resume(run_dir: Path, ckpt_path: Optional[str], checkpoint: Optional[dict]) -> Optional[list[dict[str, str]]]:
     """Rows of the run folder's metrics.csv up to the checkpoint a resume starts from (Lightning's CSV
     logger deletes the file when it starts in a non-empty folder; they are written back after fit)."""
     metrics_file = run_dir / "metrics.csv"
-    if not ckpt_path or not metrics_file.is_file() or run_dir.resolve() not in Path(ckpt_path).resolve().parents:
+    if checkpoint is None or not metrics_file.is_file() or run_dir.resolve() not in Path(ckpt_path).resolve().parents:
         return None
-    step = int(load_checkpoint(ckpt_path).get("global_step", 0))
+    step = int(checkpoint.get("global_step", 0))
     with metrics_file.open(newline="") as file:
         rows = list(csv.DictReader(file))
     # Rows the killed run logged after its checkpoint are logged again by the resumed run.
@@ -256,10 +252,10 @@ def world_fingerprint(data: dict[str, Any]) -> str:
     return f"{data.get('name', 'data')}-{digest}"
 
 
-def with_checkpoint_config(cfg: DictConfig, ckpt_path: str, overrides: list[str]) -> DictConfig:
+def with_checkpoint_config(cfg: DictConfig, checkpoint: dict, ckpt_path: str, overrides: list[str]) -> DictConfig:
     """The config to evaluate a checkpoint with: the model and data it was trained with, except what
     the command line names (a group choice replaces the whole group, a key replaces that key)."""
-    stored = OmegaConf.create(stored_config(load_checkpoint(ckpt_path), ckpt_path))
+    stored = OmegaConf.create(stored_config(checkpoint, ckpt_path))
     named_groups, named_keys = set(), []
     for override in OverridesParser.create().parse_overrides(overrides):
         key = override.key_or_group.split("/")[0]
@@ -313,7 +309,7 @@ def print_results(results: dict[str, Any]) -> None:
     # the headline metrics; per-latency and per-distance breakdowns stay in results.json / metrics.csv
     by_distance = {}
     for key, value in sorted(results["metrics"].items()):
-        stage, _, name = key.partition("/")
+        name = key.partition("/")[2]
         if name.startswith("ap@0.5/"):
             by_distance[name.split("/", 1)[1]] = value
         if "/" in name or "@tau" in name:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import numpy as np
@@ -30,14 +29,12 @@ def tiny_world(preset):
 def tiny_scenes():
     args = OmegaConf.to_container(OmegaConf.load(Path(__file__).resolve().parents[2] / "conf" / "data" / "tiny.yaml"))
     cfg = world_config(**{k: args[k] for k in WORLD_KEYS})
-    started = time.perf_counter()
     a = generate_scene(cfg, scene_seed(5, 0))
-    elapsed = time.perf_counter() - started
-    return cfg, a, generate_scene(cfg, scene_seed(5, 0)), generate_scene(cfg, scene_seed(5, 1)), elapsed
+    return cfg, a, generate_scene(cfg, scene_seed(5, 0)), generate_scene(cfg, scene_seed(5, 1))
 
 
 def test_same_seed_is_byte_identical_and_other_seeds_differ(tiny_scenes):
-    _, a, b, c, _ = tiny_scenes
+    _, a, b, c = tiny_scenes
     assert a.keys() == b.keys()
     for key in a:
         assert a[key].dtype == b[key].dtype and a[key].tobytes() == b[key].tobytes(), key
@@ -48,7 +45,7 @@ def test_same_seed_is_byte_identical_and_other_seeds_differ(tiny_scenes):
 def test_tiny_world_has_a_grid_per_agent_and_frame(tiny_scenes):
     # (how fast scenes generate is measured by `make world-stats` / docs/world.md, not asserted here:
     # a wall-clock bound fails on a busy machine and says nothing about correctness)
-    cfg, a, _, _, _ = tiny_scenes
+    cfg, a, _, _ = tiny_scenes
     assert a["bev"].shape[:2] == (cfg.agents.count, cfg.frames)
 
 
@@ -100,7 +97,7 @@ def test_grid_convention_w_is_x_h_is_y():
 
 
 def test_agents_are_near_each_other_and_rsu_is_raised(tiny_scenes):
-    cfg, a, _, _, _ = tiny_scenes
+    cfg, a, _, _ = tiny_scenes
     assert (a["agent_car"][:-1] >= 0).all() and a["agent_car"][-1] == -1
     assert a["agent_height"][-1] == cfg.agents.rsu_height
     # a connected vehicle's pose is its car's pose
@@ -145,3 +142,19 @@ def test_paper_grid_preset_works(preset):
     scene = generate_scene(cfg, 3)
     occ = unpack(scene["bev"], cfg.grid)
     assert occ.shape == (2, 3, 13, 256, 256) and occ.sum() > 100
+
+
+def test_points_in_boxes_agrees_with_shapely():
+    from shapely.geometry import Point
+
+    from latcoop.data.world.boxes import points_in_boxes
+
+    rng = np.random.default_rng(5)
+    boxes = np.column_stack([rng.uniform(-5, 5, (6, 2)), rng.uniform(2, 6, 6), rng.uniform(1, 3, 6), rng.uniform(-3, 3, 6)])
+    points = rng.uniform(-8, 8, (300, 2))
+    got = points_in_boxes(points, boxes)
+    for n, box in enumerate(boxes):
+        polygon = Polygon(corners(box))
+        expected = np.array([polygon.contains(Point(p)) for p in points])
+        assert (got[n] == expected).all()
+    assert got.any() and not got.all()

@@ -101,3 +101,17 @@ def test_data_check_finds_the_mirror_and_the_matrix_direction(v2xsim, tmp_path, 
     assert result.overlay["as documented"] > 0.6 > 0.3 > result.overlay["inverted"]
     assert main([*args, "scene=99"]) == 2  # not on disk: one clear line
     assert "Scene 99" in capsys.readouterr().err
+
+
+def test_the_overlay_tolerance_does_not_wrap_around_the_grid():
+    from latcoop.data.v2xsim.check import overlay_score
+    from latcoop.data.world.config import GridConfig
+
+    grid = GridConfig(range=4.0, cell=1.0, z_cells=1)
+    ego = np.zeros((8, 8), dtype=bool)
+    ego[3, 0] = True  # the ego's grid: one occupied cell at the left edge
+    neighbour = np.zeros((8, 8), dtype=bool)
+    neighbour[3, 7] = True  # the neighbour's at the right edge, moved by the identity
+    assert overlay_score(ego, neighbour, np.eye(4), grid) == 0.0
+    neighbour[3, 7], neighbour[3, 1] = False, True  # one cell beside the ego's: within tolerance
+    assert overlay_score(ego, neighbour, np.eye(4), grid) == 1.0

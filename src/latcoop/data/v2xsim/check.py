@@ -22,7 +22,7 @@ import numpy as np
 
 from latcoop.data.v2xsim.format import AgentFrame, drop_own_car, read_agent_frame
 from latcoop.data.v2xsim.layout import check_root, scene_files
-from latcoop.data.world.boxes import corners
+from latcoop.data.world.boxes import corners, points_in_boxes
 from latcoop.data.world.config import GridConfig
 from latcoop.errors import ConfigError, DataError
 
@@ -67,16 +67,8 @@ def cell_centres(grid: GridConfig) -> np.ndarray:
 
 def box_fit(boxes: np.ndarray, bev: np.ndarray, grid: GridConfig) -> float:
     """Share of the cells inside the boxes that are occupied (NaN without boxes)."""
-    if len(boxes) == 0:
-        return float("nan")
-    points = cell_centres(grid).reshape(-1, 2)
-    c = corners(boxes)[:, None]  # [N, 1, 4, 2]
-    edge = np.roll(c, -1, axis=2) - c
-    rel = points[None, :, None, :] - c
-    inside = (edge[..., 0] * rel[..., 1] - edge[..., 1] * rel[..., 0] >= 0).all(-1).any(0)  # [P]
-    if not inside.any():
-        return float("nan")
-    return float(bev.reshape(-1)[inside].mean())
+    inside = points_in_boxes(cell_centres(grid).reshape(-1, 2), boxes).any(0) if len(boxes) else np.zeros(0, bool)
+    return float(bev.reshape(-1)[inside].mean()) if inside.any() else float("nan")
 
 
 def overlay_score(ego_bev: np.ndarray, neighbour_bev: np.ndarray, matrix: np.ndarray, grid: GridConfig) -> float:
@@ -90,9 +82,9 @@ def overlay_score(ego_bev: np.ndarray, neighbour_bev: np.ndarray, matrix: np.nda
     inside = (col >= 0) & (col < grid.cells) & (row >= 0) & (row < grid.cells)
     if not inside.any():
         return 0.0
-    near = ego_bev.copy()  # one cell of tolerance for the resampling
-    for axis in (0, 1):
-        near |= np.roll(ego_bev, 1, axis) | np.roll(ego_bev, -1, axis)
+    # one cell of tolerance for the resampling (padded, so the grid's edges do not wrap around)
+    padded = np.pad(ego_bev, 1)
+    near = ego_bev | padded[:-2, 1:-1] | padded[2:, 1:-1] | padded[1:-1, :-2] | padded[1:-1, 2:]
     return float(near[row[inside], col[inside]].mean())
 
 

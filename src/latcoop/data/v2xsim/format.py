@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from latcoop.data.world.boxes import corners, wrap
+from latcoop.data.world.boxes import points_in_boxes, wrap
 from latcoop.data.world.config import GridConfig
 from latcoop.errors import DataError
 
@@ -187,8 +187,4 @@ def drop_own_car(boxes: np.ndarray) -> np.ndarray:
     """Boxes [N, 5] whose footprint does not contain the sensor origin (the agent's own car)."""
     if len(boxes) == 0:
         return boxes
-    c = corners(boxes)  # [N, 4, 2] counter-clockwise
-    edge = np.roll(c, -1, axis=1) - c
-    cross = edge[..., 0] * (0 - c[..., 1]) - edge[..., 1] * (0 - c[..., 0])
-    inside = (cross > 0).all(axis=1)
-    return boxes[~inside]
+    return boxes[~points_in_boxes(np.zeros((1, 2)), boxes)[:, 0]]

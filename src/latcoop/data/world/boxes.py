@@ -24,6 +24,14 @@ def corners(boxes: np.ndarray) -> np.ndarray:
     return np.stack([gx, gy], -1)
 
 
+def points_in_boxes(points: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """Bool [N, P]: point p [P, 2] lies in (or on the edge of) box n [N, >=5]."""
+    d = points[None, :, :] - boxes[:, None, :2]  # [N, P, 2]
+    c, s = np.cos(boxes[:, 4])[:, None], np.sin(boxes[:, 4])[:, None]
+    along, across = c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]
+    return (np.abs(along) <= boxes[:, 2:3] / 2) & (np.abs(across) <= boxes[:, 3:4] / 2)
+
+
 def to_frame(boxes: np.ndarray, pose: np.ndarray) -> np.ndarray:
     """Express world boxes [..., 5] in the frame whose world pose is ``pose`` (x, y, yaw)."""
     c, s = np.cos(pose[..., 2]), np.sin(pose[..., 2])

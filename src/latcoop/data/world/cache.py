@@ -27,6 +27,7 @@ from latcoop.io import usual_mode
 
 _META = ("__format__", "__key__", "__checksum__")
 _IDENTITY = "__scene__"  # which scene a file holds ("<split>-seed<seed>-<index>"); files of older versions lack it
+_NOT_SCENE = (*_META, _IDENTITY)  # what a file holds beside the scene
 
 
 class CorruptSceneWarning(UserWarning):
@@ -57,7 +58,7 @@ def checksum(arrays: dict[str, np.ndarray]) -> str:
     """SHA-256 over every array's name, dtype, shape and bytes (in name order)."""
     digest = hashlib.sha256()
     for name in sorted(arrays):
-        if name in _META or name == _IDENTITY:
+        if name in _NOT_SCENE:
             continue
         value = np.ascontiguousarray(arrays[name])
         digest.update(f"{name}|{value.dtype.str}|{value.shape}|".encode())
@@ -108,7 +109,7 @@ def read_scene(path: Path, key: str, identity: str | None = None) -> dict[str, n
         raise DataError(f"Scene file '{path}' fails its checksum (corrupt or truncated).")
     if identity is not None and _IDENTITY in arrays and str(arrays[_IDENTITY]) != identity:
         raise DataError(f"Scene file '{path}' holds scene {arrays[_IDENTITY]}, not {identity} (a file copied over another).")
-    return {k: v for k, v in arrays.items() if k not in _META and k != _IDENTITY}
+    return {k: v for k, v in arrays.items() if k not in _NOT_SCENE}
 
 
 def ensure_scene(
