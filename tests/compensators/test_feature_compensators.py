@@ -37,6 +37,7 @@ FORMS = {
     "paper": {"residual": False, "frame_differences": False, "warp": False},
     "residual": {"residual": True, "frame_differences": True, "warp": False},
     "warp": {"residual": True, "frame_differences": True, "warp": True},
+    "correlation": {"residual": True, "frame_differences": True, "warp": True, "correlation": 1},
 }
 
 
@@ -213,6 +214,23 @@ def bilinear(maps, flow, border=False):
     return out
 
 
+def cost_volume(a, b, radius):
+    """[1, (2r+1)^2, h, w], cell by cell: cosine of a(p) and b(p - d), 0 where p - d leaves the map."""
+    _, _, h, w = a.shape
+    out = torch.zeros(1, (2 * radius + 1) ** 2, h, w, dtype=a.dtype)
+    channel = 0
+    for dy in range(-radius, radius + 1):
+        for dx in range(-radius, radius + 1):
+            for y in range(h):
+                for x in range(w):
+                    if 0 <= y - dy < h and 0 <= x - dx < w:
+                        out[0, channel, y, x] = torch.cosine_similarity(
+                            a[0, :, y, x], b[0, :, y - dy, x - dx], dim=0, eps=1e-6
+                        )
+            channel += 1
+    return out
+
+
 def reference_algorithm_1(module, history, tau, ego, attention_fn):
     """One link at a time, literally: warm up on k frames, tau-1 feedback steps, read out, modulate.
 
@@ -228,6 +246,9 @@ def reference_algorithm_1(module, history, tau, ego, attention_fn):
         parts = [f]
         if module.frame_differences:
             parts.append(f - f_prev if f_prev is not None else torch.zeros_like(f))
+        if module.correlation:
+            r = module.correlation
+            parts.append(cost_volume(f, f_prev, r) if f_prev is not None else torch.zeros(1, (2 * r + 1) ** 2, *f.shape[-2:]))
         if module.symbiotic:
             parts.append(w if symbiotic else torch.zeros_like(f[:, :1]))
         return torch.cat(parts, 1)

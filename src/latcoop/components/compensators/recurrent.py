@@ -30,6 +30,11 @@ predicts a flow (cells per frame, zero-initialised) and the estimate is the newe
 blur does not compound), plus the learnt change. Regressing a moved car's feature from an LSTM
 state gives a blur; moving it keeps it sharp (docs/compensators.md).
 
+A fourth, ``correlation``, gives the LSTM the displacement itself: a local cost volume of each
+frame against the one before (:mod:`.correlation`; the estimate against the previous estimate in
+the roll-out), where a car that moved by v cells peaks at channel v. Frame differences only say
+that something changed.
+
 A batch with different taus rolls to the largest one; the links still rolling shrink at every step
 and each link keeps the read-out of its own step, so no loop runs over links and a link costs only
 its own tau. No batch-statistics layers are used, so links never influence each other.
@@ -43,6 +48,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
+from latcoop.components.compensators.correlation import local_correlation
 from latcoop.components.compensators.inputs import check_feature_inputs
 from latcoop.components.compensators.pyramid_lstm import LSTMState, PyramidConvLSTMCell
 from latcoop.components.compensators.time_modulation import TimeModulation
@@ -86,6 +92,8 @@ class RecurrentCompensator(nn.Module):
             accumulated flow (plus the learnt change); false: the change alone (with ``residual``).
         max_flow: the largest flow of one step, in cells per frame (a tanh bound; 2 cells of 2 m
             per 0.2 s frame is 20 m/s).
+        correlation: radius (cells) of the cost volume of each frame against the previous one that
+            the LSTM also reads ((2r+1)^2 channels); 0 = none (the paper's form).
     """
 
     level = "feature"
@@ -110,6 +118,7 @@ class RecurrentCompensator(nn.Module):
         input_width: int = 0,
         warp: bool = True,
         max_flow: float = 2.0,
+        correlation: int = 0,
     ) -> None:
         super().__init__()
         for key, value in (
@@ -119,6 +128,7 @@ class RecurrentCompensator(nn.Module):
             ("max_tau", max_tau),
             ("modulation_hidden", modulation_hidden),
             ("input_width", input_width + 1),
+            ("correlation", correlation + 1),
         ):
             if value < 1:
                 raise ConfigError(f"compensator.{key}={value}: it must be a positive integer.")
@@ -127,8 +137,11 @@ class RecurrentCompensator(nn.Module):
         self.warp, self.max_flow = bool(warp), float(max_flow)
         self.channels, self.history, self.time_modulation = channels, history, time_modulation
         self.residual, self.frame_differences = bool(residual), bool(frame_differences)
-        # e = F (| F - F_prev) (| W for FASE), optionally squeezed by a 1x1 conv (shared by both branches)
+        self.correlation = int(correlation)
+        # e = F (| F - F_prev) (| cost volume) (| W for FASE), optionally squeezed by a 1x1 conv
+        # (shared by both branches)
         in_channels = channels * (2 if self.frame_differences else 1) + (1 if self.symbiotic else 0)
+        in_channels += (2 * self.correlation + 1) ** 2 if self.correlation else 0
         self.squeeze: nn.Module = nn.Identity()
         if input_width > 0:
             self.squeeze = nn.Sequential(nn.Conv2d(in_channels, input_width, 1), nn.ReLU(inplace=True))
@@ -186,10 +199,17 @@ class RecurrentCompensator(nn.Module):
 
     def _inputs(self, feature: Tensor, previous: Optional[Tensor], attention: Optional[Tensor]) -> Tensor:
         """The LSTM input e: F (VE), F | W (FASE), F | 0 (FASE beside a fuser without attention),
-        with F - F_prev after F when ``frame_differences`` (zero without a previous frame)."""
+        with F - F_prev after F when ``frame_differences`` and the cost volume of F against F_prev
+        when ``correlation`` (both zero without a previous frame)."""
         parts = [feature]
         if self.frame_differences:
             parts.append(feature - previous if previous is not None else torch.zeros_like(feature))
+        if self.correlation:
+            parts.append(
+                local_correlation(feature, previous, self.correlation)
+                if previous is not None
+                else feature.new_zeros(feature.shape[0], (2 * self.correlation + 1) ** 2, *feature.shape[-2:])
+            )
         if self.symbiotic:
             if attention is None:
                 attention = feature.new_zeros(feature.shape[0], 1, *feature.shape[-2:])

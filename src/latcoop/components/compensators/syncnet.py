@@ -35,8 +35,10 @@ class SyncNet(RecurrentCompensator):
         input_width: int = 0,
         warp: bool = True,
         max_flow: float = 2.0,
+        correlation: int = 0,
     ) -> None:
         super().__init__(
             channels, history, hidden, scales, kernel_size, time_modulation, max_tau, modulation_hidden,
             residual, frame_differences, confidence_bias, input_width, warp, max_flow,
+            correlation,
         )
