@@ -15,3 +15,4 @@ input_width: 16         # a 1x1 conv squeezes the LSTM input to this many channe
 warp: true              # also decode a flow and move the newest map along it (plus the change); false: the change alone
 max_flow: 2.0           # largest flow of one step, cells per frame (tanh bound; 2 cells of 2 m per 0.2 s = 20 m/s)
 correlation: 0          # radius (cells) of the cost volume of each frame against the previous one, read by the LSTM; 0 = none
+warp_state: false       # with warp: the roll-out also moves the LSTM states along each step flow, so the memory of a car travels with it

@@ -38,6 +38,7 @@ FORMS = {
     "residual": {"residual": True, "frame_differences": True, "warp": False},
     "warp": {"residual": True, "frame_differences": True, "warp": True},
     "correlation": {"residual": True, "frame_differences": True, "warp": True, "correlation": 1},
+    "warp_state": {"residual": True, "frame_differences": True, "warp": True, "warp_state": True},
 }
 
 
@@ -260,7 +261,12 @@ def reference_algorithm_1(module, history, tau, ego, attention_fn):
 
     def flow_after(h, total):
         step = module.max_flow * torch.tanh(module.decode_flow(h))
-        return step if total is None else step + bilinear(total, step, border=True)
+        return step, step if total is None else step + bilinear(total, step, border=True)
+
+    def follow(state, step):  # warp_state: the LSTM state moves along the step's flow
+        if state is None or not module.warp_state:
+            return state
+        return bilinear(state[0], step, border=True), bilinear(state[1], step, border=True)
 
     for e in range(history.shape[0]):
         frames = history[e : e + 1]
@@ -279,18 +285,20 @@ def reference_algorithm_1(module, history, tau, ego, attention_fn):
             x = inputs(frames[:, q], previous, received_w[q])
             sf = module.cell_feature(x, sf)
             sw = module.cell_attention(x, sw) if symbiotic else None
-        total = moved_f = moved_w = None
+        total = step = moved_f = moved_w = None
         if module.warp:
-            total = flow_after(sf[0], None)
+            step, total = flow_after(sf[0], None)
             moved_f, moved_w = bilinear(frames[:, -1], total), bilinear(received_w[-1], total)
         f_est, f_prev = read(module.decode_feature, sf[0], frames[:, -1], moved_f), frames[:, -1]
         w_est = read(module.decode_attention, sw[0], received_w[-1], moved_w) if symbiotic else None
         for _ in range(t - 1):
+            if module.warp:
+                sf, sw = follow(sf, step), follow(sw, step)
             x = inputs(f_est, f_prev, w_est)
             sf = module.cell_feature(x, sf)
             sw = module.cell_attention(x, sw) if symbiotic else None
             if module.warp:
-                total = flow_after(sf[0], total)
+                step, total = flow_after(sf[0], total)
                 moved_f, moved_w = bilinear(frames[:, -1], total), bilinear(received_w[-1], total)
             f_prev, f_est = f_est, read(module.decode_feature, sf[0], f_est, moved_f)
             w_est = read(module.decode_attention, sw[0], w_est, moved_w) if symbiotic else None
@@ -380,3 +388,10 @@ def test_bad_inputs_raise_clear_data_errors(name, make_inputs):
         module(history, TAU.float(), ego)
     with pytest.raises(DataError, match=">= 0"):
         module(history, -TAU - 1, ego)
+
+
+def test_warp_state_needs_warp():
+    from latcoop.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="warp_state=true .* needs compensator.warp=true"):
+        build("ve", warp=False, warp_state=True)

@@ -35,6 +35,11 @@ frame against the one before (:mod:`.correlation`; the estimate against the prev
 the roll-out), where a car that moved by v cells peaks at channel v. Frame differences only say
 that something changed.
 
+A fifth, ``warp_state`` (with ``warp``), moves the LSTM's hidden and cell states along each step's
+flow before the next step, as the estimate moved: the state that learnt a car's velocity travels
+with the car, so the next step reads the velocity where the car now is instead of having to shift
+its memory through 3x3 gate convolutions (TrajGRU-style warped recurrence).
+
 A batch with different taus rolls to the largest one; the links still rolling shrink at every step
 and each link keeps the read-out of its own step, so no loop runs over links and a link costs only
 its own tau. No batch-statistics layers are used, so links never influence each other.
@@ -94,6 +99,7 @@ class RecurrentCompensator(nn.Module):
             per 0.2 s frame is 20 m/s).
         correlation: radius (cells) of the cost volume of each frame against the previous one that
             the LSTM also reads ((2r+1)^2 channels); 0 = none (the paper's form).
+        warp_state: with ``warp``, the roll-out also moves the LSTM states along each step's flow.
     """
 
     level = "feature"
@@ -119,6 +125,7 @@ class RecurrentCompensator(nn.Module):
         warp: bool = True,
         max_flow: float = 2.0,
         correlation: int = 0,
+        warp_state: bool = False,
     ) -> None:
         super().__init__()
         for key, value in (
@@ -134,7 +141,12 @@ class RecurrentCompensator(nn.Module):
                 raise ConfigError(f"compensator.{key}={value}: it must be a positive integer.")
         if warp and not max_flow > 0:
             raise ConfigError(f"compensator.max_flow={max_flow}: it must be positive (cells per frame).")
-        self.warp, self.max_flow = bool(warp), float(max_flow)
+        if warp_state and not warp:
+            raise ConfigError(
+                "compensator.warp_state=true moves the LSTM states along the estimate's flow, which needs "
+                "compensator.warp=true; set both, or warp_state=false."
+            )
+        self.warp, self.max_flow, self.warp_state = bool(warp), float(max_flow), bool(warp_state)
         self.channels, self.history, self.time_modulation = channels, history, time_modulation
         self.residual, self.frame_differences = bool(residual), bool(frame_differences)
         self.correlation = int(correlation)
@@ -225,15 +237,21 @@ class RecurrentCompensator(nn.Module):
             return moved + change
         return previous + change if self.residual else change
 
-    def _flow(self, hidden: Tensor, total: Optional[Tensor]) -> Tensor:
-        """The accumulated backward flow [n, 2, h, w] (cells; x then y) after one more step.
+    def _flow(self, hidden: Tensor, total: Optional[Tensor]) -> tuple[Tensor, Tensor]:
+        """This step's flow and the accumulated backward flow [n, 2, h, w] (cells; x then y).
 
         The estimate at cell p is the newest map at p + total(p). One step's flow f moves the
         previous estimate, so total'(p) = f(p) + total(p + f(p)): the flows compose exactly and
         the newest map is sampled once per read-out, whatever tau.
         """
         step = self.max_flow * torch.tanh(self.decode_flow(hidden))
-        return step if total is None else step + _sample(total, step, padding="border")
+        return step, step if total is None else step + _sample(total, step, padding="border")
+
+    def _moved_state(self, state: Optional[LSTMState], step: Optional[Tensor]) -> Optional[LSTMState]:
+        """The LSTM state moved along the last step's flow, as the estimate was (``warp_state``)."""
+        if state is None or step is None or not self.warp_state:
+            return state
+        return _sample(state[0], step, padding="border"), _sample(state[1], step, padding="border")
 
     def _step(
         self, e: Tensor, state_f: Optional[LSTMState], state_w: Optional[LSTMState], with_attention: bool
@@ -267,9 +285,9 @@ class RecurrentCompensator(nn.Module):
             previous = links[:, q]
         newest = links[:, -1]
         newest_w = link_attention[:, -1] if with_attention else None
-        flow = moved_f = moved_w = None
+        flow = step_flow = moved_f = moved_w = None
         if self.warp:
-            flow = self._flow(state_f[0], None)
+            step_flow, flow = self._flow(state_f[0], None)
             moved_f = _sample(newest, flow)
             moved_w = _sample(newest_w, flow) if with_attention else None
         feature = self._read_out(self.decode_feature, state_f[0], newest, moved_f)  # read-out for tau = 1
@@ -284,11 +302,15 @@ class RecurrentCompensator(nn.Module):
                 state_f = _rows(state_f, keep)
                 if with_attention:
                     attention, state_w = attention[keep], _rows(state_w, keep)
+                if step_flow is not None:  # the states follow the estimate they were aligned with
+                    step_flow = step_flow[keep]
+                    state_f, state_w = self._moved_state(state_f, step_flow), self._moved_state(state_w, step_flow)
                 state_f, state_w = self._step(
                     self._inputs(feature, previous, attention), state_f, state_w, with_attention
                 )
                 if self.warp:
-                    newest, flow = newest[keep], self._flow(state_f[0], flow[keep])
+                    newest = newest[keep]
+                    step_flow, flow = self._flow(state_f[0], flow[keep])
                     moved_f = _sample(newest, flow)
                     if with_attention:
                         newest_w = newest_w[keep]
