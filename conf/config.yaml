@@ -5,6 +5,8 @@ defaults:
   - _self_
   - data: default
   - channel: ideal
+  # the error of the poses neighbours report with their messages (none | gaussian | drift)
+  - pose_error: none
   - encoder: bev_unet
   - compensator: none
   - fuser: disconet

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 from typing import Any
 
 import lightning as L
@@ -53,9 +54,22 @@ def stored_part(cfg: DictConfig) -> dict:
 
 
 def build_datamodule(cfg: DictConfig) -> L.LightningDataModule:
-    """The data module of ``cfg.data`` fed by the latency channel of ``cfg.channel``."""
+    """The data module of ``cfg.data`` fed by the latency channel of ``cfg.channel`` and the
+    pose-error model of ``cfg.pose_error`` (absent or ``none``: exact poses)."""
     channel = registry.build("channel", plain(cfg.channel))
-    return registry.build("dataset", plain(cfg.data), channel=channel)
+    extra: dict[str, Any] = {"channel": channel}
+    pose_cfg = plain(cfg.get("pose_error")) or {"name": "none"}
+    pose_error = registry.build("pose_error", pose_cfg)
+    data_name = cfg.data.get("name")
+    factory = registry.get("dataset", data_name) if data_name is not None else None
+    if factory is not None and "pose_error" in inspect.signature(factory).parameters:
+        extra["pose_error"] = pose_error
+    elif pose_cfg["name"] != "none":  # data without reported poses (random, a plugin) cannot honour it
+        raise ConfigError(
+            f"data={data_name} does not model pose error, so pose_error={pose_cfg['name']} would be ignored. "
+            "Use pose_error=none with it, or data=default|tiny|v2xsim."
+        )
+    return registry.build("dataset", plain(cfg.data), **extra)
 
 
 def _instantiate_all(group: str, node: Any) -> list:

@@ -226,11 +226,12 @@ def describe(cfg: DictConfig) -> str:
 
 
 def protocol(cfg: DictConfig, model: Any) -> dict[str, Any]:
-    """The experimental protocol to record next to every metric (latency model, AP rules, data)."""
+    """The experimental protocol to record next to every metric (latency and pose-error models, AP rules, data)."""
     metric = model.metrics["test"]
     data = plain(cfg.data)
     return {
         "channel": plain(cfg.channel),
+        "pose_error": plain(cfg.get("pose_error")) or {"name": "none"},
         "metric": metric.protocol() if hasattr(metric, "protocol") else {},
         "range_m": cfg.model.range_m,
         "gt_rule": data.get("gt_rule"),

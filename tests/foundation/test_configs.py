@@ -12,7 +12,7 @@ from latcoop.build import _instantiate_all, build_datamodule, build_model, build
 from latcoop.cli import config_groups
 from latcoop.registry import check_arguments
 
-COMPONENTS = ("encoder", "compensator", "fuser", "head", "channel")
+COMPONENTS = ("encoder", "compensator", "fuser", "head", "channel", "pose_error")
 OPTIONS = [(group, option) for group, options in sorted(config_groups().items()) for option in options]
 
 

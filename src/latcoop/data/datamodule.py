@@ -4,6 +4,7 @@
 the split(s) into memory (bit-packed grids). The train loader uses ``train_channel``, which the
 LatencyCurriculum callback replaces epoch by epoch; val/test/predict use the channel as configured
 (``channel=...`` on the command line sets the test-time latency). Predict uses the test split.
+Every split uses the configured pose-error model (``pose_error=...``, injected like the channel).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from latcoop.data.channel.base import Channel
 from latcoop.data.collate import collate
 from latcoop.data.dataset import EpochSampler, SyntheticCollabDataset
 from latcoop.data.groundtruth import check_rule
+from latcoop.data.pose_error.base import PoseError
 from latcoop.data.progress import progress
 from latcoop.data.resumable import ResumableDataLoader
 from latcoop.data.world.cache import cache_root, ensure_scene
@@ -66,9 +68,11 @@ class SyntheticDataModule(L.LightningDataModule):
         lidar: Optional[dict] = None,
         shuffle_seed: int = 0,
         supervision: str = "current",
+        pose_error: Optional[PoseError] = None,
     ) -> None:
         super().__init__()
         self.supervision = supervision
+        self.pose_error = pose_error  # None: exact poses
         self.world: WorldConfig = world_config(frames=frames, town=town, traffic=traffic, agents=agents, lidar=lidar, grid=grid)
         self.plan = split_plan(scenes or {"train": 8, "val": 2, "test": 2}, seeds or {"train": 0, "val": 1, "test": 2})
         self.history, self.batch_size, self.num_workers = int(history), int(batch_size), int(num_workers)
@@ -137,7 +141,7 @@ class SyntheticDataModule(L.LightningDataModule):
                 channel = self._train_channel if split == "train" else self.channel
                 self.datasets[split] = SyntheticCollabDataset(
                     self.load_split(split), self.world, split, self.history, self.reach, channel, self.gt_rule,
-                    self.supervision,
+                    self.supervision, self.pose_error,
                 )
 
     def _dataset(self, split: str) -> SyntheticCollabDataset:

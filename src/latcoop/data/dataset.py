@@ -8,9 +8,17 @@ largest latency the dataset supports; earlier t are excluded, never padded.
 The channel draw of sample ``i`` uses ``channel.generator(split, i, epoch)``. The training loader's
 sampler (``EpochSampler``) yields ``(epoch, i)`` keys so that a new epoch gives new latencies while
 staying reproducible; plain integer keys mean epoch 0 (val/test: identical in every run).
+
+Pose error is applied here and only here: ``history_pose`` is computed from the poses the agents
+*report* (``pose_error.reported``, drawn per scene and epoch), so every consumer of a message's
+pose (the feature warp, early fusion, late fusion's box transform and the Kalman filter) sees the
+same erroneous pose, as a real ego would. Ground truth, ``current_pose`` (supervision) and the
+motion mask keep the true poses.
 """
 
 from __future__ import annotations
+
+from typing import Optional
 
 import numpy as np
 import torch
@@ -19,6 +27,8 @@ from torch.utils.data import Dataset, Sampler
 from latcoop.data.channel.base import Channel
 from latcoop.data.groundtruth import check_rule, compact, ground_truth
 from latcoop.data.motion import motion_mask
+from latcoop.data.pose_error.base import PoseError
+from latcoop.data.pose_error.none import NoPoseError
 from latcoop.data.world.boxes import relative_pose
 from latcoop.data.world.config import WorldConfig
 from latcoop.data.world.scene import moved_grid
@@ -44,7 +54,9 @@ class SyntheticCollabDataset(Dataset):
         channel: Channel,
         gt_rule: str = "visible",
         supervision: str = "current",
+        pose_error: Optional[PoseError] = None,
     ) -> None:
+        self.pose_error = pose_error if pose_error is not None else NoPoseError()
         if supervision not in SUPERVISION:
             raise ConfigError(f"data.supervision={supervision!r}: use one of {', '.join(SUPERVISION)}.")
         self.supervision = supervision
@@ -91,7 +103,12 @@ class SyntheticCollabDataset(Dataset):
         ego_pose = scene["agent_pose"][ego, t].astype(np.float64)
         history_bev = unpack(scene["bev"][neighbours[:, None], frames], grid)
         history_bev[~delivered] = 0  # a dropped message carries nothing
-        history_pose = relative_pose(scene["agent_pose"][neighbours[:, None], frames].astype(np.float64), ego_pose)
+        true_history_pose = relative_pose(scene["agent_pose"][neighbours[:, None], frames].astype(np.float64), ego_pose)
+        # what the message says: the neighbour's reported pose at capture, seen from where the ego
+        # believes it is now (its true pose unless pose_error.ego)
+        reported = self.pose_error.reported(scene["agent_pose"], self.split, s, epoch)
+        believed = reported[ego, t] if self.pose_error.ego else ego_pose
+        history_pose = relative_pose(reported[neighbours[:, None], frames], believed)
         history_pose[~delivered] = 0.0
         gt, gt_mask = compact(*ground_truth(scene, np.array([ego]), np.array([t]), grid.range, self.gt_rule))
         first_key, num_frames = int(self.frame_offset[s]), scene["bev"].shape[1]
@@ -104,7 +121,7 @@ class SyntheticCollabDataset(Dataset):
             late = np.flatnonzero(delivered & (tau > 0))
             for j in late:  # data loading, not a forward pass: one sweep per late link
                 current_bev[j] = moved_grid(scene, self.world, int(neighbours[j]), int(frames[j, -1]), t)
-            current_pose[late] = history_pose[late, -1]
+            current_pose[late] = true_history_pose[late, -1]  # supervision: the true pose
             current_key[late] = -1  # not a stored grid: never cached
         hist_gt, hist_mask = ground_truth(scene, np.repeat(neighbours, k), frames.ravel(), grid.range, self.gt_rule)
         hist_gt, hist_mask = compact(hist_gt.reshape(len(neighbours), k, -1, 5), hist_mask.reshape(len(neighbours), k, -1))

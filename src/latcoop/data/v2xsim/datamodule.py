@@ -18,6 +18,7 @@ import numpy as np
 
 from latcoop.data.channel.base import Channel
 from latcoop.data.datamodule import SPLITS, SyntheticDataModule
+from latcoop.data.pose_error.base import PoseError
 from latcoop.data.progress import progress
 from latcoop.data.v2xsim.convert import cache_key, cached_scene, convert_scene, store_scene
 from latcoop.data.v2xsim.dataset import V2XSimCollabDataset
@@ -61,6 +62,7 @@ class V2XSimDataModule(SyntheticDataModule):
         boxes_mirrored: bool = True,
         own_car: bool = False,
         shuffle_seed: int = 0,
+        pose_error: Optional[PoseError] = None,
     ) -> None:
         L.LightningDataModule.__init__(self)
         grid = dict(_plain(grid) or {})
@@ -94,6 +96,7 @@ class V2XSimDataModule(SyntheticDataModule):
             raise ConfigError(f"data.batch_size={batch_size} must be >= 1 and data.num_workers={num_workers} >= 0.")
         self.channel = channel
         self._train_channel = copy.deepcopy(channel)
+        self.pose_error = pose_error  # None: exact poses
         self.datasets: dict[str, V2XSimCollabDataset] = {}
 
     @property
@@ -144,7 +147,9 @@ class V2XSimDataModule(SyntheticDataModule):
         for split in wanted.get(stage, SPLITS):
             if split not in self.datasets:
                 channel = self._train_channel if split == "train" else self.channel
-                self.datasets[split] = V2XSimCollabDataset(self.load_split(split), self.grid, split, self.history, self.reach, channel)
+                self.datasets[split] = V2XSimCollabDataset(
+                    self.load_split(split), self.grid, split, self.history, self.reach, channel, self.pose_error
+                )
 
 
 def _scene_lists(scenes: Any) -> dict[str, list[int]]:

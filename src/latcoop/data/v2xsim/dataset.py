@@ -13,12 +13,15 @@ The shared dataset builds every sample; this subclass adds what real data needs:
 
 from __future__ import annotations
 
+from typing import Optional
+
 import numpy as np
 import torch
 
 from latcoop.data.channel.base import Channel
 from latcoop.data.dataset import SyntheticCollabDataset
 from latcoop.data.groundtruth import compact
+from latcoop.data.pose_error.base import PoseError
 from latcoop.data.world.config import GridConfig, WorldConfig
 from latcoop.errors import ConfigError
 
@@ -29,10 +32,22 @@ RELEASE_MARGIN = 0.5
 class V2XSimCollabDataset(SyntheticCollabDataset):
     """Samples (scene, t, ego) of converted V2X-Sim scenes (``convert.convert_scene``)."""
 
-    def __init__(self, scenes: list[dict[str, np.ndarray]], grid: GridConfig, split: str, history: int, reach: int, channel: Channel) -> None:
+    def __init__(
+        self,
+        scenes: list[dict[str, np.ndarray]],
+        grid: GridConfig,
+        split: str,
+        history: int,
+        reach: int,
+        channel: Channel,
+        pose_error: Optional[PoseError] = None,
+    ) -> None:
         frames = max([s["bev"].shape[1] for s in scenes] + [2])
-        # The shared dataset reads only ``world.grid`` (and ``frames`` for its messages).
-        super().__init__(scenes, WorldConfig(frames=frames, grid=grid), split, history, reach, channel, gt_rule="all")
+        # The shared dataset reads only ``world.grid`` (and ``frames`` for its messages); it applies
+        # the pose error to the reported poses (the scene's world frame is the RSU's LiDAR frame).
+        super().__init__(
+            scenes, WorldConfig(frames=frames, grid=grid), split, history, reach, channel, gt_rule="all", pose_error=pose_error
+        )
         if len(self.index):
             s, t, ego = self.index.T
             ego_present = np.array([scenes[si]["present"][e, ti] for si, ti, e in zip(s, t, ego, strict=True)], dtype=bool)

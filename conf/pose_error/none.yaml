@@ -1,0 +1,2 @@
+# Exact poses: every agent reports where it truly is (the default).
+name: none
