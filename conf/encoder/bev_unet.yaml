@@ -9,3 +9,4 @@ channels: 64           # C of the collaboration layer (the message before compre
 compression: 0         # messages carry channels / 2**compression channels; 0 = none
 stride: 4              # collaboration layer at 1/4 (2 m cells); 8 needs widths of 3 values, e.g. [8, 16, 32]
 convs_per_stage: 2
+precision: float32     # message values on the wire: float32 (4 bytes) | float16 (2) | int8 (1, + a float32 scale per channel)

@@ -7,3 +7,4 @@ channels: 256
 compression: 2
 stride: 8
 convs_per_stage: 2
+precision: float32   # the message's values on the wire: float32 | float16 | int8

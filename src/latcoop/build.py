@@ -12,10 +12,12 @@ from lightning.pytorch.callbacks import LearningRateMonitor
 from omegaconf import DictConfig, OmegaConf, open_dict
 
 from latcoop import registry
+from latcoop.callbacks.message_bytes import MessageBytes
 from latcoop.callbacks.progress import progress_callbacks
 from latcoop.callbacks.throughput import Throughput
 from latcoop.detector import CollaborativeDetector
 from latcoop.errors import ConfigError
+from latcoop.message_size import message_bytes
 
 COMPONENT_GROUPS = ("encoder", "compensator", "fuser", "head")
 
@@ -53,10 +55,29 @@ def stored_part(cfg: DictConfig) -> dict:
     return plain(OmegaConf.create(keep)) if keep else {}
 
 
+def build_channel(cfg: DictConfig) -> Any:
+    """The latency channel of ``cfg.channel``. A channel whose constructor takes ``message_bytes``
+    (``bandwidth``) gets the bytes per message of the configured model (``latcoop.message_size``),
+    so the message size is stated once, by the encoder and fuser, never in the channel's YAML."""
+    args = plain(cfg.channel)
+    extra: dict[str, Any] = {}
+    factory = registry.get("channel", args["name"]) if "name" in args else None
+    if factory is not None and "message_bytes" in inspect.signature(factory).parameters and "message_bytes" not in args:
+        size = message_bytes(cfg)
+        if size is None:
+            raise ConfigError(
+                f"channel={args['name']} needs the bytes per message, but encoder={cfg.encoder.get('name')} / "
+                f"fuser={cfg.fuser.get('name')} do not state them (data.grid range/cell/z_cells and encoder.channels "
+                "and encoder.stride, or head.max_detections for late fusion). Add those keys or choose another channel."
+            )
+        extra["message_bytes"] = size
+    return registry.build("channel", args, **extra)
+
+
 def build_datamodule(cfg: DictConfig) -> L.LightningDataModule:
-    """The data module of ``cfg.data`` fed by the latency channel of ``cfg.channel`` and the
-    pose-error model of ``cfg.pose_error`` (absent or ``none``: exact poses)."""
-    channel = registry.build("channel", plain(cfg.channel))
+    """The data module of ``cfg.data`` fed by the latency channel of ``cfg.channel`` (``build_channel``)
+    and the pose-error model of ``cfg.pose_error`` (absent or ``none``: exact poses)."""
+    channel = build_channel(cfg)
     extra: dict[str, Any] = {"channel": channel}
     pose_cfg = plain(cfg.get("pose_error")) or {"name": "none"}
     pose_error = registry.build("pose_error", pose_cfg)
@@ -99,6 +120,9 @@ def build_trainer(cfg: DictConfig) -> L.Trainer:
         raise ConfigError(f"trainer._target_ must be lightning.Trainer, not {target}.")
     progress, bar = progress_callbacks()
     callbacks = _instantiate_all("callbacks", cfg.get("callbacks")) + progress + [Throughput()]
+    size = message_bytes(cfg) if cfg.get("fuser") is not None else None
+    if size is not None:  # test/bytes_per_message and test/bytes_per_ego_frame
+        callbacks.append(MessageBytes(size))
     loggers = _instantiate_all("logger", cfg.get("logger"))
     if not loggers:  # nothing to report learning rates to (logger=none)
         callbacks = [c for c in callbacks if not isinstance(c, LearningRateMonitor)]

@@ -5,6 +5,10 @@ latency, AP per method as bars (``ap_by_method.png``). Runs of learnable compens
 feature-space skill (``latcoop.skill``): the table shows it beside AP, and ``skill_vs_latency.png``
 plots it against latency.
 
+The table also gives the bytes per message of every run (``latcoop.message_size``: what one
+neighbour sends one ego per frame); a ``bandwidth`` channel's latency is its mean latency in frames
+before rounding up and dropping (``latcoop.data.channel.bandwidth.mean_latency_s``).
+
 Every run folder holds a ``results.json`` (written by fit/test). The report refuses folders with no
 runs, and runs whose evaluation protocols differ (AP thresholds, sort mode, range, ground-truth
 rule, world), since their numbers cannot be compared.
@@ -27,11 +31,14 @@ SKILL_KEYS = ("skill_moving", "skill_static", "confidence")
 SHARED_PROTOCOL = ("metric", "range_m", "gt_rule", "data", "history", "world")
 
 
-def latency_of(channel: dict[str, Any]) -> float:
-    """The latency a run was evaluated at, in frames (a random model gives its expected value)."""
+def latency_of(channel: dict[str, Any], bytes_per_message: Optional[float] = None) -> float:
+    """The latency a run was evaluated at, in frames (a random model gives its expected value; a
+    ``bandwidth`` channel needs the run's bytes per message)."""
     name = channel.get("name", "")
     if name == "ideal":
         return 0.0
+    if name == "bandwidth":
+        return _bandwidth_latency(channel, bytes_per_message)
     for key in ("tau", "mean"):
         if key in channel:
             return float(channel[key])
@@ -43,6 +50,25 @@ def latency_of(channel: dict[str, Any]) -> float:
     if "n" in channel and "p" in channel:
         return float(channel["n"]) * float(channel["p"])
     return float("nan")
+
+
+def _bandwidth_latency(channel: dict[str, Any], bytes_per_message: Optional[float]) -> float:
+    """Mean latency in frames of a bandwidth channel for messages of ``bytes_per_message`` bytes."""
+    from latcoop.data.channel.bandwidth import mean_latency_s
+    from latcoop.data.channel.base import FRAME_SECONDS
+
+    keys = ("rate_mbit_s", "rate_sigma", "processing_ms", "jitter_ms")
+    if bytes_per_message is None or bytes_per_message != bytes_per_message or any(k not in channel for k in keys):
+        return float("nan")
+    return mean_latency_s(bytes_per_message, *(float(channel[k]) for k in keys)) / FRAME_SECONDS
+
+
+def _bytes_of(results: dict[str, Any], stage: str) -> float:
+    """The run's bytes per message: from its protocol, else its test log, else NaN (older runs)."""
+    value = results.get("protocol", {}).get("bytes_per_message")
+    if value is None:
+        value = results.get("metrics", {}).get(f"{stage}/bytes_per_message")
+    return float("nan") if value is None else float(value)
 
 
 def collect(folder: Path, mixed: bool = False) -> list[dict[str, Any]]:
@@ -82,10 +108,12 @@ def collect(folder: Path, mixed: bool = False) -> list[dict[str, Any]]:
         metrics = results.get("metrics", {})
         stage = "test" if any(k.startswith("test/") for k in metrics) else "val"
         channel = protocol.get("channel", {})
+        size = _bytes_of(results, stage)
         rows.append({
             "method": results.get("method", "?"),
             "channel": channel.get("name", "?"),
-            "latency": latency_of(channel),
+            "latency": latency_of(channel, size),
+            "bytes_per_message": size,
             **{key: metrics.get(f"{stage}/{key}", float("nan")) for key in AP_KEYS},
             **{key: metrics.get(f"{stage}/{key}", float("nan")) for key in SKILL_KEYS},
             # AP@0.5 by distance from the ego (test runs with metric.distance_bins): "ap@0.5/0-10m", ...
@@ -103,19 +131,23 @@ def _has_skill(rows: list[dict[str, Any]]) -> bool:
 
 
 def markdown(rows: list[dict[str, Any]]) -> str:
-    """The rows as a markdown table (AP in percent; skill columns when any run has them, blank where not)."""
+    """The rows as a markdown table (AP in percent; bytes per message blank for runs that did not
+    record it; skill columns when any run has them, blank where not)."""
     skill = _has_skill(rows)
     extra = " skill (moving) | skill (static) | confidence M |" if skill else ""
     header = (
-        "| method | channel | latency (frames) | AP@0.3 | AP@0.5 | AP@0.7 |" + extra + " split | run |\n"
-        "|---|---|---:|---:|---:|---:|" + ("---:|" * 3 if skill else "") + "---|---|\n"
+        "| method | channel | latency (frames) | bytes/message | AP@0.3 | AP@0.5 | AP@0.7 |" + extra + " split | run |\n"
+        "|---|---|---:|---:|---:|---:|---:|" + ("---:|" * 3 if skill else "") + "---|---|\n"
     )
 
     def cell(value: float) -> str:
         return "" if value != value else f"{value:.3f}"
 
+    def size(value: float) -> str:
+        return "" if value != value else f"{value:.0f}"
+
     lines = [
-        f"| {r['method']} | {r['channel']} | {r['latency']:g} | "
+        f"| {r['method']} | {r['channel']} | {r['latency']:g} | {size(r.get('bytes_per_message', float('nan')))} | "
         + " | ".join(f"{100 * r[k]:.1f}" for k in AP_KEYS)
         + ("".join(f" | {cell(r[k])}" for k in SKILL_KEYS) if skill else "")
         + f" | {r['split']} | {r['run']} |"

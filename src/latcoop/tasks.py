@@ -27,6 +27,7 @@ from latcoop.callbacks.throughput import Throughput
 from latcoop.checkpoints import check_fits, load_checkpoint, stored_config
 from latcoop.errors import ConfigError
 from latcoop.io import atomic_torch_save, atomic_write_text
+from latcoop.message_size import message_bytes
 
 log = logging.getLogger("latcoop")
 
@@ -226,11 +227,14 @@ def describe(cfg: DictConfig) -> str:
 
 
 def protocol(cfg: DictConfig, model: Any) -> dict[str, Any]:
-    """The experimental protocol to record next to every metric (latency and pose-error models, AP rules, data)."""
+    """The experimental protocol to record next to every metric (latency and pose-error models, the
+    bytes per message, AP rules, data)."""
     metric = model.metrics["test"]
     data = plain(cfg.data)
     return {
         "channel": plain(cfg.channel),
+        # of one message on one link, from the model config (latcoop.message_size); null: not stated
+        "bytes_per_message": message_bytes(cfg),
         "pose_error": plain(cfg.get("pose_error")) or {"name": "none"},
         "metric": metric.protocol() if hasattr(metric, "protocol") else {},
         "range_m": cfg.model.range_m,

@@ -8,7 +8,7 @@ import torch
 from helpers import compose_config
 
 from latcoop import registry
-from latcoop.build import _instantiate_all, build_datamodule, build_model, build_trainer, plain
+from latcoop.build import _instantiate_all, build_channel, build_datamodule, build_model, build_trainer, plain
 from latcoop.cli import config_groups
 from latcoop.registry import check_arguments
 
@@ -29,7 +29,8 @@ def test_option_composes_and_instantiates(group, option, tmp_path):
         overrides.append("model.init_from=null")
     cfg = compose_config(overrides, tmp_path)
     if group in COMPONENTS:
-        component = registry.build(group, plain(cfg[group]))
+        # a channel may take the bytes per message of the model (bandwidth), which build_channel injects
+        component = build_channel(cfg) if group == "channel" else registry.build(group, plain(cfg[group]))
         assert component is not None
         # keys equal constructor arguments: building would have failed on any extra or missing key
     elif group == "data":

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from torch import Tensor, nn
 
+from latcoop.components.encoders.precision import MessagePrecision
 from latcoop.errors import ConfigError
 from latcoop.registry import register
 from latcoop.types import EncoderOutput
@@ -47,6 +48,11 @@ class BevUNetEncoder(nn.Module):
     bottleneck is applied to every agent's feature, the ego's included, so all fused features live
     in the same space. ``c = 0`` means no compression (both are the identity).
 
+    Message precision (``precision``): the message is rounded to float32 (unchanged), float16 or
+    int8 with a per-channel scale (:class:`MessagePrecision`) between compress and decompress, in
+    training (straight-through gradient) and evaluation alike, so the detector learns with what
+    the receiver gets. Its size in bytes: ``latcoop.message_size``.
+
     Args:
         in_channels: Z, the BEV grid's height channels (``${data.grid.z_cells}``).
         widths: stem width then the widths of the stages above the collaboration layer
@@ -56,6 +62,8 @@ class BevUNetEncoder(nn.Module):
         stride: the collaboration layer's stride in grid cells, a power of 2 from 2 to 32
             (paper: 8; the fused map of a 128-cell grid is 16 x 16 at 8, 32 x 32 at 4).
         convs_per_stage: 3x3 convs per stage (>= 1).
+        precision: the message's values on the wire: ``float32`` (default, as computed),
+            ``float16`` or ``int8``.
     """
 
     def __init__(
@@ -66,6 +74,7 @@ class BevUNetEncoder(nn.Module):
         compression: int = 0,
         stride: int = 8,
         convs_per_stage: int = 2,
+        precision: str = "float32",
     ) -> None:
         super().__init__()
         widths = [int(w) for w in widths]
@@ -98,6 +107,8 @@ class BevUNetEncoder(nn.Module):
         self.compression = compression
         self.stride = stride
         self.message_channels = channels // 2**compression
+        self.quantizer = MessagePrecision(precision)  # an unknown name is a ConfigError naming encoder.precision
+        self.precision = self.quantizer.precision
 
         self.stem = conv_stage(in_channels, widths[0], 1, convs_per_stage)
         outputs = [*widths[1:], channels]
@@ -112,8 +123,9 @@ class BevUNetEncoder(nn.Module):
             self.decompressor = nn.Identity()
 
     def compress(self, feature: Tensor) -> Tensor:
-        """Collaboration feature [N, C, h, w] -> message [N, C / 2**c, h, w] (what is transmitted)."""
-        return self.compressor(feature)
+        """Collaboration feature [N, C, h, w] -> message [N, C / 2**c, h, w] (what is transmitted,
+        rounded to ``precision``)."""
+        return self.quantizer(self.compressor(feature))
 
     def decompress(self, message: Tensor) -> Tensor:
         """Message [N, C / 2**c, h, w] -> feature [N, C, h, w] as the receiver uses it."""
@@ -129,7 +141,7 @@ class BevUNetEncoder(nn.Module):
             ``EncoderOutput(feature [N, C, H/stride, W/stride], skips)`` with one skip per width,
             highest resolution first: ``skips[i]`` = ``[N, widths[i], H/2**i, W/2**i]`` (for stride 8:
             the stem at stride 1, then strides 2 and 4). ``feature`` has passed through the message
-            bottleneck (compress then decompress) when ``compression > 0``.
+            bottleneck (compress, round to ``precision``, decompress).
         """
         self.check_input(bev)
         x = self.stem(bev)
