@@ -17,6 +17,9 @@ attention_weight: 0.1
 feature_loss: motion
 static_weight: 0.5
 estimate_weight: 1.0
+# A warping compensator's flow trained on the world's own motion (latcoop.flow_loss; synthetic data,
+# which knows where every car was): mean flow error in cells on moved cells + static_weight x static.
+flow_weight: 0.0
 # Received grids of a frozen (two-stage) or evaluating encoder are encoded once and looked up by
 # agent-frame after that (latcoop.feature_cache): at most this many GiB per split; 0 = off.
 feature_cache_gib: 4.0

@@ -21,6 +21,7 @@ from torch import Tensor, nn
 
 from latcoop.errors import ConfigError
 from latcoop.feature_cache import FeatureCache
+from latcoop.flow_loss import flow_loss
 from latcoop.geometry.boxes import transform_boxes
 from latcoop.geometry.warp import warp_to_ego
 from latcoop.metrics import BEVAveragePrecision
@@ -96,6 +97,7 @@ class CollaborativeDetector(L.LightningModule):
         feature_loss: str = "motion",
         static_weight: float = 0.5,
         estimate_weight: float = 1.0,
+        flow_weight: float = 0.0,
         feature_cache_gib: float = 4.0,
         metric: Optional[dict] = None,
         oracle: bool = False,
@@ -117,6 +119,7 @@ class CollaborativeDetector(L.LightningModule):
             feature=feature_weight,
             attention=attention_weight,
             estimate=estimate_weight,
+            flow=flow_weight,
         )
         if feature_loss not in FEATURE_LOSSES or not 0.0 <= static_weight <= 1.0:
             raise ConfigError(
@@ -362,6 +365,9 @@ class CollaborativeDetector(L.LightningModule):
             losses["estimate"] = self._feature_loss(estimate.estimate, stale, true, moving)
         if estimate.attention is not None:
             losses["attention"] = F.mse_loss(estimate.attention, targets["attention"][batch.neighbour_mask])
+        if self.weights["flow"] > 0 and estimate.flow is not None and batch.motion_flow is not None:
+            motion = batch.motion_flow[batch.neighbour_mask]
+            losses["flow"] = flow_loss(estimate.flow, motion, self.range_m, self.static_weight)
         return losses
 
     def _update_skill(self, batch: CollabBatch, out: dict[str, Any], stage: str) -> None:

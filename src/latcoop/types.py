@@ -40,6 +40,9 @@ class CollabBatch:
         motion_mask: optional [B, J, H, W] bool, in the ego's grid at t: the cells a car covers at t
             or t - tau_j when it moved in between (``latcoop.data.motion``); None when the data
             cannot tell (random data, V2X-Sim).
+        motion_flow: optional [B, J, 3, H, W] float, in the ego's grid at t: where each cell's content
+            was at t - tau_j minus the cell (x, y, metres), and 1 where that is known (0 on cells a
+            moved car vacated) (``latcoop.data.motion.motion_flow``); None as ``motion_mask``.
         history_key: optional [B, J, k] int64, an id of each received grid (one per agent-frame of
             the split): equal keys are equal grids, so a frozen encoder's features can be cached.
         current_key: optional [B, J] int64, the id of each neighbour's grid at time t.
@@ -58,6 +61,7 @@ class CollabBatch:
     history_gt_boxes: Optional[Tensor] = None
     history_gt_mask: Optional[Tensor] = None
     motion_mask: Optional[Tensor] = None
+    motion_flow: Optional[Tensor] = None
     history_key: Optional[Tensor] = None
     current_key: Optional[Tensor] = None
     meta: dict = field(default_factory=dict)
@@ -108,6 +112,8 @@ class Compensated:
         estimate: optional [E, C, h, w] the feature estimate before time modulation (supervised
             on its own so that the estimator keeps learning while the confidence is low).
         confidence: optional [E, 1, h, w] time modulation's confidence M in the estimate.
+        flow: optional [E, 2, h, w] the backward flow the estimate was moved along (cells, x then
+            y: the estimate at p reads the newest received map at p + flow), for flow supervision.
     """
 
     feature: Tensor
@@ -115,6 +121,7 @@ class Compensated:
     losses: dict[str, Tensor] = field(default_factory=dict)
     estimate: Optional[Tensor] = None
     confidence: Optional[Tensor] = None
+    flow: Optional[Tensor] = None
 
 
 @dataclass

@@ -3,7 +3,7 @@
 import numpy as np
 from shapely.geometry import Point, Polygon
 
-from latcoop.data.motion import MARGIN, MIN_MOVE, motion_mask
+from latcoop.data.motion import MARGIN, MIN_MOVE, motion_flow, motion_mask
 from latcoop.data.world.boxes import corners, to_frame
 from latcoop.data.world.config import GridConfig
 
@@ -43,3 +43,33 @@ def test_mask_matches_shapely_footprints_of_cars_that_moved():
         assert np.array_equal(mask[j], expected), j
     # the longer the latency, the more ground the driving car covered
     assert mask[2].sum() > mask[1].sum()
+
+
+def test_flow_moves_each_covered_cell_rigidly_into_the_earlier_footprint():
+    boxes = _cars()
+    # the driving car also turns, 0.1 rad per frame, so the flow is a rigid motion, not a shift
+    boxes[:, 0, 4] = 0.3 + 0.1 * np.arange(6)
+    ego_pose = np.array([1.0, -1.0, 0.4])
+    t, tau = 5, np.array([0, 3])
+    flow = motion_flow(boxes, t, tau, ego_pose, GRID)
+    assert flow.shape == (2, 3, 32, 32) and flow.dtype == np.float32
+    assert (flow[0, :2] == 0).all() and (flow[0, 2] == 1).all()  # tau = 0: nothing moved, all known
+    centres = (np.arange(32) + 0.5) * GRID.cell - GRID.range
+    now, then = to_frame(boxes[t, 0], ego_pose), to_frame(boxes[t - 3, 0], ego_pose)
+    poly_now, poly_then = Polygon(corners(now)).buffer(1e-9), Polygon(corners(then)).buffer(1e-9)
+    covered = vacated = 0
+    for r, y in enumerate(centres):
+        for c, x in enumerate(centres):
+            dx, dy, known = flow[1, :, r, c]
+            if poly_now.contains(Point(x, y)):
+                covered += 1
+                source = np.array([x + dx, y + dy])
+                assert known == 1 and poly_then.contains(Point(*source))
+                # rigid: the distance to the car's centre is kept
+                assert np.isclose(np.hypot(x - now[0], y - now[1]), np.hypot(*(source - then[:2])), atol=1e-4)
+            elif poly_then.contains(Point(x, y)):
+                vacated += 1
+                assert known == 0 and dx == 0 and dy == 0  # what appears here is unknown
+            else:
+                assert known == 1 and dx == 0 and dy == 0  # static (the parked and creeping cars too)
+    assert covered >= 6 and vacated >= 3

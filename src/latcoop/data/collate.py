@@ -50,6 +50,7 @@ def collate(samples: list[dict]) -> CollabBatch:
     return CollabBatch(
         **stacked,
         motion_mask=_stack_optional(samples, "motion_mask"),
+        motion_flow=_stack_optional(samples, "motion_flow"),
         history_key=_stack_optional(samples, "history_key"),
         current_key=_stack_optional(samples, "current_key"),
         gt_boxes=gt_boxes,

@@ -26,7 +26,7 @@ from torch.utils.data import Dataset, Sampler
 
 from latcoop.data.channel.base import Channel
 from latcoop.data.groundtruth import check_rule, compact, ground_truth
-from latcoop.data.motion import motion_mask
+from latcoop.data.motion import motion_flow, motion_mask
 from latcoop.data.pose_error.base import PoseError
 from latcoop.data.pose_error.none import NoPoseError
 from latcoop.data.world.boxes import relative_pose
@@ -143,6 +143,9 @@ class SyntheticCollabDataset(Dataset):
             "history_gt_mask": torch.from_numpy(hist_mask),
             "motion_mask": torch.from_numpy(
                 motion_mask(scene["car_boxes"], t, np.where(delivered, tau, 0), ego_pose, grid)
+            ),
+            "motion_flow": torch.from_numpy(
+                motion_flow(scene["car_boxes"], t, np.where(delivered, tau, 0), ego_pose, grid)
             ),
             "meta": {"scene": s, "t": t, "ego": ego, "neighbours": neighbours, "index": i, "split": self.split},
         }

@@ -29,22 +29,73 @@ def motion_mask(
         ego_pose: (x, y, yaw) of the ego at t, in the world.
         grid: the BEV grid (cell centres: column = x, row = y, as ``voxels.occupancy``).
     """
+    moved = _moved_boxes(car_boxes, t, tau, ego_pose, grid)
+    mask = np.zeros((len(np.asarray(tau)), grid.cells, grid.cells), dtype=bool)
+    if moved is None:
+        return mask
+    now, then, link = moved
+    for boxes in (now, then):
+        box, rows, cols, _, _ = _footprint_cells(boxes, grid, MARGIN)
+        mask[link[box], rows, cols] = True
+    return mask
+
+
+def motion_flow(
+    car_boxes: np.ndarray, t: int, tau: np.ndarray, ego_pose: np.ndarray, grid: GridConfig
+) -> np.ndarray:
+    """Float32 [J, 3, H, W]: the backward motion of every cell between t and t - tau_j, and where it is known.
+
+    Channels 0, 1: where the content of the cell at t was at t - tau_j (x, y, metres, the ego's
+    frame at t) minus the cell: the point's rigid motion with the car covering it at t, 0 for cells
+    no moved car covers. Channel 2: 1 where that is known, 0 on cells that only a moved car's
+    footprint *at t - tau* covers (what appears there is whatever the car hid). Same arguments as
+    :func:`motion_mask`. A compensator's flow can be trained on it directly.
+    """
+    flow = np.zeros((len(np.asarray(tau)), 3, grid.cells, grid.cells), dtype=np.float32)
+    flow[:, 2] = 1.0
+    moved = _moved_boxes(car_boxes, t, tau, ego_pose, grid)
+    if moved is None:
+        return flow
+    now, then, link = moved
+    box, rows, cols, _, _ = _footprint_cells(then, grid, 0.0)
+    flow[link[box], 2, rows, cols] = 0.0  # vacated (or still covered: set again below)
+    which, rows, cols, along, across = _footprint_cells(now, grid, 0.0)
+    owner = link[which]
+    c1, s1 = np.cos(then[which, 4]), np.sin(then[which, 4])
+    x = (cols + 0.5) * grid.cell - grid.range
+    y = (rows + 0.5) * grid.cell - grid.range
+    flow[owner, 0, rows, cols] = then[which, 0] + c1 * along - s1 * across - x
+    flow[owner, 1, rows, cols] = then[which, 1] + s1 * along + c1 * across - y
+    flow[owner, 2, rows, cols] = 1.0
+    return flow
+
+
+def _moved_boxes(car_boxes: np.ndarray, t: int, tau: np.ndarray, ego_pose: np.ndarray, grid: GridConfig):
+    """(boxes at t, boxes at t - tau, link) in the ego's frame, of every (link, car) that moved and can
+    reach the grid; None if none did."""
     tau = np.asarray(tau, dtype=np.int64)
-    n = grid.cells
     now = car_boxes[t].astype(np.float64)  # [N, 5]
     then = car_boxes[t - tau].astype(np.float64)  # [J, N, 5]
     moved = np.linalg.norm(then[..., :2] - now[None, :, :2], axis=-1) >= MIN_MOVE  # [J, N]
-    mask = np.zeros((len(tau), n, n), dtype=bool)
     links, cars = np.nonzero(moved)
     if len(links) == 0:
-        return mask
+        return None
     pose = np.asarray(ego_pose, dtype=np.float64)
-    boxes = to_frame(np.concatenate([np.broadcast_to(now, then.shape)[links, cars], then[links, cars]]), pose)
-    owner = np.concatenate([links, links])
-    near = (np.abs(boxes[:, :2]) <= grid.range + boxes[:, 2:3]).all(axis=1)  # others cannot reach the grid
-    boxes, owner = boxes[near], owner[near]
-    # test only a square window of cells around each footprint (a car spans a few metres)
-    half = np.hypot(boxes[:, 2], boxes[:, 3]) / 2 + MARGIN  # [P] circumradius
+    boxes_now = to_frame(np.broadcast_to(now, then.shape)[links, cars], pose)
+    boxes_then = to_frame(then[links, cars], pose)
+    reach = lambda b: (np.abs(b[:, :2]) <= grid.range + b[:, 2:3]).all(axis=1)  # noqa: E731
+    near = reach(boxes_now) | reach(boxes_then)  # others cannot reach the grid
+    if not near.any():
+        return None
+    return boxes_now[near], boxes_then[near], links[near]
+
+
+def _footprint_cells(boxes: np.ndarray, grid: GridConfig, margin: float):
+    """The grid cells inside each box [P, 5] (dilated by ``margin``): (box index, row, col, along,
+    across) per cell, the last two the cell centre's coordinates in its box's frame. Only a square
+    window around each box is tested (a car spans a few metres)."""
+    n = grid.cells
+    half = np.hypot(boxes[:, 2], boxes[:, 3]) / 2 + margin  # [P] circumradius
     size = int(np.ceil(2 * half.max() / grid.cell)) + 2
     first = np.floor((boxes[:, :2] - half[:, None] + grid.range) / grid.cell).astype(np.int64)  # [P, 2] (col, row)
     offsets = np.arange(size)
@@ -54,11 +105,10 @@ def motion_mask(
     dy = (rows + 0.5) * grid.cell - grid.range - boxes[:, 1, None, None]
     c, s = np.cos(boxes[:, 4])[:, None, None], np.sin(boxes[:, 4])[:, None, None]
     along, across = c * dx + s * dy, -s * dx + c * dy
-    inside = (np.abs(along) <= boxes[:, 2, None, None] / 2 + MARGIN) & (
-        np.abs(across) <= boxes[:, 3, None, None] / 2 + MARGIN
+    inside = (np.abs(along) <= boxes[:, 2, None, None] / 2 + margin) & (
+        np.abs(across) <= boxes[:, 3, None, None] / 2 + margin
     )
     rows, cols = np.broadcast_to(rows, inside.shape), np.broadcast_to(cols, inside.shape)
     inside &= (rows >= 0) & (rows < n) & (cols >= 0) & (cols < n)
-    p_idx = np.broadcast_to(np.arange(len(boxes))[:, None, None], inside.shape)
-    mask[owner[p_idx[inside]], rows[inside], cols[inside]] = True
-    return mask
+    box = np.broadcast_to(np.arange(len(boxes))[:, None, None], inside.shape)[inside]
+    return box, rows[inside], cols[inside], along[inside], across[inside]

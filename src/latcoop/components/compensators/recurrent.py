@@ -192,7 +192,7 @@ class RecurrentCompensator(nn.Module):
             received_attention = attention_fn(ego_k, history.reshape(E * k, C, h, w)).reshape(E, k, 1, h, w)
         newest_attention = received_attention[:, -1] if with_attention else None
 
-        feature, attention = self._roll_out(history, received_attention, tau, max_tau)
+        feature, attention, flow = self._roll_out(history, received_attention, tau, max_tau)
         stale = (tau == 0).view(-1, 1, 1, 1)
         estimate, confidence = torch.where(stale, newest, feature), None
         if self.modulate_feature is not None:
@@ -207,6 +207,7 @@ class RecurrentCompensator(nn.Module):
             attention=attention if with_attention else None,
             estimate=estimate if self.modulate_feature is not None else None,
             confidence=confidence,
+            flow=flow,
         )
 
     def _inputs(self, feature: Tensor, previous: Optional[Tensor], attention: Optional[Tensor]) -> Tensor:
@@ -262,8 +263,11 @@ class RecurrentCompensator(nn.Module):
 
     def _roll_out(
         self, history: Tensor, received_attention: Optional[Tensor], tau: Tensor, max_tau: int
-    ) -> tuple[Tensor, Optional[Tensor]]:
+    ) -> tuple[Tensor, Optional[Tensor], Optional[Tensor]]:
         """Warm up on the k frames, roll each link to its own tau; links with tau = 0 keep the newest map.
+
+        Returns the estimated feature and attention and (``warp``) the accumulated flow of each link
+        (zero for tau = 0).
 
         The links still rolling shrink at every step (boolean indexing, no loop over links), so a
         link costs k + tau - 1 LSTM steps, not k + max_tau - 1: under random latency (mean 5,
@@ -272,6 +276,7 @@ class RecurrentCompensator(nn.Module):
         with_attention = received_attention is not None
         out_f = history[:, -1]
         out_w = received_attention[:, -1] if with_attention else None
+        out_flow = history.new_zeros(history.shape[0], 2, *history.shape[-2:]) if self.warp else None
         index = torch.nonzero(tau >= 1).squeeze(1)  # the links being rolled, shrinking each step
         links, link_tau = history[index], tau[index]
         link_attention = received_attention[index] if with_attention else None
@@ -320,9 +325,11 @@ class RecurrentCompensator(nn.Module):
                     attention = self._read_out(self.decode_attention, state_w[0], attention, moved_w)
             done = link_tau == step  # these links read out now
             out_f = out_f.index_put((index[done],), feature[done])
+            if self.warp:
+                out_flow = out_flow.index_put((index[done],), flow[done])
             if with_attention:
                 out_w = out_w.index_put((index[done],), attention[done])
-        return out_f, out_w
+        return out_f, out_w, out_flow
 
 
 def _sample(maps: Tensor, flow: Tensor, padding: str = "zeros") -> Tensor:
