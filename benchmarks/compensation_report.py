@@ -1,11 +1,12 @@
-"""The compensation round of 2026-12-17: SyncNet with and without warp, VE and FASE, and the ceiling.
+"""The compensation rounds of 2026-12-17: SyncNet with and without warp, VE and FASE, and the
+ceiling (round ``warp``); SyncNet with a cost volume and with flow supervision (round ``motion``).
 
 Runs nothing itself: it lists the exact commands that made the runs (run them first, one or two at
 a time), then writes ``<out>/report.md`` (``latcoop report`` of the evaluations), the recovery and
 skill tables computed from those results, and the stage-2 learning curves (``stage2_curve.png``).
 
-    python benchmarks/compensation_report.py --runs runs --out docs/results/compensation
-    python benchmarks/compensation_report.py --runs runs --plan     (the commands only)
+    python benchmarks/compensation_report.py --runs runs --round motion
+    python benchmarks/compensation_report.py --runs runs --round motion --plan     (the commands only)
 """
 
 from __future__ import annotations
@@ -28,31 +29,62 @@ DETECTOR = shlex.join([*COMMON, *BENCH_DETECTOR])
 TRAIN = shlex.join(["channel=exponential", *COMMON, *COMPENSATOR])
 
 
-# Where each training ran (the folders of the commands below; the no-warp SyncNet ran when warp was
-# still off by default, in the benchmark's own syncnet folder).
-FOLDERS = {
-    "disconet": "benchmark/train/disconet",
-    "syncnet": "diag/syncnet_warp",
-    "syncnet_nowarp": "benchmark/train/syncnet",
-    "syncnet_motion": "diag/syncnet_warp_motion",
-    "ve": "benchmark/train/ve",
-    "fase": "benchmark/train/fase",
+# Where each training ran, per round (the folders of the commands below). Round "warp" (2026-12-17,
+# morning): the no-warp SyncNet ran when warp was still off by default, in the benchmark's own
+# syncnet folder. Round "motion" (2026-12-17, afternoon): a retrained DiscoNet, SyncNet with the
+# cost volume, and with it plus flow supervision.
+ROUNDS = {
+    "warp": {
+        "out": "docs/results/compensation",
+        "eval": "benchmark/eval-full",
+        "folders": {
+            "disconet": "benchmark/train/disconet",
+            "syncnet": "diag/syncnet_warp",
+            "syncnet_nowarp": "benchmark/train/syncnet",
+            "syncnet_motion": "diag/syncnet_warp_motion",
+            "ve": "benchmark/train/ve",
+            "fase": "benchmark/train/fase",
+        },
+    },
+    "motion": {
+        "out": "docs/results/compensation_motion",
+        "eval": "r3/eval",
+        "folders": {
+            "disconet": "benchmark/train/disconet",
+            "syncnet_corr2": "r3/syncnet_corr2",
+            "syncnet_corr2_flow": "r3/syncnet_corr2_flow",
+        },
+    },
 }
 
 
-def commands(runs: Path) -> list[tuple[str, str]]:
-    """(name, command) of every run this report reads, in the order they ran (``runs``: the runs root)."""
-    folder = {name: runs / path for name, path in FOLDERS.items()}
+def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
+    """(name, command) of every run a round's report reads, in the order they ran (``runs``: the runs root)."""
+    spec = ROUNDS[round_name]
+    folder = {name: runs / path for name, path in spec["folders"].items()}
     last = {name: path / "checkpoints" / "last.ckpt" for name, path in folder.items()}
-    evaluate = runs / "benchmark" / "eval-full"
+    evaluate = runs / spec["eval"]
     stage2 = f"model=two_stage model.init_from={last['disconet']} {TRAIN}"
 
     def sweep(name: str, path: Path, taus: str, extra: str = "") -> str:
         return (f"latcoop test -m ckpt_path={path} {extra}channel=fixed channel.tau={taus} logger=none "
                 f"hydra.sweep.dir={evaluate / name}")
 
+    train_disconet = ("train-disconet", f"latcoop fit method=disconet {DETECTOR} hydra.run.dir={folder['disconet']}")
+    if round_name == "motion":
+        corr = "compensator.correlation=2"
+        return [
+            train_disconet,
+            ("train-syncnet_corr2", f"latcoop fit method=disconet_syncnet {stage2} {corr} hydra.run.dir={folder['syncnet_corr2']}"),
+            ("train-syncnet_corr2_flow", f"latcoop fit method=disconet_syncnet {stage2} {corr} model.flow_weight=1.0 "
+             f"hydra.run.dir={folder['syncnet_corr2_flow']}"),
+            ("test-disconet", sweep("disconet", last["disconet"], "0,1,3,5,7,10")),
+            ("test-disconet_syncnet_corr2", sweep("disconet_syncnet_corr2", last["syncnet_corr2"], "1,3,5,7,10", "tag=corr2 ")),
+            ("test-disconet_syncnet_corr2_flow", sweep("disconet_syncnet_corr2_flow", last["syncnet_corr2_flow"], "1,3,5,7,10",
+                                                       "tag=corr2_flow ")),
+        ]
     return [
-        ("train-disconet", f"latcoop fit method=disconet {DETECTOR} hydra.run.dir={folder['disconet']}"),
+        train_disconet,
         ("train-syncnet_nowarp", f"latcoop fit method=disconet_syncnet {stage2} compensator.warp=false hydra.run.dir={folder['syncnet_nowarp']}"),
         ("train-syncnet", f"latcoop fit method=disconet_syncnet {stage2} hydra.run.dir={folder['syncnet']}"),
         ("train-syncnet_motion (stopped after 200 of 400 steps)", f"latcoop fit method=disconet_syncnet {stage2} data.supervision=motion hydra.run.dir={folder['syncnet_motion']}"),
@@ -98,22 +130,24 @@ def recovery_table(rows: list[dict]) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--runs", type=Path, default=Path("runs"), help="the runs root (LATCOOP_RUNS)")
-    parser.add_argument("--out", type=Path, default=Path("docs/results/compensation"))
+    parser.add_argument("--round", choices=sorted(ROUNDS), default="motion", help="which round's runs")
+    parser.add_argument("--out", type=Path, default=None, help="default: the round's folder under docs/results/")
     parser.add_argument("--plan", action="store_true", help="print the commands and stop")
     args = parser.parse_args(argv)
-    plan = commands(args.runs.resolve())
+    spec = ROUNDS[args.round]
+    args.out = args.out or Path(spec["out"])
+    plan = commands(args.runs.resolve(), args.round)
     if args.plan:
         print("\n".join(f"{name}\t{command}" for name, command in plan))
         return 0
     args.out.mkdir(parents=True, exist_ok=True)
-    evaluate = args.runs / "benchmark" / "eval-full"
+    evaluate = args.runs / spec["eval"]
     write_report(evaluate, args.out)
     rows = collect(evaluate)
-    stage2 = ("syncnet", "syncnet_nowarp", "syncnet_motion", "ve", "fase")
-    curves = learning_curves({n: args.runs / FOLDERS[n] for n in stage2}, args.out)
+    curves = learning_curves({n: args.runs / path for n, path in spec["folders"].items() if n != "disconet"}, args.out)
     walls = {r["run"]: json.loads((evaluate / r["run"] / "results.json").read_text()).get("wall_s") for r in rows}
     text = [
-        "# Compensation round (generated by benchmarks/compensation_report.py)",
+        f"# Compensation round `{args.round}` (generated by benchmarks/compensation_report.py --round {args.round})",
         "",
         f"Written {time.strftime('%Y-%m-%d %H:%M')} on {platform.node()} ({platform.machine()}); the runs ran one or two at a "
         "time on this 2-core machine (1 thread each), so wall times are indicative only.",
