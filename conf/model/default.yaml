@@ -33,4 +33,6 @@ distill_weight: 1.0
 # Evaluation only: replace the neighbours' features by the supervision target (data.supervision),
 # i.e. what a perfect compensator would send; `latcoop test ... model.oracle=true data.supervision=motion`
 # gives the ceiling of any compensator that moves the traffic of the newest received map.
+# `model.oracle=flow` instead moves the stale map along the world's true motion (synthetic data):
+# the ceiling of a perfect flow with nothing else.
 oracle: false

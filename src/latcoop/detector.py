@@ -12,7 +12,7 @@ and the BEV AP metrics; every other decision lives in a component. Three fusion 
 from __future__ import annotations
 
 import logging
-from typing import Any, Optional
+from typing import Any, Optional, Union
 
 import lightning as L
 import torch
@@ -21,9 +21,9 @@ from torch import Tensor, nn
 
 from latcoop.errors import ConfigError
 from latcoop.feature_cache import FeatureCache
-from latcoop.flow_loss import flow_loss
+from latcoop.flow_loss import flow_loss, target_flow
 from latcoop.geometry.boxes import transform_boxes
-from latcoop.geometry.warp import warp_to_ego
+from latcoop.geometry.warp import sample_flow, warp_to_ego
 from latcoop.metrics import BEVAveragePrecision
 from latcoop.skill import FeatureSkill, squared_errors
 from latcoop.types import CollabBatch, Compensated, Detections
@@ -100,7 +100,7 @@ class CollaborativeDetector(L.LightningModule):
         flow_weight: float = 0.0,
         feature_cache_gib: float = 4.0,
         metric: Optional[dict] = None,
-        oracle: bool = False,
+        oracle: Union[bool, str] = False,
         config: Optional[dict] = None,
     ) -> None:
         super().__init__()
@@ -129,7 +129,7 @@ class CollaborativeDetector(L.LightningModule):
         self.feature_loss, self.static_weight = feature_loss, float(static_weight)
         # Evaluation only: the neighbours' features are replaced by the supervision target, what a
         # perfect compensator would send (the ceiling of compensation for that target).
-        self.oracle = bool(oracle)
+        self.oracle = _oracle_mode(oracle)
         # A frozen (or evaluating) encoder's features of received grids, by agent-frame key.
         self.feature_cache = FeatureCache(feature_cache_gib) if feature_cache_gib > 0 else None
         metric = dict(metric or {})  # the AP protocol (root config `metric`): iou_thresholds, sort, distance_bins
@@ -190,11 +190,16 @@ class CollaborativeDetector(L.LightningModule):
                 attention_fn = self.fuser.attention if getattr(self.fuser, "has_attention", False) else None
                 estimate = self.compensator(received, batch.tau[mask], link_ego, attention_fn)
             out.update(estimate=estimate, link_ego=link_ego, stale=received[:, -1], ego=ego)
-            if self.oracle:
+            if self.oracle == "target":
                 targets = self._targets(batch, out)
                 estimate = Compensated(feature=targets["feature"], attention=None)
                 if targets["attention"] is not None:
                     attention = targets["attention"]
+            elif self.oracle == "flow":  # the stale map moved by the world's own motion, nothing else
+                if batch.motion_flow is None:
+                    raise ConfigError("model.oracle=flow needs data that knows each car's motion (the synthetic world).")
+                flow, _ = target_flow(batch.motion_flow[mask], (h, w), self.range_m)
+                estimate = Compensated(feature=sample_flow(received[:, -1], flow))
             neighbours = neighbours.index_put((mask,), estimate.feature)
             if estimate.attention is not None:
                 attention = ego.new_zeros(b, j, 1, h, w).index_put((mask,), estimate.attention)
@@ -552,3 +557,15 @@ def _pad_dim(x: Tensor, dim: int, size: int) -> Tensor:
     shape = list(x.shape)
     shape[dim] = missing
     return torch.cat([x, x.new_zeros(shape)], dim=dim)
+
+
+def _oracle_mode(oracle: Union[bool, str, None]) -> Optional[str]:
+    """``model.oracle``: false (none), true or ``target`` (the supervision target), ``flow`` (the
+    stale map moved along the world's true motion)."""
+    if oracle in (False, None, "none", "false"):
+        return None
+    if oracle in (True, "target", "true"):
+        return "target"
+    if oracle == "flow":
+        return "flow"
+    raise ConfigError(f"model.oracle={oracle!r}: use false, true (the supervision target) or flow (the world's true motion).")

@@ -221,7 +221,8 @@ def _quiet_duplicate_logs() -> None:
 def describe(cfg: DictConfig) -> str:
     """A method's full component set, e.g. ``bev_unet/disconet+syncnet/anchor`` (``+kd``: distilled from a teacher)."""
     distilled = "+kd" if cfg.model.get("teacher") else ""
-    oracle = f"+oracle({cfg.data.get('supervision', 'current')})" if cfg.model.get("oracle") else ""
+    mode = cfg.model.get("oracle")
+    oracle = "+oracle(flow)" if mode == "flow" else f"+oracle({cfg.data.get('supervision', 'current')})" if mode else ""
     tag = f" [{cfg.tag}]" if cfg.get("tag") else ""
     return f"{cfg.encoder.name}/{cfg.fuser.name}+{cfg.compensator.name}/{cfg.head.name}{distilled}{oracle}{tag}"
 

@@ -55,3 +55,21 @@ def warp_to_ego(maps: Tensor, pose: Tensor, range_m: float, mode: str = "bilinea
     theta = warp_theta(pose.to(maps.dtype), float(range_m))
     grid = F.affine_grid(theta, list(maps.shape), align_corners=False)
     return F.grid_sample(maps, grid, mode=mode, padding_mode="zeros", align_corners=False)
+
+
+def sample_flow(maps: Tensor, flow: Tensor, padding: str = "zeros") -> Tensor:
+    """``maps`` [n, c, h, w] read at p + flow(p) (``flow`` [n, 2, h, w] in cells, x then y), bilinear.
+
+    Zeros outside the map for features (nothing is known there); ``border`` for a flow field.
+    """
+    h, w = flow.shape[-2:]
+    ys, xs = torch.meshgrid(
+        torch.arange(h, device=flow.device, dtype=flow.dtype),
+        torch.arange(w, device=flow.device, dtype=flow.dtype),
+        indexing="ij",
+    )
+    # cell centres to grid_sample's normalised coordinates (align_corners=False): (2 p + 1) / size - 1
+    x = (2 * (xs + flow[:, 0]) + 1) / w - 1
+    y = (2 * (ys + flow[:, 1]) + 1) / h - 1
+    grid = torch.stack([x, y], dim=-1)
+    return F.grid_sample(maps, grid, mode="bilinear", padding_mode=padding, align_corners=False)

@@ -50,7 +50,6 @@ from __future__ import annotations
 from typing import Optional
 
 import torch
-import torch.nn.functional as F
 from torch import Tensor, nn
 
 from latcoop.components.compensators.correlation import local_correlation
@@ -58,6 +57,7 @@ from latcoop.components.compensators.inputs import check_feature_inputs
 from latcoop.components.compensators.pyramid_lstm import LSTMState, PyramidConvLSTMCell
 from latcoop.components.compensators.time_modulation import TimeModulation
 from latcoop.errors import ConfigError
+from latcoop.geometry.warp import sample_flow
 from latcoop.types import AttentionFn, Compensated
 
 
@@ -246,13 +246,13 @@ class RecurrentCompensator(nn.Module):
         the newest map is sampled once per read-out, whatever tau.
         """
         step = self.max_flow * torch.tanh(self.decode_flow(hidden))
-        return step, step if total is None else step + _sample(total, step, padding="border")
+        return step, step if total is None else step + sample_flow(total, step, padding="border")
 
     def _moved_state(self, state: Optional[LSTMState], step: Optional[Tensor]) -> Optional[LSTMState]:
         """The LSTM state moved along the last step's flow, as the estimate was (``warp_state``)."""
         if state is None or step is None or not self.warp_state:
             return state
-        return _sample(state[0], step, padding="border"), _sample(state[1], step, padding="border")
+        return sample_flow(state[0], step, padding="border"), sample_flow(state[1], step, padding="border")
 
     def _step(
         self, e: Tensor, state_f: Optional[LSTMState], state_w: Optional[LSTMState], with_attention: bool
@@ -293,8 +293,8 @@ class RecurrentCompensator(nn.Module):
         flow = step_flow = moved_f = moved_w = None
         if self.warp:
             step_flow, flow = self._flow(state_f[0], None)
-            moved_f = _sample(newest, flow)
-            moved_w = _sample(newest_w, flow) if with_attention else None
+            moved_f = sample_flow(newest, flow)
+            moved_w = sample_flow(newest_w, flow) if with_attention else None
         feature = self._read_out(self.decode_feature, state_f[0], newest, moved_f)  # read-out for tau = 1
         attention = None
         if with_attention:
@@ -316,10 +316,10 @@ class RecurrentCompensator(nn.Module):
                 if self.warp:
                     newest = newest[keep]
                     step_flow, flow = self._flow(state_f[0], flow[keep])
-                    moved_f = _sample(newest, flow)
+                    moved_f = sample_flow(newest, flow)
                     if with_attention:
                         newest_w = newest_w[keep]
-                        moved_w = _sample(newest_w, flow)
+                        moved_w = sample_flow(newest_w, flow)
                 previous, feature = feature, self._read_out(self.decode_feature, state_f[0], feature, moved_f)
                 if with_attention:
                     attention = self._read_out(self.decode_attention, state_w[0], attention, moved_w)
@@ -330,24 +330,6 @@ class RecurrentCompensator(nn.Module):
             if with_attention:
                 out_w = out_w.index_put((index[done],), attention[done])
         return out_f, out_w, out_flow
-
-
-def _sample(maps: Tensor, flow: Tensor, padding: str = "zeros") -> Tensor:
-    """``maps`` [n, c, h, w] read at p + flow(p) (``flow`` [n, 2, h, w] in cells, x then y), bilinear.
-
-    Zeros outside the map for features (nothing is known there); ``border`` for a flow field.
-    """
-    h, w = flow.shape[-2:]
-    ys, xs = torch.meshgrid(
-        torch.arange(h, device=flow.device, dtype=flow.dtype),
-        torch.arange(w, device=flow.device, dtype=flow.dtype),
-        indexing="ij",
-    )
-    # cell centres to grid_sample's normalised coordinates (align_corners=False): (2 p + 1) / size - 1
-    x = (2 * (xs + flow[:, 0]) + 1) / w - 1
-    y = (2 * (ys + flow[:, 1]) + 1) / h - 1
-    grid = torch.stack([x, y], dim=-1)
-    return F.grid_sample(maps, grid, mode="bilinear", padding_mode=padding, align_corners=False)
 
 
 def _rows(state: Optional[LSTMState], keep: Tensor) -> Optional[LSTMState]:

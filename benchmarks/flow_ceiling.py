@@ -1,0 +1,57 @@
+"""How far moving features can go: the skill of the stale map moved by the world's true motion.
+
+For a trained warping compensator's checkpoint, on validation batches at the training latency
+model (exponential, mean 5, clipped to 10): the feature-space skill (``latcoop.skill``) of
+
+- the compensator's estimate, and
+- the stale map moved along the world's own backward motion (``latcoop.data.motion.motion_flow``
+  at the feature map's resolution, ``latcoop.flow_loss.target_flow``): a perfect flow with
+  nothing else (where a moved car left, the flow is 0, so its old feature stays).
+
+    python benchmarks/flow_ceiling.py runs/r3/syncnet_corr2/checkpoints/last.ckpt --batches 6
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import torch
+from omegaconf import OmegaConf
+
+from latcoop.build import build_datamodule, model_from_checkpoint
+from latcoop.checkpoints import load_checkpoint, stored_config
+from latcoop.flow_loss import target_flow
+from latcoop.geometry.warp import sample_flow
+from latcoop.skill import REGIONS, squared_errors
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("checkpoint", help="a stage-2 checkpoint of a warping compensator on the synthetic world")
+    parser.add_argument("--batches", type=int, default=6, help="validation batches of 8 (the benchmark validates on 6)")
+    args = parser.parse_args(argv)
+    model = model_from_checkpoint(args.checkpoint).eval()
+    cfg = OmegaConf.create(stored_config(load_checkpoint(args.checkpoint), args.checkpoint))
+    cfg.channel = OmegaConf.create({"name": "exponential", "mean": 5.0, "max_tau": 10, "drop": 0.0, "seed": 0})
+    cfg.data.batch_size = 8
+    datamodule = build_datamodule(cfg)
+    datamodule.setup("validate")
+    sums = {name: torch.zeros(3, dtype=torch.float64) for name in ("stale", "estimate", "true motion")}
+    with torch.no_grad():
+        for index, batch in enumerate(datamodule.val_dataloader()):
+            if index == args.batches:
+                break
+            out = model(batch)
+            targets = model._targets(batch, out)
+            stale = out["stale"]
+            flow, _ = target_flow(batch.motion_flow[batch.neighbour_mask], tuple(stale.shape[-2:]), model.range_m)
+            for name, value in (("stale", stale), ("estimate", out["estimate"].feature), ("true motion", sample_flow(stale, flow))):
+                sums[name] += squared_errors(value, targets["feature"], targets["moving"]).double().sum(0)
+    for name in ("estimate", "true motion"):
+        skill = 1 - sums[name] / sums["stale"]
+        print(f"{name:12s} " + "  ".join(f"skill ({region}) {value:.3f}" for region, value in zip(REGIONS, skill.tolist(), strict=True)))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
