@@ -123,3 +123,31 @@ def test_the_oracle_fuses_the_supervision_target_instead_of_the_estimate(compens
             torch.testing.assert_close(fused_in, target)
         else:
             assert not torch.allclose(fused_in, target)
+
+
+def test_the_flow_oracle_fuses_the_stale_map_moved_by_the_true_motion(tmp_path):
+    """model.oracle=flow: the fuser receives the stale map moved along the batch's motion_flow,
+    here a uniform shift of one feature cell; data without motion refuses it in one line."""
+    from latcoop.geometry.warp import sample_flow
+
+    overrides = [*BASE, "fuser=disconet", "compensator=none", "channel=fixed", "channel.tau=2"]
+    model = build_model(compose_config([*overrides, "model.oracle=flow"], tmp_path)).eval()
+    batch = first_batch(compose_config(overrides, tmp_path))
+    with pytest.raises(ConfigError, match="oracle=flow needs data that knows"):
+        model(batch)
+    (b, j), grid = batch.neighbour_mask.shape, batch.history_bev.shape[-1]
+    batch.motion_flow = torch.zeros(b, j, 3, grid, grid)
+    batch.motion_flow[:, :, 2] = 1.0  # known everywhere
+    seen = []
+    handle = model.fuser.register_forward_hook(lambda _m, args, _o: seen.append(args[1].clone()))
+    with torch.no_grad():
+        stale = model(batch)["stale"]
+        batch.motion_flow[:, :, 0] = 2 * model.range_m / stale.shape[-1]  # content came from one feature cell to the right
+        model(batch)
+    handle.remove()
+    mask = batch.neighbour_mask
+    torch.testing.assert_close(seen[0][mask], stale)  # no motion: the stale map itself
+    shift = torch.zeros(stale.shape[0], 2, *stale.shape[-2:])
+    shift[:, 0] = 1.0
+    torch.testing.assert_close(seen[-1][mask], sample_flow(stale, shift))
+    torch.testing.assert_close(seen[-1][mask][..., :-1], stale[..., 1:])  # each cell reads its right neighbour
