@@ -34,6 +34,7 @@ def main(argv: list[str] | None = None) -> int:
     cfg = OmegaConf.create(stored_config(load_checkpoint(args.checkpoint), args.checkpoint))
     cfg.channel = OmegaConf.create({"name": "exponential", "mean": 5.0, "max_tau": 10, "drop": 0.0, "seed": 0})
     cfg.data.batch_size = 8
+    cfg.model.oracle = "flow"  # only so that the batches carry the world's motion (the model is built already)
     datamodule = build_datamodule(cfg)
     datamodule.setup("validate")
     sums = {name: torch.zeros(3, dtype=torch.float64) for name in ("stale", "estimate", "true motion")}

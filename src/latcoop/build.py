@@ -83,13 +83,18 @@ def build_datamodule(cfg: DictConfig) -> L.LightningDataModule:
     pose_error = registry.build("pose_error", pose_cfg)
     data_name = cfg.data.get("name")
     factory = registry.get("dataset", data_name) if data_name is not None else None
-    if factory is not None and "pose_error" in inspect.signature(factory).parameters:
+    parameters = inspect.signature(factory).parameters if factory is not None else {}
+    if "pose_error" in parameters:
         extra["pose_error"] = pose_error
     elif pose_cfg["name"] != "none":  # data without reported poses (random, a plugin) cannot honour it
         raise ConfigError(
             f"data={data_name} does not model pose error, so pose_error={pose_cfg['name']} would be ignored. "
             "Use pose_error=none with it, or data=default|tiny|v2xsim."
         )
+    # the world's motion per cell costs ~5 ms a sample: only flow supervision and the flow oracle read it
+    model = cfg.get("model") or {}
+    if "motion_flow" in parameters and (float(model.get("flow_weight", 0) or 0) > 0 or model.get("oracle") == "flow"):
+        extra["motion_flow"] = True
     return registry.build("dataset", plain(cfg.data), **extra)
 
 

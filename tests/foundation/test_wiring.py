@@ -151,3 +151,12 @@ def test_the_flow_oracle_fuses_the_stale_map_moved_by_the_true_motion(tmp_path):
     shift[:, 0] = 1.0
     torch.testing.assert_close(seen[-1][mask], sample_flow(stale, shift))
     torch.testing.assert_close(seen[-1][mask][..., :-1], stale[..., 1:])  # each cell reads its right neighbour
+
+
+@pytest.mark.parametrize(("overrides", "wanted"), [
+    ([], False), (["model.flow_weight=1.0"], True), (["model.oracle=flow"], True), (["model.oracle=true"], False),
+])
+def test_batches_carry_the_world_motion_only_when_something_reads_it(overrides, wanted, tmp_path):
+    """motion_flow costs ~5 ms a sample: built only for flow supervision and the flow oracle."""
+    datamodule = build_datamodule(compose_config(["data=tiny", *overrides], tmp_path))
+    assert datamodule.motion_flow is wanted

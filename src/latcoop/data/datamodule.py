@@ -69,8 +69,10 @@ class SyntheticDataModule(L.LightningDataModule):
         shuffle_seed: int = 0,
         supervision: str = "current",
         pose_error: Optional[PoseError] = None,
+        motion_flow: bool = False,
     ) -> None:
         super().__init__()
+        self.motion_flow = bool(motion_flow)  # batches carry the world's motion (latcoop.data.motion.motion_flow)
         self.supervision = supervision
         self.pose_error = pose_error  # None: exact poses
         self.world: WorldConfig = world_config(frames=frames, town=town, traffic=traffic, agents=agents, lidar=lidar, grid=grid)
@@ -141,7 +143,7 @@ class SyntheticDataModule(L.LightningDataModule):
                 channel = self._train_channel if split == "train" else self.channel
                 self.datasets[split] = SyntheticCollabDataset(
                     self.load_split(split), self.world, split, self.history, self.reach, channel, self.gt_rule,
-                    self.supervision, self.pose_error,
+                    self.supervision, self.pose_error, self.motion_flow,
                 )
 
     def _dataset(self, split: str) -> SyntheticCollabDataset:

@@ -55,8 +55,10 @@ class SyntheticCollabDataset(Dataset):
         gt_rule: str = "visible",
         supervision: str = "current",
         pose_error: Optional[PoseError] = None,
+        motion_flow: bool = False,
     ) -> None:
         self.pose_error = pose_error if pose_error is not None else NoPoseError()
+        self.with_motion_flow = bool(motion_flow)  # only flow supervision and the flow oracle read it
         if supervision not in SUPERVISION:
             raise ConfigError(f"data.supervision={supervision!r}: use one of {', '.join(SUPERVISION)}.")
         self.supervision = supervision
@@ -146,7 +148,7 @@ class SyntheticCollabDataset(Dataset):
             ),
             "motion_flow": torch.from_numpy(
                 motion_flow(scene["car_boxes"], t, np.where(delivered, tau, 0), ego_pose, grid)
-            ),
+            ) if self.with_motion_flow else None,
             "meta": {"scene": s, "t": t, "ego": ego, "neighbours": neighbours, "index": i, "split": self.split},
         }
 
