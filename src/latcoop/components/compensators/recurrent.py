@@ -246,7 +246,8 @@ class RecurrentCompensator(nn.Module):
         the newest map is sampled once per read-out, whatever tau.
         """
         step = self.max_flow * torch.tanh(self.decode_flow(hidden))
-        return step, step if total is None else step + sample_flow(total, step, padding="border")
+        total = step if total is None else step + sample_flow(total, step, padding="border")
+        return step, total
 
     def _moved_state(self, state: Optional[LSTMState], step: Optional[Tensor]) -> Optional[LSTMState]:
         """The LSTM state moved along the last step's flow, as the estimate was (``warp_state``)."""
