@@ -1,5 +1,5 @@
 """Bytes per message through the command line: logged at test, stored in results.json, a report
-column; the bandwidth channel's latency follows the compression; bad input is one error line."""
+column; the bandwidth channel's latency follows the compression (bad input: tests/foundation/test_cli_bad_input.py)."""
 
 from __future__ import annotations
 
@@ -12,26 +12,6 @@ from omegaconf import OmegaConf
 from latcoop.build import build_datamodule
 from latcoop.cli import main
 from latcoop.report import collect
-
-QUICK = ["fit", "data=random", "data.grid.cell=2.0", "logger=none", "trainer=debug"]
-
-CASES = {
-    "zero rate": (["channel=bandwidth", "channel.rate_mbit_s=0"], "channel.rate_mbit_s=0 must be a positive number"),
-    "negative rate": (["channel=bandwidth", "channel.rate_mbit_s=-1.5"], "channel.rate_mbit_s=-1.5 must be a positive number"),
-    "unknown precision": (["encoder.precision=int4"], "encoder.precision='int4' is not a message precision"),
-    "unit misspelt": (["channel=bandwidth", "channel.rate_mbps=10"], "did you mean channel.rate_mbit_s="),
-}
-
-
-@pytest.mark.parametrize("case", CASES)
-def test_bad_input_is_one_error_line(case, capsys, isolated_runs):
-    overrides, expected = CASES[case]
-    assert main([*QUICK, *overrides]) == 2
-    err = capsys.readouterr().err
-    lines = [line for line in err.splitlines() if line.startswith("latcoop: error:")]
-    assert len(lines) == 1 and expected in lines[0], err
-    assert "Traceback" not in err
-    assert not list(isolated_runs.rglob("results.json"))
 
 
 @pytest.fixture(scope="module")

@@ -26,6 +26,22 @@ CASES = {
     "picture where nothing can be written": (["data", "show", "data=tiny", "out=/proc/x/y.png"], "/proc/x"),
     "unknown data action": (["data", "draw"], "generate|show|stats|check"),
     "report of a missing folder": (["report", "/nonexistent/runs"], "/nonexistent/runs"),
+    # pose error (standard deviations with their unit in the key)
+    "negative pose std": (["fit", *QUICK, "pose_error=gaussian", "pose_error.std_x_m=-0.5"],
+                          "pose_error.std_x_m=-0.5 is not a standard deviation in metres"),
+    "negative yaw std": (["fit", *QUICK, "pose_error=drift", "pose_error.std_yaw_deg=-1"],
+                         "pose_error.std_yaw_deg=-1 is not a standard deviation in degrees"),
+    "zero time constant": (["fit", *QUICK, "pose_error=drift", "pose_error.time_constant_s=0"],
+                           "pose_error.time_constant_s=0 is not a time constant in seconds"),
+    "pose unit misspelt": (["fit", *QUICK, "pose_error=gaussian", "pose_error.std_x_cm=20"], "did you mean pose_error.std_x_m="),
+    "unknown pose error": (["fit", *QUICK, "pose_error=gauss"], "Did you mean 'gaussian'?"),
+    "pose error on data without poses": (["fit", *QUICK, "pose_error=gaussian"], "data=random does not model pose error"),
+    # message size and the bandwidth channel
+    "zero link rate": (["fit", *QUICK, "channel=bandwidth", "channel.rate_mbit_s=0"], "channel.rate_mbit_s=0 must be a positive number"),
+    "negative link rate": (["fit", *QUICK, "channel=bandwidth", "channel.rate_mbit_s=-1.5"],
+                           "channel.rate_mbit_s=-1.5 must be a positive number"),
+    "unknown precision": (["fit", *QUICK, "encoder.precision=int4"], "encoder.precision='int4' is not a message precision"),
+    "rate unit misspelt": (["fit", *QUICK, "channel=bandwidth", "channel.rate_mbps=10"], "did you mean channel.rate_mbit_s="),
 }
 
 
