@@ -55,14 +55,20 @@ def stored_part(cfg: DictConfig) -> dict:
     return plain(OmegaConf.create(keep)) if keep else {}
 
 
+def _takes(group: str, name: Any, argument: str) -> bool:
+    """Whether the registered ``group``/``name`` component's constructor takes ``argument`` (what
+    the builders inject: the message size, the pose-error model, the world's motion)."""
+    factory = registry.get(group, name) if name is not None else None
+    return factory is not None and argument in inspect.signature(factory).parameters
+
+
 def build_channel(cfg: DictConfig) -> Any:
     """The latency channel of ``cfg.channel``. A channel whose constructor takes ``message_bytes``
     (``bandwidth``) gets the bytes per message of the configured model (``latcoop.message_size``),
     so the message size is stated once, by the encoder and fuser, never in the channel's YAML."""
     args = plain(cfg.channel)
     extra: dict[str, Any] = {}
-    factory = registry.get("channel", args["name"]) if "name" in args else None
-    if factory is not None and "message_bytes" in inspect.signature(factory).parameters and "message_bytes" not in args:
+    if _takes("channel", args.get("name"), "message_bytes") and "message_bytes" not in args:
         size = message_bytes(cfg)
         if size is None:
             raise ConfigError(
@@ -82,9 +88,7 @@ def build_datamodule(cfg: DictConfig) -> L.LightningDataModule:
     pose_cfg = plain(cfg.get("pose_error")) or {"name": "none"}
     pose_error = registry.build("pose_error", pose_cfg)
     data_name = cfg.data.get("name")
-    factory = registry.get("dataset", data_name) if data_name is not None else None
-    parameters = inspect.signature(factory).parameters if factory is not None else {}
-    if "pose_error" in parameters:
+    if _takes("dataset", data_name, "pose_error"):
         extra["pose_error"] = pose_error
     elif pose_cfg["name"] != "none":  # data without reported poses (random, a plugin) cannot honour it
         raise ConfigError(
@@ -93,7 +97,7 @@ def build_datamodule(cfg: DictConfig) -> L.LightningDataModule:
         )
     # the world's motion per cell costs ~5 ms a sample: only flow supervision and the flow oracle read it
     model = cfg.get("model") or {}
-    if "motion_flow" in parameters and (float(model.get("flow_weight", 0) or 0) > 0 or model.get("oracle") == "flow"):
+    if _takes("dataset", data_name, "motion_flow") and (float(model.get("flow_weight") or 0) > 0 or model.get("oracle") == "flow"):
         extra["motion_flow"] = True
     return registry.build("dataset", plain(cfg.data), **extra)
 

@@ -19,6 +19,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
+from latcoop.data.world.traffic import FRAME_DT
 from latcoop.errors import ConfigError
 from latcoop.feature_cache import FeatureCache
 from latcoop.flow_loss import flow_loss, target_flow
@@ -30,8 +31,6 @@ from latcoop.types import CollabBatch, Compensated, Detections
 
 log = logging.getLogger("latcoop")
 
-# One latency step in seconds (5 Hz frames, as V2X-Sim).
-FRAME_SECONDS = 0.2
 
 
 def check_channels(encoder: nn.Module, **parts: nn.Module) -> None:
@@ -271,7 +270,7 @@ class CollaborativeDetector(L.LightningModule):
             in_ego = in_ego.view(e, k, dn, 5)
             s, m = own.scores.view(e, k, dn), own.mask.view(e, k, dn)
             if level == "detection":
-                in_ego, s, m = self.compensator(in_ego, s, m, batch.tau[mask], FRAME_SECONDS)
+                in_ego, s, m = self.compensator(in_ego, s, m, batch.tau[mask], FRAME_DT)
             else:
                 in_ego, s, m = in_ego[:, -1], s[:, -1], m[:, -1]
             d = max(d, in_ego.shape[1])
@@ -562,10 +561,7 @@ def _pad_dim(x: Tensor, dim: int, size: int) -> Tensor:
 def _oracle_mode(oracle: Union[bool, str, None]) -> Optional[str]:
     """``model.oracle``: false (none), true or ``target`` (the supervision target), ``flow`` (the
     stale map moved along the world's true motion)."""
-    if oracle in (False, None, "none", "false"):
-        return None
-    if oracle in (True, "target", "true"):
-        return "target"
-    if oracle == "flow":
-        return "flow"
+    modes = {False: None, None: None, True: "target", "target": "target", "flow": "flow"}
+    if oracle in modes:
+        return modes[oracle]
     raise ConfigError(f"model.oracle={oracle!r}: use false, true (the supervision target) or flow (the world's true motion).")

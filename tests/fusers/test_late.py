@@ -176,7 +176,8 @@ def _shared_batch(b=4, j=3, k=3, seed=0):
 
 def _reference_late_detections(model, batch):
     """The per-link formulation: every received frame detected and decoded on its own pass."""
-    from latcoop.detector import FRAME_SECONDS, _in_ego_view, _pad_dim
+    from latcoop.data.world.traffic import FRAME_DT
+    from latcoop.detector import _in_ego_view, _pad_dim
     from latcoop.geometry.boxes import transform_boxes
 
     mask = batch.neighbour_mask
@@ -193,7 +194,7 @@ def _reference_late_detections(model, batch):
     in_ego = transform_boxes(own.boxes, poses[:, None, :].expand(-1, dn, -1)).view(e, k, dn, 5)
     s, m = own.scores.view(e, k, dn), own.mask.view(e, k, dn)
     if level == "detection":
-        in_ego, s, m = model.compensator(in_ego, s, m, batch.tau[mask], FRAME_SECONDS)
+        in_ego, s, m = model.compensator(in_ego, s, m, batch.tau[mask], FRAME_DT)
     else:
         in_ego, s, m = in_ego[:, -1], s[:, -1], m[:, -1]
     d = max(ego.boxes.shape[1], in_ego.shape[1])

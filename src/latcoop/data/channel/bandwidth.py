@@ -22,8 +22,9 @@ from typing import Optional
 
 import numpy as np
 
-from latcoop.data.channel.base import FRAME_SECONDS, Channel, check_tau
-from latcoop.errors import ConfigError
+from latcoop.data.channel.base import Channel, check_tau
+from latcoop.data.world.traffic import FRAME_DT
+from latcoop.errors import ConfigError, is_number
 from latcoop.registry import register
 
 log = logging.getLogger("latcoop")
@@ -37,13 +38,13 @@ HOPELESS = 1e-3
 
 
 def _positive(value: float, key: str, what: str, example: str) -> float:
-    if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+    if not (is_number(value) and value > 0):
         raise ConfigError(f"channel.{key}={value!r} must be a positive number ({what}), e.g. channel.{key}={example}.")
     return float(value)
 
 
 def _non_negative(value: float, key: str, what: str) -> float:
-    if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+    if not (is_number(value) and value >= 0):
         raise ConfigError(f"channel.{key}={value!r} must be a number >= 0 ({what}); 0 turns it off.")
     return float(value)
 
@@ -110,7 +111,7 @@ class BandwidthChannel(Channel):
 
     def draw_tau(self, rng: np.random.Generator, num_links: int) -> np.ndarray:
         """tau in frames, rounded up and not yet capped (``sample`` drops tau > max_tau)."""
-        frames = self.draw_latency_s(rng, num_links) / FRAME_SECONDS
+        frames = self.draw_latency_s(rng, num_links) / FRAME_DT
         return np.maximum(np.ceil(frames - BOUNDARY_FRAMES), 0).astype(np.int64)
 
     def sample(self, rng: np.random.Generator, num_links: int) -> tuple[np.ndarray, np.ndarray]:
@@ -127,7 +128,7 @@ class BandwidthChannel(Channel):
     def arrival_bound(self) -> float:
         """An upper bound on P(tau <= max_tau): the probability that processing plus transmission
         alone fit in ``max_tau`` frames (queueing only adds delay)."""
-        budget_s = self._max * FRAME_SECONDS - self.processing_ms / 1e3
+        budget_s = self._max * FRAME_DT - self.processing_ms / 1e3
         if budget_s < 0:
             return 0.0
         if self.message_bytes == 0:
@@ -148,7 +149,7 @@ class BandwidthChannel(Channel):
                 "channel bandwidth: a message of %d bytes cannot arrive within max_tau=%d frames (%.1f s) at "
                 "rate_mbit_s=%g (rate_sigma=%g, processing_ms=%g): %s. Raise channel.rate_mbit_s or "
                 "channel.max_tau, or send less (encoder.compression, encoder.precision).",
-                self.message_bytes, self._max, self._max * FRAME_SECONDS, self.rate_mbit_s, self.rate_sigma,
+                self.message_bytes, self._max, self._max * FRAME_DT, self.rate_mbit_s, self.rate_sigma,
                 self.processing_ms, how,
             )
 

@@ -7,8 +7,6 @@ import numpy as np
 from latcoop.errors import ConfigError
 
 SPLIT_IDS = {"train": 0, "val": 1, "test": 2, "predict": 2}
-# One latency step in seconds (the world's frame period): channels that model time convert with it.
-from latcoop.data.world.traffic import FRAME_DT as FRAME_SECONDS  # noqa: E402, F401 (re-exported)
 
 
 class Channel:

@@ -19,7 +19,7 @@ import math
 import numpy as np
 
 from latcoop.data.channel.base import SPLIT_IDS
-from latcoop.errors import ConfigError
+from latcoop.errors import ConfigError, is_number
 
 # Separates the pose-error streams from the channel's (whose entropy is [seed, split, epoch, index]):
 # equal seeds must not make latency and pose error draw the same numbers.
@@ -99,7 +99,7 @@ def perturb(poses: np.ndarray, errors: np.ndarray) -> np.ndarray:
 
 def check_std(value: float, key: str, unit: str) -> float:
     """A standard deviation must be a finite number >= 0."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) or not math.isfinite(value) or value < 0:
+    if not (is_number(value) and value >= 0):
         raise ConfigError(
             f"pose_error.{key}={value!r} is not a standard deviation in {unit}: give a finite number >= 0 "
             f"(e.g. pose_error.{key}=0.2; 0 turns that axis off)."

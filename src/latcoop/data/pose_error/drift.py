@@ -8,7 +8,7 @@ import numpy as np
 
 from latcoop.data.pose_error.base import PoseError
 from latcoop.data.world.traffic import FRAME_DT
-from latcoop.errors import ConfigError
+from latcoop.errors import ConfigError, is_number
 from latcoop.registry import register
 
 
@@ -38,8 +38,7 @@ class DriftPoseError(PoseError):
         seed: int = 0,
     ) -> None:
         super().__init__(std_x_m, std_y_m, std_yaw_deg, ego, seed)
-        if isinstance(time_constant_s, bool) or not isinstance(time_constant_s, (int, float, np.floating, np.integer)) \
-                or not math.isfinite(time_constant_s) or time_constant_s <= 0:
+        if not (is_number(time_constant_s) and time_constant_s > 0):
             raise ConfigError(
                 f"pose_error.time_constant_s={time_constant_s!r} is not a time constant in seconds: give a finite "
                 "number > 0 (e.g. pose_error.time_constant_s=5.0), or use pose_error=gaussian for errors independent per frame."
