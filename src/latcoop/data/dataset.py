@@ -105,7 +105,6 @@ class SyntheticCollabDataset(Dataset):
         ego_pose = scene["agent_pose"][ego, t].astype(np.float64)
         history_bev = unpack(scene["bev"][neighbours[:, None], frames], grid)
         history_bev[~delivered] = 0  # a dropped message carries nothing
-        true_history_pose = relative_pose(scene["agent_pose"][neighbours[:, None], frames].astype(np.float64), ego_pose)
         # what the message says: the neighbour's reported pose at capture, seen from where the ego
         # believes it is now (its true pose unless pose_error.ego)
         reported = self.pose_error.reported(scene["agent_pose"], self.split, s, epoch)
@@ -123,7 +122,9 @@ class SyntheticCollabDataset(Dataset):
             late = np.flatnonzero(delivered & (tau > 0))
             for j in late:  # data loading, not a forward pass: one sweep per late link
                 current_bev[j] = moved_grid(scene, self.world, int(neighbours[j]), int(frames[j, -1]), t)
-            current_pose[late] = true_history_pose[late, -1]  # supervision: the true pose
+            # supervision: the true pose of the newest received frame
+            newest = scene["agent_pose"][neighbours[late], frames[late, -1]].astype(np.float64)
+            current_pose[late] = relative_pose(newest, ego_pose)
             current_key[late] = -1  # not a stored grid: never cached
         hist_gt, hist_mask = ground_truth(scene, np.repeat(neighbours, k), frames.ravel(), grid.range, self.gt_rule)
         hist_gt, hist_mask = compact(hist_gt.reshape(len(neighbours), k, -1, 5), hist_mask.reshape(len(neighbours), k, -1))

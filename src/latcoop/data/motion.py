@@ -83,11 +83,15 @@ def _moved_boxes(car_boxes: np.ndarray, t: int, tau: np.ndarray, ego_pose: np.nd
     pose = np.asarray(ego_pose, dtype=np.float64)
     boxes_now = to_frame(np.broadcast_to(now, then.shape)[links, cars], pose)
     boxes_then = to_frame(then[links, cars], pose)
-    reach = lambda b: (np.abs(b[:, :2]) <= grid.range + b[:, 2:3]).all(axis=1)  # noqa: E731
-    near = reach(boxes_now) | reach(boxes_then)  # others cannot reach the grid
+    near = _reaches(boxes_now, grid) | _reaches(boxes_then, grid)  # others cannot reach the grid
     if not near.any():
         return None
     return boxes_now[near], boxes_then[near], links[near]
+
+
+def _reaches(boxes: np.ndarray, grid: GridConfig) -> np.ndarray:
+    """Bool [P]: a box [P, 5] (in the ego's frame) can cover a cell of the grid."""
+    return (np.abs(boxes[:, :2]) <= grid.range + boxes[:, 2:3]).all(axis=1)
 
 
 def _footprint_cells(boxes: np.ndarray, grid: GridConfig, margin: float):
