@@ -26,6 +26,10 @@ feature_cache_gib: 4.0
 # Two-stage recipe: load weights from a trained detector (non-strict) and freeze these parts.
 init_from: null
 freeze: []
+# The learning rate of the parts loaded by init_from is lr x this (the parts not frozen: for example
+# model.freeze=[encoder] fine-tunes fuser and head beside a fresh compensator, end to end as the paper
+# trains); 1 = the same lr as the fresh parts.
+init_lr_scale: 1.0
 # Knowledge distillation (DiscoNet): an early-fusion checkpoint as a frozen teacher; its encoder
 # feature of the latency-free merged scene supervises the fused map (weight distill_weight).
 teacher: null

@@ -20,7 +20,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from latcoop.data.world.traffic import FRAME_DT
-from latcoop.errors import ConfigError
+from latcoop.errors import ConfigError, is_number
 from latcoop.feature_cache import FeatureCache
 from latcoop.flow_loss import flow_loss, target_flow
 from latcoop.geometry.boxes import transform_boxes
@@ -90,6 +90,7 @@ class CollaborativeDetector(L.LightningModule):
         feature_weight: float = 0.1,
         attention_weight: float = 0.1,
         init_from: Optional[str] = None,
+        init_lr_scale: float = 1.0,
         freeze: Optional[list] = None,
         teacher: Optional[str] = None,
         distill_weight: float = 1.0,
@@ -111,7 +112,13 @@ class CollaborativeDetector(L.LightningModule):
         # The full run config travels inside every checkpoint, so `latcoop test ckpt_path=...`
         # rebuilds this model without the training overrides.
         self.save_hyperparameters({"config": config or {}})
-        self.optim_args = dict(lr=lr, weight_decay=weight_decay, milestones=list(lr_milestones or []), gamma=lr_gamma)
+        if not (is_number(init_lr_scale) and init_lr_scale > 0):
+            raise ConfigError(f"model.init_lr_scale={init_lr_scale!r}: it must be a positive number (1 = the same lr as fresh parts).")
+        self.optim_args = dict(
+            lr=lr, weight_decay=weight_decay, milestones=list(lr_milestones or []), gamma=lr_gamma,
+            init_lr_scale=float(init_lr_scale),
+        )
+        self.initialised: set[str] = set()  # parameter names loaded by init_from
         self.weights = dict(
             detection=detection_weight,
             fused=fused_weight,
@@ -482,10 +489,18 @@ class CollaborativeDetector(L.LightningModule):
         self._log_metrics("test")
 
     def configure_optimizers(self) -> Any:
-        params = [p for p in self.parameters() if p.requires_grad]
-        if not params:
+        named = [(n, p) for n, p in self.named_parameters() if p.requires_grad]
+        if not named:
             raise ConfigError("Every parameter is frozen (model.freeze); nothing to train.")
-        optimiser = torch.optim.Adam(params, lr=self.optim_args["lr"], weight_decay=self.optim_args["weight_decay"])
+        lr, scale = self.optim_args["lr"], self.optim_args["init_lr_scale"]
+        # Parts loaded by init_from (a trained detector fine-tuned beside a fresh compensator) may
+        # train slower than the fresh ones, so the compensator can learn fast without undoing them.
+        groups = [
+            {"params": [p for n, p in named if (n in self.initialised) == loaded], "lr": lr * (scale if loaded else 1.0)}
+            for loaded in (False, True)
+        ]
+        groups = [g for g in groups if g["params"]]
+        optimiser = torch.optim.Adam(groups, lr=lr, weight_decay=self.optim_args["weight_decay"])
         if not self.optim_args["milestones"]:
             return optimiser
         scheduler = torch.optim.lr_scheduler.MultiStepLR(optimiser, self.optim_args["milestones"], self.optim_args["gamma"])
@@ -499,6 +514,7 @@ class CollaborativeDetector(L.LightningModule):
         own = self.state_dict()
         usable = {k: v for k, v in state.items() if k in own and own[k].shape == v.shape}
         self.load_state_dict(usable, strict=False)
+        self.initialised = set(usable)
         # the parts the checkpoint does not have (a new compensator) start fresh; a shape mismatch
         # in a part it does have means another architecture, which must not pass silently
         mismatched = sorted(k for k, v in state.items() if k in own and own[k].shape != v.shape)
