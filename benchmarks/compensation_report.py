@@ -1,5 +1,7 @@
 """The compensation rounds of 2026-12-17: SyncNet with and without warp, VE and FASE, and the
-ceiling (round ``warp``); SyncNet with a cost volume and with flow supervision (round ``motion``).
+ceiling (round ``warp``); SyncNet with a cost volume and with flow supervision (round ``motion``);
+SyncNet trained end to end with the fuser and head, beside DiscoNet fine-tuned the same way
+(round ``e2e``).
 
 Runs nothing itself: it lists the exact commands that made the runs (run them first, one or two at
 a time), then writes ``<out>/report.md`` (``latcoop report`` of the evaluations), the recovery and
@@ -59,7 +61,27 @@ ROUNDS = {
             "quick_corr2": "r3/quick_corr2",
         },
     },
+    # Round "e2e" (2026-12-17, third session): stage 2 also fine-tunes fuser and head (encoder
+    # frozen, loaded parts at lr x 0.1), as the paper trains end to end; DiscoNet fine-tuned the
+    # same way with no compensator is the fair baseline. DiscoNet's own sweep is round motion's
+    # (the same command), linked into this round's eval folder.
+    "e2e": {
+        "out": "docs/results/compensation_e2e",
+        "eval": "r4/eval",
+        "folders": {
+            "disconet": "benchmark/train/disconet",
+            "disconet_e2e": "r4/disconet_e2e",
+            "syncnet_e2e": "r4/syncnet_e2e",
+            "syncnet_e2e_h16": "r4/syncnet_e2e_h16",
+        },
+    },
 }
+
+# The methods whose loss under latency a recovery is measured against (report.py's method names).
+BASE = "bev_unet/disconet+none/anchor"
+E2E_BASE = f"{BASE} [e2e]"
+# The end-to-end stage 2: encoder frozen, fuser and head fine-tuned at a tenth of the lr.
+END_TO_END = "model.freeze=[encoder] model.init_lr_scale=0.1"
 
 
 def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
@@ -75,6 +97,20 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
                 f"hydra.sweep.dir={evaluate / name}")
 
     train_disconet = ("train-disconet", f"latcoop fit method=disconet {DETECTOR} hydra.run.dir={folder['disconet']}")
+    if round_name == "e2e":
+        e2e = f"{stage2} {END_TO_END}"
+        return [
+            train_disconet,
+            ("train-disconet_e2e", f"latcoop fit method=disconet {e2e} hydra.run.dir={folder['disconet_e2e']}"),
+            ("train-syncnet_e2e", f"latcoop fit method=disconet_syncnet {e2e} compensator.correlation=2 "
+             f"hydra.run.dir={folder['syncnet_e2e']}"),
+            ("train-syncnet_e2e_h16", f"latcoop fit method=disconet_syncnet {e2e} compensator.hidden=16 "
+             f"hydra.run.dir={folder['syncnet_e2e_h16']}"),
+            ("test-disconet (round motion's sweep, linked)", sweep("disconet", last["disconet"], "0,1,3,5,7,10")),
+            ("test-disconet_e2e", sweep("disconet_e2e", last["disconet_e2e"], "0,1,3,5,7,10", "tag=e2e ")),
+            ("test-disconet_syncnet_e2e", sweep("disconet_syncnet_e2e", last["syncnet_e2e"], "0,1,3,5,7,10", "tag=e2e_corr2 ")),
+            ("test-disconet_syncnet_e2e_h16", sweep("disconet_syncnet_e2e_h16", last["syncnet_e2e_h16"], "0,1,3,5,7,10", "tag=e2e_h16 ")),
+        ]
     if round_name == "motion":
         corr = "compensator.correlation=2"
         # the A/B of the cost volume: 100 steps on DiscoNet's epoch-1 checkpoint (best-000.ckpt, copied)
@@ -109,10 +145,10 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
     ]
 
 
-def recovery_table(rows: list[dict]) -> str:
-    """AP@0.5 per method and tau, with recovery = (method - DiscoNet) / (DiscoNet at 0 - DiscoNet)."""
+def recovery_table(rows: list[dict], base: str = BASE) -> str:
+    """AP@0.5 per method and tau, with recovery = (method - base) / (base at 0 - base); ``base``:
+    the method whose loss is measured (DiscoNet, or DiscoNet fine-tuned under latency)."""
     ap = {(r["method"], r["latency"]): r for r in rows}
-    base = "bev_unet/disconet+none/anchor"
     taus = sorted({r["latency"] for r in rows if r["method"] == base})
     methods = sorted({r["method"] for r in rows}, key=lambda m: (m != base, m))
     lines = [
@@ -165,6 +201,8 @@ def main(argv: list[str] | None = None) -> int:
         "## AP@0.5 on the test split, fixed tau on every link (recovery of DiscoNet's loss in brackets, s = skill on moving cells)",
         "",
         recovery_table(rows),
+        *([f"Recovery against DiscoNet fine-tuned the same way with no compensator (`{E2E_BASE}`), the fair baseline "
+           "of an end-to-end stage 2:", "", recovery_table(rows, E2E_BASE)] if args.round == "e2e" else []),
         "Full table (AP@0.3/0.5/0.7, skill, confidence M, AP by distance): [report.md](report.md), [report.csv](report.csv).",
         "",
         "## Stage-2 learning curves (validation: 6 batches at the training latency, every 50 steps)",

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import pytest
 import torch
 from helpers import compose_config
 
 from latcoop.build import build_model
+from latcoop.errors import ConfigError
 
 
 def test_init_from_another_architecture_says_what_it_skipped(tmp_path, caplog):
@@ -20,3 +22,29 @@ def test_init_from_another_architecture_says_what_it_skipped(tmp_path, caplog):
     (record,) = [r for r in caplog.records if "model.init_from" in r.getMessage()]
     assert record.levelno == logging.WARNING and "another shape were skipped" in record.getMessage()
     assert "fresh: " in record.getMessage() and "compensator" in record.getMessage()
+
+
+def test_init_lr_scale_slows_only_the_loaded_parts(tmp_path):
+    """End-to-end stage 2: the loaded detector fine-tunes at lr x init_lr_scale, the fresh
+    compensator at lr; frozen parts are in no group."""
+    base = ["data=random", "data.grid.cell=2.0", "fuser=disconet"]
+    detector = build_model(compose_config(base, tmp_path))
+    path = tmp_path / "detector.ckpt"
+    torch.save({"state_dict": detector.state_dict(), "hyper_parameters": {}}, path)
+    model = build_model(compose_config(
+        [*base, "compensator=syncnet", f"model.init_from={path}", "model.freeze=[encoder]",
+         "model.init_lr_scale=0.1", "model.lr=0.001"], tmp_path))
+    groups = model.configure_optimizers().param_groups
+    by_lr = {round(g["lr"], 6): {id(p) for p in g["params"]} for g in groups}
+
+    def ids(part: str) -> set[int]:
+        return {id(p) for p in getattr(model, part).parameters()}
+
+    assert by_lr[0.001] == ids("compensator")
+    assert by_lr[0.0001] == ids("fuser") | ids("head")
+    assert not ids("encoder") & set().union(*by_lr.values())
+
+
+def test_init_lr_scale_must_be_positive(tmp_path):
+    with pytest.raises(ConfigError, match="init_lr_scale"):
+        build_model(compose_config(["data=random", "model.init_lr_scale=0"], tmp_path))
