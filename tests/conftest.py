@@ -1,9 +1,16 @@
-"""Shared fixtures: every test gets its own run folder root and scene cache."""
+"""Shared fixtures: every test gets its own run folder root and scene cache. Also puts
+tests/foundation on the import path, so every test folder can ``from helpers import ...``
+(compose_config, box_polygon)."""
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 import pytest
 import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parent / "foundation"))
 
 # Two cores shared by the whole suite: one thread per test process keeps timings predictable.
 torch.set_num_threads(1)

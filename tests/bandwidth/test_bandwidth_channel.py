@@ -4,28 +4,20 @@ the message size, seeding as every channel, the size read from the model config,
 from __future__ import annotations
 
 import copy
-import inspect
 import logging
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
-from omegaconf import OmegaConf, open_dict
+from helpers import compose_config
+from omegaconf import open_dict
 from scipy import stats
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "foundation"))
-
-from helpers import compose_config  # noqa: E402
-
-from latcoop.build import build_channel, build_datamodule  # noqa: E402
-from latcoop.data.channel import BandwidthChannel  # noqa: E402
-from latcoop.data.channel.base import Channel  # noqa: E402
-from latcoop.errors import ConfigError  # noqa: E402
-from latcoop.message_size import message_bytes  # noqa: E402
-
-CONF = Path(__file__).resolve().parents[2] / "conf"
+from latcoop.build import build_channel, build_datamodule
+from latcoop.data.channel import BandwidthChannel
+from latcoop.data.channel.base import Channel
+from latcoop.errors import ConfigError
+from latcoop.message_size import message_bytes
 
 
 def draws(channel: BandwidthChannel, n: int = 40000, links: int = 4, split: str = "train") -> tuple[np.ndarray, np.ndarray]:
@@ -111,12 +103,6 @@ def test_seeding_follows_every_channel():
     assert len(many) == 40  # every (split, index, epoch) draws anew
     other = BandwidthChannel(100_000, seed=4).draw_latency_s(BandwidthChannel(100_000, seed=4).generator("val", 17, 2), 4)
     assert not np.array_equal(channel.draw_latency_s(channel.generator("val", 17, 2), 4), other)
-
-
-def test_yaml_keys_are_the_constructor_arguments_but_the_injected_size():
-    raw = OmegaConf.to_container(OmegaConf.load(CONF / "channel" / "bandwidth.yaml"))
-    params = set(inspect.signature(BandwidthChannel.__init__).parameters) - {"self"}
-    assert set(raw) - {"name"} == params - {"message_bytes"}
 
 
 def test_the_size_comes_from_the_model_config(tmp_path):

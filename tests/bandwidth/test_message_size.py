@@ -2,22 +2,16 @@
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 import torch
+from helpers import compose_config
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "foundation"))
-
-from helpers import compose_config  # noqa: E402
-
-from latcoop.build import build_model  # noqa: E402
-from latcoop.cli import config_groups  # noqa: E402
-from latcoop.data.world.voxels import pack  # noqa: E402
-from latcoop.errors import ConfigError  # noqa: E402
-from latcoop.message_size import feature_message_bytes, grid_message_bytes, message_bytes  # noqa: E402
+from latcoop.build import build_model
+from latcoop.cli import config_groups
+from latcoop.data.world.voxels import pack
+from latcoop.errors import ConfigError
+from latcoop.message_size import feature_message_bytes, grid_message_bytes, message_bytes
 
 # (overrides, bytes counted by hand). Default world: 128 x 128 x 8 cells; CPU encoder: C = 64 at
 # stride 4 (32 x 32); tiny world: 64 x 64 x 4 (16 x 16 features); the paper: 256 x 256 x 13, C = 256,

@@ -1,26 +1,13 @@
-"""conf/compensator/*.yaml: keys are exactly the constructor's arguments, and each builds."""
+"""The paper's Table 1 ablations (rows A-F) from the shipped conf/compensator/ YAMLs plus overrides.
+(That every YAML states exactly its constructor's arguments and builds: foundation/test_component_contract.py.)"""
 
-import inspect
 from pathlib import Path
 
-import pytest
 from omegaconf import OmegaConf
 
-from latcoop.components.compensators.fase import FeatureAttentionSymbioticEstimation
-from latcoop.components.compensators.kalman import KalmanCompensator
-from latcoop.components.compensators.none import NoCompensation
-from latcoop.components.compensators.syncnet import SyncNet
-from latcoop.components.compensators.ve import VanillaEstimation
-from latcoop.registry import check_arguments
+from latcoop import registry
 
 CONF = Path(__file__).resolve().parents[2] / "conf" / "compensator"
-CLASSES = {
-    "none": NoCompensation,
-    "ve": VanillaEstimation,
-    "fase": FeatureAttentionSymbioticEstimation,
-    "syncnet": SyncNet,
-    "kalman": KalmanCompensator,
-}
 
 
 def resolved(name: str) -> dict:
@@ -32,21 +19,6 @@ def resolved(name: str) -> dict:
         }
     )
     return OmegaConf.to_container(root.compensator, resolve=True)
-
-
-def test_every_yaml_has_a_class_and_back():
-    assert sorted(p.stem for p in CONF.glob("*.yaml")) == sorted(CLASSES)
-
-
-@pytest.mark.parametrize("name", sorted(CLASSES))
-def test_yaml_keys_are_the_constructor_arguments(name):
-    cfg = resolved(name)
-    assert cfg.pop("name") == name
-    cls = CLASSES[name]
-    accepted = [n for n in inspect.signature(cls.__init__).parameters if n != "self"]
-    assert sorted(cfg) == sorted(accepted)
-    check_arguments(cls, cfg, where=f"compensator '{name}'", prefix="compensator")
-    cls(**cfg)
 
 
 def test_table_1_ablations_are_expressible():
@@ -61,9 +33,8 @@ def test_table_1_ablations_are_expressible():
     }
     for _row, (name, overrides) in rows.items():
         cfg = resolved(name)
-        cfg.pop("name")
         cfg.update(overrides)
-        module = CLASSES[name](**cfg)
+        module = registry.build("compensator", cfg)
         assert len(module.cell_feature.gates.convs) == cfg["scales"]
         assert (module.modulate_feature is not None) == cfg["time_modulation"]
         assert hasattr(module, "cell_attention") == (name != "ve")

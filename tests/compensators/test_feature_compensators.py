@@ -7,7 +7,8 @@ from latcoop.components.compensators.fase import FeatureAttentionSymbioticEstima
 from latcoop.components.compensators.none import NoCompensation
 from latcoop.components.compensators.syncnet import SyncNet
 from latcoop.components.compensators.ve import VanillaEstimation
-from latcoop.errors import DataError
+from latcoop.detector import check_pairing
+from latcoop.errors import ConfigError, DataError
 from latcoop.registry import REGISTRY
 
 C, K = 8, 3
@@ -53,16 +54,28 @@ def trained_like(module):
     return module
 
 
-def test_registered_with_the_contract_attributes():
+def test_registered_and_paired_with_the_fusers_that_have_features():
     assert REGISTRY.get("compensator", "none") is NoCompensation
     assert REGISTRY.get("compensator", "ve") is VanillaEstimation
     assert REGISTRY.get("compensator", "fase") is FeatureAttentionSymbioticEstimation
     assert REGISTRY.get("compensator", "syncnet") is SyncNet
-    expected_attention = {"none": False, "ve": False, "fase": True, "syncnet": True}
-    for name, uses in expected_attention.items():
-        cls = REGISTRY.get("compensator", name)
-        assert cls.level == "feature" and cls.uses_attention is uses
-        assert getattr(cls, "passthrough", False) is (name == "none")  # only `none` fits early/late fusers
+    # (which of them read and return the fuser's attention: test_shapes)
+    intermediate = [REGISTRY.build("fuser", {"name": n, "channels": C}) for n in ("mean", "disconet")]
+    without_features = {  # what the detector refuses a feature estimate for, and why
+        "early": "estimates features", "late": "estimates features", "single": "ignores the neighbours",
+    }
+    for name in ALL:
+        module = build(name)
+        for fuser in intermediate:
+            check_pairing(module, fuser)
+        for fuser_name, why in without_features.items():
+            args = {"name": fuser_name} | ({"channels": C} if fuser_name == "single" else {})
+            fuser = REGISTRY.build("fuser", args)
+            if name == "none":  # changes nothing, so it fits every fuser
+                check_pairing(module, fuser)
+            else:
+                with pytest.raises(ConfigError, match=why):
+                    check_pairing(module, fuser)
 
 
 @pytest.mark.parametrize("name", ALL)

@@ -7,7 +7,9 @@ from filterpy.common import Q_discrete_white_noise
 from filterpy.kalman import KalmanFilter
 from torch import Tensor
 
+from latcoop import registry
 from latcoop.components.compensators.kalman import KalmanCompensator, greedy_match
+from latcoop.detector import check_pairing
 from latcoop.errors import ConfigError, DataError
 
 DT, Q, R, V0 = 0.2, 2.0, 0.09, 50.0
@@ -145,11 +147,13 @@ def test_greedy_match_takes_cheapest_pairs_first():
     assert greedy_match(cost).tolist() == [[1, 0, -1]]
 
 
-def test_no_parameters_and_contract_attributes():
+def test_no_parameters_and_only_late_fusion_takes_it():
     compensator = KalmanCompensator()
     assert list(compensator.parameters()) == []
-    assert KalmanCompensator.level == "detection" and KalmanCompensator.uses_attention is False
-    assert KalmanCompensator.compatible_fusers == ("late",)
+    check_pairing(compensator, registry.build("fuser", {"name": "late"}))
+    for fuser in ({"name": "early"}, {"name": "mean", "channels": 8}, {"name": "single", "channels": 8}):
+        with pytest.raises(ConfigError, match="works on detections.*fuser=late"):
+            check_pairing(compensator, registry.build("fuser", fuser))
 
 
 def test_bad_inputs_and_config():

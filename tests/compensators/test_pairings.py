@@ -1,6 +1,5 @@
 """Every feature-level compensator beside every intermediate fuser: the estimate fuses and trains."""
 
-import importlib
 from pathlib import Path
 
 import pytest
@@ -8,6 +7,7 @@ import torch
 from omegaconf import OmegaConf
 from torch import nn
 
+from latcoop import registry
 from latcoop.components.compensators.fase import FeatureAttentionSymbioticEstimation
 from latcoop.components.compensators.none import NoCompensation
 from latcoop.components.compensators.syncnet import SyncNet
@@ -25,31 +25,18 @@ COMPENSATORS = {
 
 
 def build_fuser(name: str) -> nn.Module:
-    """The fuser from its shipped YAML (imported directly, so a broken unrelated module cannot interfere)."""
-    module = importlib.import_module(f"latcoop.components.fusers.{name}")
-    classes = [
-        v
-        for v in vars(module).values()
-        if isinstance(v, type)
-        and issubclass(v, nn.Module)
-        and v.__module__ == module.__name__
-        and hasattr(v, "stage")
-    ]
+    """The fuser from its shipped YAML, through the registry as the CLI builds it."""
     cfg = OmegaConf.create({"encoder": {"channels": C}, "fuser": OmegaConf.load(FUSER_CONF / f"{name}.yaml")})
     args = OmegaConf.to_container(cfg.fuser, resolve=True)
-    args.pop("name")
     if name == "disconet":
         args["hidden"] = [8, 4]
-    return classes[0](**args)
+    return registry.build("fuser", args)
 
 
 @pytest.mark.parametrize("fuser_name", FUSERS)
 @pytest.mark.parametrize("name", sorted(COMPENSATORS))
 def test_compensate_then_fuse(name, fuser_name, make_inputs):
-    try:
-        fuser = build_fuser(fuser_name)
-    except (ImportError, FileNotFoundError) as err:  # another engineer's file may be mid-edit
-        pytest.skip(f"fuser {fuser_name} unavailable: {err}")
+    fuser = build_fuser(fuser_name)
     torch.manual_seed(0)
     args = {"channels": C, "history": K} | ({} if name == "none" else {"hidden": 6, "scales": 2})
     compensator = COMPENSATORS[name](**args)

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import inspect
-import time
 from pathlib import Path
 
 import pytest
@@ -155,12 +153,11 @@ def test_gradients_reach_all_parameters():
 
 
 @pytest.mark.parametrize("preset", ["bev_unet", "bev_unet_paper"])
-def test_yaml_presets_build_through_the_registry(preset):
+def test_yaml_presets_fuse_at_their_stride_and_follow_the_grid_height(preset):
+    # (their keys against the constructor's arguments: foundation/test_component_contract.py)
     from latcoop import registry
 
     raw = OmegaConf.load(CONF / f"{preset}.yaml")
-    params = set(inspect.signature(BevUNetEncoder.__init__).parameters) - {"self"}
-    assert set(raw) - {"name"} == params
     cfg = OmegaConf.create({"data": {"grid": {"z_cells": 13}}, "encoder": raw})
     encoder = registry.build("encoder", OmegaConf.to_container(cfg.encoder, resolve=True))
     # the CPU preset fuses at 1/4 (2 m cells on the 0.5 m grid), the paper's at 1/8 of its 0.25 m grid
@@ -176,13 +173,15 @@ def test_paper_size_training_step():
     encoder = BevUNetEncoder(in_channels=13, widths=[32, 64, 128], channels=256, compression=2)
     optimiser = torch.optim.Adam(encoder.parameters(), lr=1e-3)
     bev = (torch.rand(2, 13, 256, 256) > 0.95).float()
-    start = time.perf_counter()
     out = encoder(bev)
     assert out.feature.shape == (2, 256, 32, 32)
     assert encoder.compress(out.feature).shape == (2, 64, 32, 32)
     out.feature.mean().backward()
+    # (how long this step takes is measured by benchmarks, not asserted or printed here)
+    stepped = [p for p in encoder.parameters() if p.grad is not None and p.grad.any()]
+    before = [p.detach().clone() for p in stepped]
     optimiser.step()
-    print(f"paper-size encoder step, batch 2: {time.perf_counter() - start:.1f} s")
+    assert stepped and all(not torch.equal(b, p) for b, p in zip(before, stepped, strict=True))
 
 
 def test_module_calls_do_not_grow_with_batch():

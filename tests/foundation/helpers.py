@@ -1,9 +1,12 @@
-"""Composing configs in tests the way the CLI does."""
+"""Shared test helpers (importable from every test folder: tests/conftest.py puts this folder on the
+path): composing configs the way the CLI does, and an independent shapely oracle for boxes."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
+import shapely
 from hydra import compose, initialize_config_module
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, open_dict
@@ -22,3 +25,17 @@ def compose_config(overrides: list[str], output_dir: Path) -> DictConfig:
     with open_dict(cfg):
         del cfg["hydra"]
     return cfg
+
+
+def box_polygon(box) -> shapely.Polygon:
+    """The footprint of a BEV box ``(x, y, length, width, yaw, ...)`` (extra values, e.g. a height,
+    are ignored; a tensor, array or list row) as a shapely polygon, built here without latcoop code
+    so that it can be the oracle of latcoop's own geometry. Corners counter-clockwise from the
+    front left: (+l/2, +w/2), (-l/2, +w/2), (-l/2, -w/2), (+l/2, -w/2), rotated by yaw about (x, y)."""
+    x, y, length, width, yaw = (float(v) for v in list(box)[:5])
+    c, s = math.cos(yaw), math.sin(yaw)
+    corners = []
+    for u, v in ((0.5, 0.5), (-0.5, 0.5), (-0.5, -0.5), (0.5, -0.5)):
+        lx, ly = u * length, v * width
+        corners.append((x + c * lx - s * ly, y + s * lx + c * ly))
+    return shapely.Polygon(corners)

@@ -2,26 +2,14 @@
 
 from __future__ import annotations
 
-import inspect
-from pathlib import Path
-
 import pytest
 import torch
-from omegaconf import OmegaConf
 
-from latcoop import registry
 from latcoop.errors import ConfigError
 
-CONF = Path(__file__).resolve().parents[2] / "conf" / "fuser"
-
+# (every fuser YAML against its constructor's arguments: foundation/test_component_contract.py)
 FEATURE_FUSERS = ["single", "disconet", "v2vnet", "attention", "max", "mean", "sum", "cat"]
 pytestmark = pytest.mark.parametrize("name", FEATURE_FUSERS)
-
-
-def test_yaml_keys_are_constructor_arguments(name):
-    keys = set(OmegaConf.load(CONF / f"{name}.yaml")) - {"name"}
-    params = set(inspect.signature(registry.get("fuser", name).__init__).parameters) - {"self"}
-    assert keys == params
 
 
 def test_attributes_and_shape(name, build_fuser, make_inputs):

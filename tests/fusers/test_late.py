@@ -6,17 +6,10 @@ import math
 
 import pytest
 import torch
-from shapely.geometry import Polygon
+from helpers import box_polygon
 
 from latcoop.errors import ConfigError
 from latcoop.types import Detections
-
-
-def polygon(box) -> Polygon:
-    x, y, length, width, yaw = [float(v) for v in box]
-    c, s = math.cos(yaw), math.sin(yaw)
-    pts = [(dx * length / 2, dy * width / 2) for dx, dy in ((1, 1), (-1, 1), (-1, -1), (1, -1))]
-    return Polygon([(x + c * px - s * py, y + s * px + c * py) for px, py in pts])
 
 
 def greedy_nms(boxes, scores, threshold):
@@ -24,9 +17,9 @@ def greedy_nms(boxes, scores, threshold):
     order = sorted(range(len(scores)), key=lambda i: -float(scores[i]))
     kept = []
     for i in order:
-        p = polygon(boxes[i])
+        p = box_polygon(boxes[i])
         if all(
-            p.intersection(polygon(boxes[k])).area / p.union(polygon(boxes[k])).area <= threshold
+            p.intersection(box_polygon(boxes[k])).area / p.union(box_polygon(boxes[k])).area <= threshold
             for k in kept
         ):
             kept.append(i)

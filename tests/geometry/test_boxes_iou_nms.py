@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import shapely
 import torch
+from helpers import box_polygon
 
 from latcoop.errors import DataError
 from latcoop.geometry import boxes as B
@@ -14,20 +15,9 @@ from latcoop.geometry.iou import rotated_iou, rotated_iou_pairs
 from latcoop.geometry.nms import batched_rotated_nms, rotated_nms
 
 
-def _polygon(box):
-    """Independent corner construction for the oracle (no latcoop code)."""
-    x, y, length, width, yaw = (float(v) for v in box)
-    c, s = math.cos(yaw), math.sin(yaw)
-    pts = []
-    for u, v in ((0.5, 0.5), (-0.5, 0.5), (-0.5, -0.5), (0.5, -0.5)):
-        lx, ly = u * length, v * width
-        pts.append((x + c * lx - s * ly, y + s * lx + c * ly))
-    return shapely.Polygon(pts)
-
-
 def _shapely_iou(a, b):
-    pa = np.array([_polygon(r) for r in a.tolist()])
-    pb = np.array([_polygon(r) for r in b.tolist()])
+    pa = np.array([box_polygon(r) for r in a.tolist()])
+    pb = np.array([box_polygon(r) for r in b.tolist()])
     inter = shapely.area(shapely.intersection(pa, pb))
     union = shapely.area(pa) + shapely.area(pb) - inter
     return inter / union
@@ -46,7 +36,7 @@ def test_corners_match_shapely_and_are_counter_clockwise():
     pts = B.corners(boxes)
     for box, quad in zip(boxes, pts, strict=True):
         poly = shapely.Polygon(quad.tolist())
-        ref = _polygon(box)
+        ref = box_polygon(box)
         assert poly.is_valid and poly.exterior.is_ccw
         assert abs(poly.symmetric_difference(ref).area) < 1e-9
         assert abs(poly.area - float(box[2] * box[3])) < 1e-9
@@ -74,9 +64,9 @@ def test_transform_matches_polygon_transform():
     pose = torch.tensor([1.5, -2.0, 0.7], dtype=torch.float64)
     moved = B.transform(boxes, pose)
     for box, new in zip(boxes, moved, strict=True):
-        ref = shapely.affinity.rotate(_polygon(box), 0.7, origin=(0, 0), use_radians=True)
+        ref = shapely.affinity.rotate(box_polygon(box), 0.7, origin=(0, 0), use_radians=True)
         ref = shapely.affinity.translate(ref, 1.5, -2.0)
-        assert ref.symmetric_difference(_polygon(new)).area < 1e-9
+        assert ref.symmetric_difference(box_polygon(new)).area < 1e-9
 
 
 def _special_pairs():
@@ -136,7 +126,7 @@ def test_rotated_iou_matrix_and_float32():
 
 def _reference_nms(boxes, scores, thr):
     order = sorted(range(len(scores)), key=lambda i: (-float(scores[i]), i))
-    polys = [_polygon(b) for b in boxes.tolist()]
+    polys = [box_polygon(b) for b in boxes.tolist()]
     kept = []
     for i in order:
         ok = True

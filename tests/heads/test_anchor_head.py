@@ -7,6 +7,7 @@ import pytest
 import shapely
 import torch
 import torch.nn.functional as F
+from helpers import box_polygon
 from omegaconf import OmegaConf
 
 from latcoop import registry
@@ -45,22 +46,11 @@ def _raster(gt, mask):
     centres = (torch.arange(CELLS) + 0.5) - RANGE
     occ = torch.zeros(gt.shape[0], 1, CELLS, CELLS)
     for b in range(gt.shape[0]):
-        polys = [_poly(box) for box, ok in zip(gt[b].tolist(), mask[b].tolist(), strict=True) if ok]
+        polys = [box_polygon(box) for box, ok in zip(gt[b].tolist(), mask[b].tolist(), strict=True) if ok]
         for r, y in enumerate(centres.tolist()):
             for c, x in enumerate(centres.tolist()):
                 occ[b, 0, r, c] = float(any(p.covers(shapely.Point(x, y)) for p in polys))
     return occ
-
-
-def _poly(box):
-    x, y, length, width, yaw = box
-    cs, sn = math.cos(yaw), math.sin(yaw)
-    return shapely.Polygon(
-        [
-            (x + cs * u * length - sn * v * width, y + sn * u * length + cs * v * width)
-            for u, v in ((0.5, 0.5), (-0.5, 0.5), (-0.5, -0.5), (0.5, -0.5))
-        ]
-    )
 
 
 def test_forward_and_decode_shapes():
@@ -97,9 +87,9 @@ def test_every_ground_truth_gets_a_positive_anchor_and_ious_follow_thresholds():
             assert bool(has) == bool(mask[b, m])
     assert not (positive & negative).any()
     # oracle IoUs from shapely decide the thresholded labels
-    polys = [_poly(a) for a in anchors.tolist()]
+    polys = [box_polygon(a) for a in anchors.tolist()]
     for b in range(2):
-        gts = [_poly(g) for g, ok in zip(gt[b].tolist(), mask[b].tolist(), strict=True) if ok]
+        gts = [box_polygon(g) for g, ok in zip(gt[b].tolist(), mask[b].tolist(), strict=True) if ok]
         best = torch.tensor([max(p.intersection(g).area / p.union(g).area for g in gts) for p in polys])
         assert (positive[b][best >= head.pos_iou + 1e-6]).all()
         assert (negative[b] == ((best < head.neg_iou - 1e-6) & ~positive[b]))[
@@ -161,7 +151,8 @@ def test_bad_input_names_the_shapes():
         _head(loc_loss="iou")
 
 
-def test_yaml_keys_are_the_constructor_arguments():
+def test_yaml_preset_builds_two_car_anchors_a_quarter_turn_apart():
+    # (its keys against AnchorHead's arguments: foundation/test_component_contract.py)
     cfg = OmegaConf.load(ROOT / "conf/head/anchor.yaml")
     root = OmegaConf.create(
         {
@@ -170,8 +161,6 @@ def test_yaml_keys_are_the_constructor_arguments():
             "data": {"grid": {"range": RANGE, "cell": 1.0}},
         }
     )
-    args = OmegaConf.to_container(root.head, resolve=True)
-    assert args.pop("name") == "anchor"
-    registry.check_arguments(AnchorHead, args, where="head 'anchor'", prefix="head")  # exactly its arguments
-    head = AnchorHead(**args)
+    head = registry.build("head", OmegaConf.to_container(root.head, resolve=True))
+    assert isinstance(head, AnchorHead)
     assert head.num_anchors == 2 and head.anchor_shapes[1, 2] == pytest.approx(math.pi / 2)

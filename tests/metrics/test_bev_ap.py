@@ -4,22 +4,12 @@ import math
 
 import numpy as np
 import pytest
-import shapely
 import torch
+from helpers import box_polygon
 
 from latcoop.errors import ConfigError, DataError
 from latcoop.metrics import BEVAveragePrecision
 from latcoop.types import Detections
-
-
-def _poly(box):
-    x, y, length, width, yaw = box
-    c, s = math.cos(yaw), math.sin(yaw)
-    pts = [
-        (x + c * u * length - s * v * width, y + s * u * length + c * v * width)
-        for u, v in ((0.5, 0.5), (-0.5, 0.5), (-0.5, -0.5), (0.5, -0.5))
-    ]
-    return shapely.Polygon(pts)
 
 
 def _voc_ap(tp, n_gt):
@@ -46,10 +36,10 @@ def _oracle(frames, thresholds, sort):
         entries, n_gt = [], 0
         for f, (db, ds, gb) in enumerate(frames):
             n_gt += len(gb)
-            gpolys = [_poly(g) for g in gb]
+            gpolys = [box_polygon(g) for g in gb]
             used = [False] * len(gb)
             for i in sorted(range(len(ds)), key=lambda i: -ds[i]):
-                p = _poly(db[i])
+                p = box_polygon(db[i])
                 best, best_j = -1.0, -1
                 for j, g in enumerate(gpolys):
                     if used[j]:

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from helpers import compose_config
 from omegaconf import OmegaConf
 from torch.utils.data import DataLoader
 
@@ -148,7 +149,7 @@ def test_training_epochs_draw_anew_and_evaluation_repeats():
     data = _dataset(GaussianPoseError(**LOUD, seed=4), split="train")
     i = 5
     assert torch.equal(data[i]["history_pose"], data[(0, i)]["history_pose"])  # plain keys are epoch 0
-    assert torch.equal(data[(1, i)]["history_pose"], data[(1, i)]["history_pose"])
+    assert torch.equal(data[(1, i)]["history_pose"], data[(1, i)]["history_pose"])  # two reads, one draw
     assert not torch.equal(data[(0, i)]["history_pose"], data[(1, i)]["history_pose"])
     assert torch.equal(data[(0, i)]["gt_boxes"], data[(1, i)]["gt_boxes"])
 
@@ -222,14 +223,10 @@ def test_kalman_late_fusion_receives_boxes_through_the_reported_pose(exact):
 
 
 def test_data_without_reported_poses_refuses_a_pose_error(tmp_path):
-    import sys
-
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "foundation"))
-    from helpers import compose_config
-
     random_cfg = compose_config(["data=random", "pose_error=gaussian"], tmp_path)
     with pytest.raises(ConfigError, match=r"data=random does not model pose error.*pose_error=none"):
         build_datamodule(random_cfg)
-    assert build_datamodule(compose_config(["data=random"], tmp_path)) is not None  # none is fine
+    batch = next(iter(build_datamodule(compose_config(["data=random"], tmp_path)).train_dataloader()))  # none is fine
+    assert torch.isfinite(batch.history_pose).all()
     dm = build_datamodule(compose_config(["data=tiny", "pose_error=drift", "pose_error.std_x_m=0.5"], tmp_path))
     assert isinstance(dm.pose_error, DriftPoseError) and dm.pose_error.std_x_m == 0.5

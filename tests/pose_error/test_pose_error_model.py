@@ -129,12 +129,11 @@ def test_the_error_is_applied_in_the_agents_own_frame():
     assert NoPoseError().reported(poses, "train", 0) is poses
 
 
-def test_every_yaml_builds_with_its_keys_as_arguments():
+def test_the_presets_hold_the_published_errors_and_the_root_default_is_exact_poses():
+    # (every YAML's keys against its constructor: foundation/test_component_contract.py)
     built = {}
     for path in sorted((CONF / "pose_error").glob("*.yaml")):
         built[path.stem] = registry.build("pose_error", OmegaConf.to_container(OmegaConf.load(path)))
-    assert set(built) == {"none", "gaussian", "drift"} == set(registry.names("pose_error"))
-    assert isinstance(built["none"], NoPoseError)
     assert built["gaussian"].std_x_m == 0.2 and built["gaussian"].std_yaw_deg == 0.2 and built["gaussian"].ego is False
     assert built["drift"].time_constant_s == 5.0
     defaults = OmegaConf.to_container(OmegaConf.load(CONF / "config.yaml").defaults)

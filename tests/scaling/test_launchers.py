@@ -14,10 +14,7 @@ from latcoop.cli import main
 QUICK = ["data=random", "data.grid.cell=2.0", "logger=csv", "trainer=debug"]
 
 
-@pytest.mark.skipif(
-    importlib.util.find_spec("hydra_plugins.hydra_joblib_launcher") is None,
-    reason="hydra-joblib-launcher is not installed (pip install 'latcoop[joblib]'; it is in the dev extra)",
-)
+# hydra-joblib-launcher is in the dev extra, so it is always there when the tests run: no skip
 def test_two_point_sweep_with_the_joblib_launcher(isolated_runs, capsys):
     assert main(["fit", "-m", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "fuser=mean,max", *QUICK]) == 0
     folders = sorted(p.parent for p in (isolated_runs / "multirun").rglob("results.json"))

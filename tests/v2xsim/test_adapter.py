@@ -6,8 +6,9 @@ import math
 
 import numpy as np
 import pytest
+from helpers import box_polygon
 from shapely.geometry import Point
-from v2xsim_fixture import GRID, POINTLESS_CAR, SCENES, box_to_local, footprint, to_local
+from v2xsim_fixture import GRID, POINTLESS_CAR, SCENES, box_to_local, to_local
 
 from latcoop.data.channel.fixed import FixedChannel
 from latcoop.data.channel.ideal import IdealChannel
@@ -65,7 +66,7 @@ def overlay_fraction(item, cell: float, half: float, fixture) -> tuple[float, fl
     t, ego = item["meta"]["t"], item["meta"]["ego"]
     hidden = box_to_local(fixture.poses[0][ego, t], fixture.boxes[0][t, POINTLESS_CAR])
     gt = item["gt_boxes"][item["gt_mask"]].numpy()
-    boxes = [footprint(b) for b in gt if np.linalg.norm(b[:2] - hidden[:2]) > 0.5]
+    boxes = [box_polygon(b) for b in gt if np.linalg.norm(b[:2] - hidden[:2]) > 0.5]
     rows, cols = np.nonzero(occupied)
     centres = [Point(-half + (c + 0.5) * cell, -half + (r + 0.5) * cell) for r, c in zip(rows, cols, strict=True)]
     in_box = np.mean([any(b.buffer(cell).contains(p) for b in boxes) for p in centres])

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from shapely.geometry import Polygon
+from helpers import box_polygon  # tests/foundation/helpers.py (on the path: tests/conftest.py)
 
 ANCHORS = np.array([[2.0, 4.0, 0.0], [2.0, 4.0, math.pi / 2], [2.0, 4.0, -math.pi / 4], [3.0, 12.0, 0.0], [3.0, 12.0, math.pi / 2], [3.0, 12.0, -math.pi / 4]])
 
@@ -57,13 +57,6 @@ class Fixture:
     own_car: dict[int, int] = field(default_factory=dict)  # agent -> car index (vehicles)
     occupancy: dict[tuple[int, int, int], np.ndarray] = field(default_factory=dict)  # (scene, agent, t) -> [Z, H, W]
     skipped: set[tuple[int, int, int]] = field(default_factory=set)  # (scene, agent, t) without a file
-
-
-def footprint(box) -> Polygon:
-    x, y, length, width, yaw = box[:5]
-    c, s = math.cos(yaw), math.sin(yaw)
-    pts = [(x + c * dx - s * dy, y + s * dx + c * dy) for dx, dy in ((length / 2, width / 2), (-length / 2, width / 2), (-length / 2, -width / 2), (length / 2, -width / 2))]
-    return Polygon(pts)
 
 
 def se2_matrix(pose, z: float = 0.0) -> np.ndarray:
@@ -159,7 +152,7 @@ def box_targets(local_boxes: np.ndarray, grid: FixtureGrid) -> dict:
     best_rows = []
     mirrored = [np.array([-b[0], b[1], b[2], b[3], -b[4]]) for b in local_boxes]  # the release's box frame
     for b, box_f in enumerate(mirrored):
-        poly = footprint(box_f)
+        poly = box_polygon(box_f)
         reach = max(1.0, max(box_f[2], box_f[3]) / 5.0)  # compute_overlaps_gen_gt's centre distance
         top = (-1.0, None)
         for i in range(n):
@@ -171,7 +164,7 @@ def box_targets(local_boxes: np.ndarray, grid: FixtureGrid) -> dict:
                 if math.hypot(x - box_f[0], y - box_f[1]) >= reach:
                     continue
                 for k in range(kinds):
-                    anchor = footprint(anchor_box(i, j, k, grid))
+                    anchor = box_polygon(anchor_box(i, j, k, grid))
                     iou = poly.intersection(anchor).area / poly.union(anchor).area
                     if iou > top[0]:
                         top = (iou, (i, j, k))
