@@ -26,6 +26,12 @@ task: fit
 seed: 42
 # Deterministic algorithms (slower; bit-for-bit repeatable runs on the same machine).
 deterministic: false
+# The latency model's two numbers, stated once: the data presets, the channels, the compensators
+# and the latency curriculum interpolate them (`latency.max_tau=5` changes every one; data=tiny
+# sets 5 itself). docs/world.md#the-latency-block.
+latency:
+  frame_s: 0.2   # seconds between frames (V2X-Sim's 5 Hz, which the synthetic world copies); the data module refuses another
+  max_tau: 10    # the largest latency (frames) the samples support and the channels draw; the compensators' latency map reaches 1.0 here
 # The AP protocol of validation and test (docs/metrics.md). Evaluating a checkpoint uses these, not
 # the ones it was trained with: `latcoop test ckpt_path=... metric.sort=frame`. fit picks its best
 # checkpoint by val/ap@0.5, so keep 0.5 in the list when training.
@@ -39,8 +45,9 @@ tag: null
 # Show Lightning's own notices (devices, limits, checkpoint restores, its model summary and test
 # table) and library deprecation warnings; false prints latcoop's lines and progress only.
 verbose: false
-# A checkpoint: fit resumes from it; validate/test/predict evaluate it and rebuild the model from the
-# config stored inside (only the groups/keys named on the command line override the stored ones).
+# A checkpoint: fit resumes from it; validate/test/predict evaluate it and rebuild the model and data
+# from the fit command line stored inside, followed by this one's overrides (what this one names
+# changes, nothing else; docs/experiments.md). The channel and pose error are this command line's.
 ckpt_path: null
 # validate/test/predict refuse to run without ckpt_path; true evaluates an untrained model on purpose.
 untrained: false

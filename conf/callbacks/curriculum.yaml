@@ -8,7 +8,7 @@ defaults:
 latency_curriculum:
   _target_: latcoop.callbacks.latency_curriculum.LatencyCurriculum
   start: 1
-  stop: 10
+  stop: ${latency.max_tau}       # up to the largest latency the samples support (the root latency block)
   every_n_epochs: 3
   then_mean: 5.0
-  then_max: 10
+  then_max: ${latency.max_tau}

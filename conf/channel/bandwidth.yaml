@@ -7,6 +7,6 @@ rate_mbit_s: 10.0     # median link rate (Mbit/s); per link rate_mbit_s * exp(ra
 rate_sigma: 0.5       # standard deviation of ln(rate) (dimensionless); 0 = every link at rate_mbit_s
 processing_ms: 20.0   # fixed delay per message (ms): encoding, decoding, protocol stack
 jitter_ms: 10.0       # mean of the exponential queueing delay (ms); 0 = none
-max_tau: 10           # frames (0.2 s each); a message older than this is dropped
+max_tau: ${latency.max_tau}  # frames (latency.frame_s each); a message older than this is dropped
 drop: 0.0             # probability that a message is lost whatever its latency
 seed: 0

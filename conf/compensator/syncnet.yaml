@@ -6,7 +6,7 @@ hidden: 8               # hidden/cell channels of each conv-LSTM branch (CPU pre
 scales: 2               # pyramid levels of the gate convs (1 = plain conv-LSTM, "single-scale"; paper preset 3)
 kernel_size: 3          # odd kernel of the gate convs
 time_modulation: true   # blend with the newest received map by a learnt, latency-aware confidence
-max_tau: 10             # latency (frames) that maps to 1.0 in the time-modulation latency map
+max_tau: ${latency.max_tau} # latency (frames) that maps to 1.0 in the time-modulation latency map
 modulation_hidden: 16   # channels of the time-modulation CNNs m_F / m_W
 residual: true          # estimate = newest map + learnt change, zero-initialised (starts equal to none); false: the paper's d_F(h)
 frame_differences: true # the LSTM also reads F(t) - F(t-1): the motion is in the differences

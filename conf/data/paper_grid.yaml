@@ -9,7 +9,8 @@ grid:
   z_min: 0.2     # points below (ground returns) are dropped
   z_max: 5.4
 history: 3       # k received frames per neighbour
-max_tau: 10      # samples support latencies up to this (t >= max_tau + k - 1)
+max_tau: ${latency.max_tau}  # samples support latencies up to this (t >= max_tau + k - 1)
+frame_s: ${latency.frame_s}  # seconds between frames: the world's (the data module checks it)
 batch_size: 4
 num_workers: 0
 cache_dir: null  # null: $LATCOOP_CACHE, else ~/.cache/latcoop

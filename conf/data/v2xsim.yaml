@@ -8,7 +8,8 @@ grid:              # must be the grid the data was made with (the release: 256 x
   cell: 0.25       # xy voxel (m)
   z_cells: 13      # 0.4 m z voxels
 history: 3         # k received frames per neighbour
-max_tau: 10        # samples support latencies up to this (t >= max_tau + k - 1)
+max_tau: ${latency.max_tau}  # samples support latencies up to this (t >= max_tau + k - 1)
+frame_s: ${latency.frame_s}  # seconds between frames: the release's 5 Hz (the data module checks it)
 batch_size: 4
 num_workers: 4
 cache_dir: null    # converted scenes go here; null: $LATCOOP_CACHE, else ~/.cache/latcoop

@@ -3,7 +3,9 @@
 #   latcoop fit experiment=paper_v2xsim data.root=/path/to/V2X-Sim-det
 # 256 x 256 x 13 grid (0.25 x 0.25 x 0.4 m), coperception encoder widths, messages 256 -> 64
 # channels (c = 2), k = 3, DiscoNet fusion + SyncNet, the latency curriculum (+1 frame every 10
-# epochs up to 10, then exponential with mean 5), one GPU. Test at a fixed latency with
+# epochs up to 10, then exponential with mean 5), one GPU. The latency horizon (10 frames, as in the
+# paper) is the root config's `latency` block: data, compensator, channel and curriculum follow it.
+# Test at a fixed latency with
 #   latcoop test ckpt_path=... channel=fixed channel.tau=5
 # and at random latency with the exponential channel configured here.
 defaults:
@@ -19,7 +21,6 @@ defaults:
 data:
   grid: {range: 32.0, cell: 0.25, z_cells: 13}
   history: 3          # k
-  max_tau: 10         # the curriculum reaches 10 frames
   batch_size: 4       # egos per batch (each with its 5 neighbour slots)
   num_workers: 8
 
@@ -30,7 +31,6 @@ encoder:
   stride: 8
 
 compensator:
-  max_tau: 10
   hidden: 64              # conv-LSTM width (the CPU preset uses 8)
   input_width: 0          # no input squeeze at the paper's size
   scales: 3               # pyramid levels (local-to-global)
@@ -50,10 +50,9 @@ head:
   output_stride: 1          # anchors at every grid cell, as the paper
   score_threshold: 0.7      # the benchmark's evaluation threshold
 
-# Validation / test latency: exponential, mean 5 frames, rounded, clipped to [0, 10].
+# Validation / test latency: exponential, mean 5 frames, rounded, clipped to [0, latency.max_tau].
 channel:
   mean: 5.0
-  max_tau: 10
   min_tau: 0
 
 model:

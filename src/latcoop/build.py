@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import inspect
+import logging
 from typing import Any
 
 import lightning as L
@@ -10,16 +11,19 @@ from hydra.utils import instantiate
 from lightning.fabric.utilities.exceptions import MisconfigurationException
 from lightning.pytorch.callbacks import LearningRateMonitor
 from omegaconf import DictConfig, OmegaConf, open_dict
+from torch import nn
 
 from latcoop import registry
 from latcoop.callbacks.message_bytes import MessageBytes
 from latcoop.callbacks.progress import progress_callbacks
 from latcoop.callbacks.throughput import Throughput
+from latcoop.checkpoints import load_checkpoint, stored_config
 from latcoop.detector import CollaborativeDetector
 from latcoop.errors import ConfigError
 from latcoop.message_size import message_bytes
 
 COMPONENT_GROUPS = ("encoder", "compensator", "fuser", "head")
+log = logging.getLogger("latcoop")
 
 
 def plain(cfg: Any) -> Any:
@@ -28,18 +32,41 @@ def plain(cfg: Any) -> Any:
 
 
 def build_model(cfg: DictConfig) -> CollaborativeDetector:
-    """The four components from their groups, wired into a CollaborativeDetector."""
+    """The four components from their groups, wired into a CollaborativeDetector, which loads
+    ``model.init_from`` and ``model.teacher`` through the loaders below."""
     parts = {group: registry.build(group, plain(cfg[group])) for group in COMPONENT_GROUPS}
     model_args = plain(cfg.model)
     registry.check_arguments(CollaborativeDetector, {**parts, **model_args}, where="model", prefix="model")
     metric = plain(cfg.metric) if cfg.get("metric") is not None else None
-    return CollaborativeDetector(**parts, **model_args, metric=metric, config=stored_part(cfg))
+    return CollaborativeDetector(
+        **parts, **model_args, metric=metric, config=stored_part(cfg),
+        init_loader=init_from_checkpoint, teacher_loader=model_from_checkpoint,
+    )
+
+
+def init_from_checkpoint(model: nn.Module, path: str) -> set[str]:
+    """``model.init_from``: load the checkpoint's tensors that ``model`` has with the same shape
+    (non-strict), say what was loaded and what starts fresh, and return the loaded names."""
+    state = load_checkpoint(path)["state_dict"]
+    own = model.state_dict()
+    usable = {k: v for k, v in state.items() if k in own and own[k].shape == v.shape}
+    model.load_state_dict(usable, strict=False)
+    # the parts the checkpoint does not have (a new compensator) start fresh; a shape mismatch
+    # in a part it does have means another architecture, which must not pass silently
+    mismatched = sorted(k for k, v in state.items() if k in own and own[k].shape != v.shape)
+    fresh = sorted({k.split(".", 1)[0] for k in own if k not in usable})
+    message = f"model.init_from={path}: loaded {len(usable)} of {len(own)} tensors; fresh: {', '.join(fresh) or 'none'}"
+    if mismatched:
+        log.warning("%s; %d tensors of another shape were skipped (another architecture?), e.g. %s",
+                    message, len(mismatched), ", ".join(mismatched[:3]))
+    else:
+        log.info(message)
+    return set(usable)
 
 
 def model_from_checkpoint(path: str) -> CollaborativeDetector:
-    """A detector rebuilt from the config inside a checkpoint, with its trained weights."""
-    from latcoop.checkpoints import load_checkpoint, stored_config
-
+    """A detector rebuilt from the config inside a checkpoint, with its trained weights (also the
+    loader of ``model.teacher``)."""
     checkpoint = load_checkpoint(path)
     cfg = OmegaConf.create(stored_config(checkpoint, path))
     with open_dict(cfg):

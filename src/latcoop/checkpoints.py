@@ -4,11 +4,15 @@ from __future__ import annotations
 
 import pickle
 from pathlib import Path
-from typing import Any
+from typing import Any, Optional
 
 import torch
 
 from latcoop.errors import DataError
+
+# Where a checkpoint keeps the overrides of the `latcoop fit` command line that wrote it
+# (latcoop.callbacks.command_line.StoreOverrides); evaluating it recomposes them.
+OVERRIDES_KEY = "latcoop_overrides"
 
 
 def load_checkpoint(path: str | Path) -> dict[str, Any]:
@@ -40,6 +44,13 @@ def stored_config(checkpoint: dict[str, Any], path: str | Path) -> dict[str, Any
     if not config:
         raise DataError(f"Checkpoint {path} holds no latcoop config; it was not written by `latcoop fit`.")
     return config
+
+
+def stored_overrides(checkpoint: dict[str, Any]) -> Optional[list[str]]:
+    """The fit command line's overrides inside a checkpoint; None for checkpoints written before
+    latcoop stored them."""
+    overrides = checkpoint.get(OVERRIDES_KEY)
+    return None if overrides is None else [str(o) for o in overrides]
 
 
 def check_fits(model: torch.nn.Module, theirs: dict[str, torch.Tensor], path: str | Path) -> None:

@@ -1,3 +1,5 @@
+# Over 300 lines: the whole command line in one place (dispatch, the option and key checks that run
+# before Hydra starts, the data subcommands); each part is short and they share the parsing.
 """The `latcoop` command line: plain Hydra underneath, so overrides and `-m` multiruns just work.
 
     latcoop fit compensator=syncnet fuser=disconet
@@ -23,7 +25,6 @@ import logging
 import sys
 import warnings
 from collections.abc import Sequence
-from importlib import resources
 from pathlib import Path
 from typing import Optional
 
@@ -316,7 +317,9 @@ def _data_action(action: str, cfg, options: dict) -> int:
 
 def conf_root() -> Path:
     """latcoop's own config folder (inside the installed package)."""
-    return Path(str(resources.files("latcoop.conf")))
+    from latcoop.searchpath import conf_root as root  # hydra: imported only when a command needs it
+
+    return root()
 
 
 if __name__ == "__main__":

@@ -131,8 +131,7 @@ def _configured_dir(overrides: list[str], key: str) -> bool:
     from hydra.core.global_hydra import GlobalHydra
     from omegaconf import OmegaConf
 
-    from latcoop.cli import conf_root
-    from latcoop.searchpath import register_search_path
+    from latcoop.searchpath import conf_root, register_search_path
 
     register_search_path()
     root = OmegaConf.load(conf_root() / "config.yaml")

@@ -67,17 +67,19 @@ def message_bytes(cfg: Any) -> Optional[int]:
     data config without ``grid.range``/``cell``/``z_cells``, an encoder config without ``channels``
     and ``stride``, a head without ``max_detections``).
     """
+    from latcoop.contracts import check_class
     from latcoop.registry import REGISTRY
 
     fuser = REGISTRY.get("fuser", cfg.fuser.name)
-    if not getattr(fuser, "uses_neighbours", True):
+    check_class("fuser", fuser, ("stage", "uses_neighbours"))  # read from the class: nothing is built yet
+    if not fuser.uses_neighbours:
         return 0
     node = cfg.data.get("grid")
     grid = OmegaConf.to_container(node, resolve=True) if node is not None else {}
     if any(key not in grid for key in ("range", "cell", "z_cells")):
         return None
     cells = int(round(2 * float(grid["range"]) / float(grid["cell"])))
-    stage = getattr(fuser, "stage", "feature")
+    stage = fuser.stage
     if stage == "input":
         return grid_message_bytes(int(grid["z_cells"]), cells, cells)
     if stage == "output":

@@ -15,7 +15,7 @@ from typing import Literal, Optional
 
 import torch
 import torch.distributed as dist
-from torch import Tensor
+from torch import Tensor, nn
 from torchmetrics import Metric
 from torchmetrics.utilities import dim_zero_cat
 
@@ -239,3 +239,14 @@ class BEVAveragePrecision(Metric):
     @staticmethod
     def _key(threshold: float) -> str:
         return f"ap@{threshold:g}"
+
+
+def split_metrics(metric: Optional[dict]) -> nn.ModuleDict:
+    """The AP metric of the val and test splits under the root config's ``metric`` protocol
+    (iou_thresholds, sort, distance_bins)."""
+    metric = dict(metric or {})
+    unknown = sorted(set(metric) - {"iou_thresholds", "sort", "distance_bins"})
+    if unknown:
+        raise ConfigError(f"metric has unknown key(s) {', '.join(unknown)}; it takes iou_thresholds, sort and distance_bins.")
+    bins = metric.pop("distance_bins", None)  # test only: binning repeats the matching per bin
+    return nn.ModuleDict({"val": BEVAveragePrecision(**metric), "test": BEVAveragePrecision(**metric, distance_bins=bins)})

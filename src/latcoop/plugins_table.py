@@ -17,13 +17,17 @@ def config_options(group: str) -> dict[str, list[str]]:
     """{registered name: the config options (``conf/<group>/*.yaml``) that build it}."""
     from omegaconf import OmegaConf
 
+    from latcoop.presets import package
     from latcoop.searchpath import config_roots
 
     found: dict[str, list[str]] = {}
     for root in config_roots():
         folder = root / CONFIG_GROUP.get(group, group)
         for file in sorted(folder.glob("*.yaml")) if folder.is_dir() else []:
-            name = OmegaConf.load(file).get("name")
+            node = OmegaConf.load(file)
+            if package(file) == "_global_":  # data/tiny.yaml: its group's node sits under the group's name
+                node = node.get(folder.name) or {}
+            name = node.get("name")
             if name is not None:
                 found.setdefault(str(name), []).append(file.stem)
     return found

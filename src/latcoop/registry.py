@@ -4,7 +4,9 @@ Built-in components register themselves with ``@register(group, name)`` in their
 registry imports ``latcoop.components`` the first time it is asked for anything. Third-party
 components can be registered *lazily* by an import path (``"pkg.module:Class"``), so that reading
 their metadata never imports their code; the import happens only when the component is chosen.
-Registering a name twice is an error, never a silent override.
+Registering a name twice is an error, never a silent override. The entry-point reader
+(``latcoop.plugins.load_entry_points``) is added to ``REGISTRY`` as a loader by ``latcoop/__init__.py``,
+so that this module never imports the plugin machinery.
 """
 
 from __future__ import annotations
@@ -217,12 +219,3 @@ register = REGISTRY.register
 build = REGISTRY.build
 get = REGISTRY.get
 names = REGISTRY.names
-
-
-def _plugin_loader(registry: Registry) -> None:
-    from latcoop.plugins import load_entry_points
-
-    load_entry_points(registry)
-
-
-REGISTRY.add_loader(_plugin_loader)

@@ -1,3 +1,5 @@
+# Over 300 lines: one command's outputs (collecting runs, the markdown tables, the CSV and three
+# plots) read the same rows; splitting them would scatter one row format over several files.
 """`latcoop report <folder>`: runs -> a markdown table, a CSV and a plot.
 
 The plot is AP versus latency (``ap_vs_latency.png``), or, when every run was evaluated at the same

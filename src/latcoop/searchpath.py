@@ -36,9 +36,14 @@ def register_search_path() -> None:
         _registered = True
 
 
+def conf_root() -> Path:
+    """latcoop's own config folder (inside the installed package)."""
+    return Path(str(resources.files("latcoop.conf")))
+
+
 def config_roots() -> list[Path]:
     """Folders holding config groups: latcoop's, then each plugin's."""
-    roots = [Path(str(resources.files("latcoop.conf")))]
+    roots = [conf_root()]
     for package, module in config_packages():
         try:
             roots.append(Path(str(resources.files(module))))

@@ -16,24 +16,21 @@ from typing import Any, Optional
 import lightning as L
 import torch
 from hydra.core.hydra_config import HydraConfig
-from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.types import RunMode
 from lightning.pytorch.utilities.model_summary import get_human_readable_count
 from lightning.pytorch.utilities.rank_zero import rank_zero_only
 from omegaconf import DictConfig, OmegaConf, open_dict
 
 from latcoop.build import build_datamodule, build_model, build_trainer, plain
+from latcoop.callbacks.command_line import StoreOverrides
 from latcoop.callbacks.throughput import Throughput
-from latcoop.checkpoints import check_fits, load_checkpoint, stored_config
-from latcoop.errors import ConfigError
+from latcoop.checkpoint_config import with_checkpoint_config
+from latcoop.checkpoints import check_fits, load_checkpoint
+from latcoop.errors import ConfigError, is_number
 from latcoop.io import atomic_torch_save, atomic_write_text
 from latcoop.message_size import message_bytes
 
 log = logging.getLogger("latcoop")
-
-# Config keys that define the trained model and the world it was trained on: when evaluating a
-# checkpoint they come from the checkpoint unless the command line names them.
-STORED_KEYS = ("encoder", "compensator", "fuser", "head", "model", "data")
 
 
 def run(cfg: DictConfig) -> dict[str, Any]:
@@ -72,6 +69,8 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     if quiet:
         _quiet_lightning()
     trainer = build_trainer(cfg)
+    if task == "fit":  # every checkpoint keeps this command line: evaluating one recomposes it
+        trainer.callbacks.append(StoreOverrides(list(HydraConfig.get().overrides.task)))
     check_launch(trainer)
     trainable = sum(p.numel() for p in model.parameters() if p.requires_grad)
     total = sum(p.numel() for p in model.parameters())
@@ -128,11 +127,9 @@ def with_learnable_latency(cfg: DictConfig, overrides: list[str]) -> DictConfig:
     curriculum = "latency_curriculum" in (cfg.get("callbacks") or {})
     if curriculum or cfg.channel.get("name") != "ideal":
         return cfg
-    fuser = REGISTRY.get("fuser", cfg.fuser.name)
-    if getattr(fuser, "stage", "feature") != "feature":  # early and late fusion carry no features
-        return cfg
-    compensator = REGISTRY.get("compensator", cfg.compensator.name)
-    if getattr(compensator, "passthrough", False) or getattr(compensator, "level", "feature") != "feature":
+    fuser, compensator = REGISTRY.get("fuser", cfg.fuser.name), REGISTRY.get("compensator", cfg.compensator.name)
+    # early and late fusion carry no features; a detection compensator (Kalman) has no passthrough
+    if fuser.stage != "feature" or compensator.level != "feature" or compensator.passthrough:
         return cfg
     named = any(o.lstrip("+~").split("=", 1)[0] in ("channel", "experiment") for o in overrides)
     if named:
@@ -145,11 +142,11 @@ def with_learnable_latency(cfg: DictConfig, overrides: list[str]) -> DictConfig:
     exponential = OmegaConf.load(str(resources.files("latcoop.conf") / "channel" / "exponential.yaml"))
     cfg = cfg.copy()
     with open_dict(cfg):
-        cfg.channel = exponential
+        cfg.channel = exponential  # its max_tau interpolates this run's latency block
     log.info(
         "note: compensator=%s learns nothing at tau = 0, so it trains under channel=exponential (mean %s "
         "frames, clipped to %s); name channel=... to choose another.",
-        cfg.compensator.name, exponential.mean, exponential.max_tau,
+        cfg.compensator.name, cfg.channel.mean, cfg.channel.max_tau,
     )
     return cfg
 
@@ -222,7 +219,8 @@ def describe(cfg: DictConfig) -> str:
     """A method's full component set, e.g. ``bev_unet/disconet+syncnet/anchor`` (``+kd``: distilled from a teacher)."""
     distilled = "+kd" if cfg.model.get("teacher") else ""
     mode = cfg.model.get("oracle")
-    oracle = "+oracle(flow)" if mode == "flow" else f"+oracle({cfg.data.get('supervision', 'current')})" if mode else ""
+    fraction = f" x{mode:g}" if is_number(mode) and not isinstance(mode, bool) else ""  # part of the way to the target
+    oracle = "" if not mode else "+oracle(flow)" if mode == "flow" else f"+oracle({cfg.data.get('supervision', 'current')}{fraction})"
     tag = f" [{cfg.tag}]" if cfg.get("tag") else ""
     return f"{cfg.encoder.name}/{cfg.fuser.name}+{cfg.compensator.name}/{cfg.head.name}{distilled}{oracle}{tag}"
 
@@ -246,8 +244,10 @@ def protocol(cfg: DictConfig, model: Any) -> dict[str, Any]:
     }
 
 
-# Data keys that change how samples are loaded or supervised, not which scenes and frames they are.
-_LOADING_KEYS = ("batch_size", "num_workers", "cache_dir", "supervision")
+# Data keys that change how samples are loaded or supervised, not which scenes and frames they are;
+# and frame_s, which the data module only checks (it admits one value: the fingerprints of results
+# written before the key existed stay the same).
+_LOADING_KEYS = ("batch_size", "num_workers", "cache_dir", "supervision", "frame_s")
 
 
 def world_fingerprint(data: dict[str, Any]) -> str:
@@ -256,33 +256,6 @@ def world_fingerprint(data: dict[str, Any]) -> str:
     kept = {k: v for k, v in data.items() if k not in _LOADING_KEYS}
     digest = hashlib.sha1(json.dumps(kept, sort_keys=True, default=str).encode()).hexdigest()[:12]
     return f"{data.get('name', 'data')}-{digest}"
-
-
-def with_checkpoint_config(cfg: DictConfig, checkpoint: dict, ckpt_path: str, overrides: list[str]) -> DictConfig:
-    """The config to evaluate a checkpoint with: the model and data it was trained with, except what
-    the command line names (a group choice replaces the whole group, a key replaces that key)."""
-    stored = OmegaConf.create(stored_config(checkpoint, ckpt_path))
-    named_groups, named_keys = set(), []
-    for override in OverridesParser.create().parse_overrides(overrides):
-        key = override.key_or_group.split("/")[0]
-        if "." in key:
-            named_keys.append(key)
-        else:
-            named_groups.add(key)
-    if "method" in named_groups:  # a method preset chooses the fuser and the compensator
-        named_groups |= {"fuser", "compensator"}
-    if "experiment" in named_groups:  # an experiment may set anything: use the composed config
-        named_groups |= set(STORED_KEYS)
-    merged = cfg.copy()
-    with open_dict(merged):
-        for key in STORED_KEYS:
-            if key in named_groups or key not in stored:
-                continue
-            merged[key] = stored[key]
-        for key in named_keys:
-            if key.split(".")[0] in STORED_KEYS and key.split(".")[0] not in named_groups:
-                OmegaConf.update(merged, key, OmegaConf.select(cfg, key), force_add=True)
-    return merged
 
 
 def _best_checkpoint(trainer: L.Trainer) -> Optional[str]:

@@ -1,24 +1,15 @@
 """The paper's Table 1 ablations (rows A-F) from the shipped conf/compensator/ YAMLs plus overrides.
 (That every YAML states exactly its constructor's arguments and builds: foundation/test_component_contract.py.)"""
 
-from pathlib import Path
-
 from omegaconf import OmegaConf
 
 from latcoop import registry
-
-CONF = Path(__file__).resolve().parents[2] / "conf" / "compensator"
+from latcoop.presets import preset
 
 
 def resolved(name: str) -> dict:
-    root = OmegaConf.create(
-        {
-            "encoder": {"channels": 8},
-            "data": {"history": 3},
-            "compensator": OmegaConf.load(CONF / f"{name}.yaml"),
-        }
-    )
-    return OmegaConf.to_container(root.compensator, resolve=True)
+    node = preset("compensator", name, encoder={"channels": 8}, data={"history": 3})  # and the root latency block
+    return OmegaConf.to_container(node, resolve=True)
 
 
 def test_table_1_ablations_are_expressible():

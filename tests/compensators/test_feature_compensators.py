@@ -7,8 +7,8 @@ from latcoop.components.compensators.fase import FeatureAttentionSymbioticEstima
 from latcoop.components.compensators.none import NoCompensation
 from latcoop.components.compensators.syncnet import SyncNet
 from latcoop.components.compensators.ve import VanillaEstimation
-from latcoop.detector import check_pairing
 from latcoop.errors import ConfigError, DataError
+from latcoop.pairing import check_pairing
 from latcoop.registry import REGISTRY
 
 C, K = 8, 3
@@ -111,7 +111,7 @@ def test_gradients_reach_every_parameter(name, form, attention_net, make_inputs)
     loss.backward()
     missing = [n for n, p in module.named_parameters() if p.grad is None or not p.grad.abs().sum() > 0]
     assert not missing, f"no gradient for {missing}"
-    if module.uses_attention:  # the fuser's attention net is trained through FASE too
+    if module.symbiotic:  # the fuser's attention net is trained through FASE too
         assert attention.conv.weight.grad is not None
 
 

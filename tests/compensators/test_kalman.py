@@ -9,8 +9,8 @@ from torch import Tensor
 
 from latcoop import registry
 from latcoop.components.compensators.kalman import KalmanCompensator, greedy_match
-from latcoop.detector import check_pairing
 from latcoop.errors import ConfigError, DataError
+from latcoop.pairing import check_pairing
 
 DT, Q, R, V0 = 0.2, 2.0, 0.09, 50.0
 

@@ -46,9 +46,9 @@ def test_compensate_then_fuse(name, fuser_name, make_inputs):
     history.requires_grad_()  # the encoder's output: gradients must flow back through the compensator
     ego = link_ego[[0, 2]]
     link_ego = ego[mask.nonzero()[:, 0]]
-    attention_fn = fuser.attention if getattr(fuser, "has_attention", False) else None
+    attention_fn = fuser.attention if fuser.has_attention else None
     estimate = compensator(history, torch.tensor([0, 1, 3, 5]), link_ego, attention_fn)
-    assert (estimate.attention is not None) == (compensator.uses_attention and attention_fn is not None)
+    assert (estimate.attention is not None) == (name in ("fase", "syncnet") and attention_fn is not None)
     neighbours = ego.new_zeros(2, 3, C, 8, 8).index_put((mask,), estimate.feature)
     attention = None
     if estimate.attention is not None:

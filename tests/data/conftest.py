@@ -7,11 +7,13 @@ from pathlib import Path
 import pytest
 from omegaconf import OmegaConf
 
+from latcoop.presets import preset as load_preset
+
 CONF = Path(__file__).resolve().parents[2] / "conf"
 
 
 def _preset(name: str = "tiny", **overrides) -> dict:
-    cfg = OmegaConf.to_container(OmegaConf.load(CONF / "data" / f"{name}.yaml"), resolve=True)
+    cfg = OmegaConf.to_container(load_preset("data", name), resolve=True)  # the root latency block resolved
     cfg.pop("name")
     cfg.update(overrides)
     return cfg

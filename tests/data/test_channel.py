@@ -17,6 +17,7 @@ from latcoop.data.channel import (
     UniformChannel,
 )
 from latcoop.errors import ConfigError
+from latcoop.presets import preset as load_preset
 
 
 def draws(channel, n=20000, links=4):
@@ -90,7 +91,7 @@ def test_per_link_needs_one_tau_per_link():
 def test_every_yaml_builds_through_the_registry(name, conf_dir):
     import latcoop.data.channel  # noqa: F401  (registers the channel group)
 
-    cfg = OmegaConf.to_container(OmegaConf.load(conf_dir / "channel" / f"{name}.yaml"))
+    cfg = OmegaConf.to_container(load_preset("channel", name), resolve=True)  # max_tau: the root latency block
     channel = registry.build("channel", cfg)
     assert channel.max_tau >= 0
     links = len(cfg["taus"]) if name == "per_link" else 4

@@ -2,21 +2,17 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
-from omegaconf import OmegaConf
 
 from latcoop.data.commands import generate, show
 from latcoop.data.stats import measure, print_stats, visibility
 from latcoop.errors import ConfigError
-
-TINY = Path(__file__).resolve().parents[2] / "conf" / "data" / "tiny.yaml"
+from latcoop.presets import preset as load_preset
 
 
 def test_generate_fills_the_cache_and_show_writes_a_png(tmp_path):
-    cfg = OmegaConf.load(TINY)  # a DictConfig, as the CLI passes it
+    cfg = load_preset("data", "tiny")  # a DictConfig, as the CLI passes it
     files = generate(cfg)
     assert len(files) == 4 and all(f.suffix == ".npz" and f.exists() for f in files)
     assert generate(cfg) == files  # second run: the same files, reused
@@ -77,7 +73,7 @@ def test_visibility_shares_match_a_count_car_by_car():
 
 
 def test_print_stats_takes_a_data_config(capsys):
-    result = print_stats(OmegaConf.load(TINY), split="val", speed_scenes=1)
+    result = print_stats(load_preset("data", "tiny"), split="val", speed_scenes=1)
     assert "only by neighbours and moving" in capsys.readouterr().out and result["generation"]["agent_frames_per_s"] > 0
 
 

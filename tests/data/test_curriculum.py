@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import lightning as L
 import pytest
 import torch
@@ -13,10 +11,11 @@ from latcoop.callbacks.latency_curriculum import LatencyCurriculum
 from latcoop.data.channel import ExponentialChannel, FixedChannel, IdealChannel
 from latcoop.data.datamodule import SyntheticDataModule
 from latcoop.errors import ConfigError
+from latcoop.presets import preset as load_preset
 
 
 def tiny_args() -> dict:
-    args = OmegaConf.to_container(OmegaConf.load(Path(__file__).resolve().parents[2] / "conf" / "data" / "tiny.yaml"))
+    args = OmegaConf.to_container(load_preset("data", "tiny"), resolve=True)
     args.pop("name")
     return args
 

@@ -14,16 +14,15 @@ from latcoop.data.datamodule import SyntheticDataModule
 from latcoop.data.world.voxels import unpack
 from latcoop.errors import ConfigError, DataError
 from latcoop.geometry import se2
+from latcoop.presets import preset as load_preset
 from latcoop.types import CollabBatch
 
 
 @pytest.fixture(scope="module")
 def tiny_module():
-    from pathlib import Path
-
     from omegaconf import OmegaConf
 
-    args = OmegaConf.to_container(OmegaConf.load(Path(__file__).resolve().parents[2] / "conf" / "data" / "tiny.yaml"))
+    args = OmegaConf.to_container(load_preset("data", "tiny"), resolve=True)
     args.pop("name")
     dm = SyntheticDataModule(channel=FixedChannel(tau=2, drop=0.3, seed=1), **args)
     dm.prepare_data()

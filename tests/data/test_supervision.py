@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 import torch
@@ -14,12 +12,11 @@ from latcoop.data.datamodule import SyntheticDataModule
 from latcoop.data.world.scene import moved_grid
 from latcoop.data.world.voxels import unpack
 from latcoop.errors import ConfigError
-
-TINY = Path(__file__).resolve().parents[2] / "conf" / "data" / "tiny.yaml"
+from latcoop.presets import preset as load_preset
 
 
 def _module(supervision: str, tau: int = 3, **overrides) -> SyntheticDataModule:
-    args = OmegaConf.to_container(OmegaConf.load(TINY))
+    args = OmegaConf.to_container(load_preset("data", "tiny"), resolve=True)
     args.pop("name")
     args.update(overrides, supervision=supervision)
     dm = SyntheticDataModule(channel=FixedChannel(tau=tau, drop=0.25, seed=3), **args)

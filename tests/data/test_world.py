@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 from omegaconf import OmegaConf
@@ -16,6 +14,7 @@ from latcoop.data.world.town import Town
 from latcoop.data.world.traffic import simulate
 from latcoop.data.world.voxels import occupancy, unpack
 from latcoop.errors import ConfigError
+from latcoop.presets import preset as load_preset
 
 WORLD_KEYS = ("frames", "town", "traffic", "agents", "lidar", "grid")
 
@@ -27,7 +26,7 @@ def tiny_world(preset):
 
 @pytest.fixture(scope="module")
 def tiny_scenes():
-    args = OmegaConf.to_container(OmegaConf.load(Path(__file__).resolve().parents[2] / "conf" / "data" / "tiny.yaml"))
+    args = OmegaConf.to_container(load_preset("data", "tiny"), resolve=True)
     cfg = world_config(**{k: args[k] for k in WORLD_KEYS})
     a = generate_scene(cfg, scene_seed(5, 0))
     return cfg, a, generate_scene(cfg, scene_seed(5, 0)), generate_scene(cfg, scene_seed(5, 1))

@@ -28,6 +28,7 @@ from latcoop import registry
 from latcoop.build import build_channel, build_datamodule, build_model, plain
 from latcoop.cli import conf_root
 from latcoop.detector import CollaborativeDetector
+from latcoop.presets import package
 
 CONF = conf_root()
 # group -> its config folder: every registry group, and the detector's own arguments
@@ -36,7 +37,8 @@ FOLDERS = {**{group: group for group in registry.GROUPS}, "dataset": "data", "mo
 INJECTED = {
     "channel": {"message_bytes"},  # build_channel: the bytes per message follow from the model config
     "dataset": {"channel", "pose_error", "motion_flow"},  # build_datamodule: from channel=, pose_error=, model=
-    "model": {"encoder", "compensator", "fuser", "head", "metric", "config"},  # build_model: the parts, root metric, run config
+    # build_model: the parts, root metric, run config, and the checkpoint loaders of init_from and teacher
+    "model": {"encoder", "compensator", "fuser", "head", "metric", "config", "init_loader", "teacher_loader"},
 }
 YAMLS = [(group, path.stem) for group, folder in FOLDERS.items() for path in sorted((CONF / folder).glob("*.yaml"))]
 IDS = [f"{FOLDERS[group]}/{stem}" for group, stem in YAMLS]
@@ -47,6 +49,8 @@ def yaml_node(folder: str, stem: str) -> DictConfig:
     """conf/<folder>/<stem>.yaml, unresolved, merged over its defaults list of the same folder
     (model/two_stage.yaml: ``[default, _self_]``) as Hydra composes it."""
     node = OmegaConf.load(CONF / folder / f"{stem}.yaml")
+    if package(CONF / folder / f"{stem}.yaml") == "_global_":  # data/tiny.yaml also sets the root latency block
+        node = node[folder]
     defaults = list(node.pop("defaults", None) or [])
     if not defaults:
         return node

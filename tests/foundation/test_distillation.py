@@ -28,8 +28,8 @@ def test_student_gets_a_distillation_loss_with_gradients(teacher_checkpoint, tmp
     losses["distill"].backward()
     assert all(p.grad is not None for p in student.fuser.parameters())
     # the teacher is frozen and not part of the student's weights
-    assert not any(k.startswith("_teacher") for k in student.state_dict())
-    assert all(not p.requires_grad for p in student._teacher[0].parameters())
+    assert {k.split(".", 1)[0] for k in student.state_dict()} <= {"encoder", "compensator", "fuser", "head"}
+    assert all(not p.requires_grad for p in student.objective.distillation.teacher.parameters())
 
 
 def test_teacher_must_be_early_fusion(isolated_runs, tmp_path):

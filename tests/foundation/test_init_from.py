@@ -48,3 +48,13 @@ def test_init_lr_scale_slows_only_the_loaded_parts(tmp_path):
 def test_init_lr_scale_must_be_positive(tmp_path):
     with pytest.raises(ConfigError, match="init_lr_scale"):
         build_model(compose_config(["data=random", "model.init_lr_scale=0"], tmp_path))
+
+
+def test_init_from_needs_the_loader_build_model_injects(tmp_path):
+    """The detector loads no checkpoint itself: built by hand, without latcoop.build's loader, it says so."""
+    from latcoop.detector import CollaborativeDetector
+
+    model = build_model(compose_config(["data=random", "data.grid.cell=2.0"], tmp_path))
+    parts = {p: getattr(model, p) for p in ("encoder", "compensator", "fuser", "head")}
+    with pytest.raises(ConfigError, match="init_from=x.ckpt needs a checkpoint loader"):
+        CollaborativeDetector(**parts, init_from="x.ckpt")

@@ -15,7 +15,7 @@ def _batch(tau, mask, history=3):
 
 def test_link_steps_count_k_plus_tau_minus_one_per_rolled_link():
     callback = Throughput()
-    learnable = SimpleNamespace(compensator=SimpleNamespace(level="feature"))
+    learnable = SimpleNamespace(compensator=SimpleNamespace(level="feature", passthrough=False))
     for batch in (_batch([[0, 2], [5, 1]], [[True, True], [True, False]]), _batch([[3, 3]], [[True, True]])):
         callback.on_train_batch_start(None, learnable, batch, 0)
         callback.on_train_batch_end(None, learnable, None, batch, 0)

@@ -89,14 +89,14 @@ def test_absent_neighbours_do_not_change_the_output(tmp_path):
 
 def test_late_fusion_drops_boxes_outside_the_ego_view():
     """Neighbour boxes beyond the ego's grid square or on the ego car are not kept."""
-    from latcoop.detector import _in_ego_view
+    from latcoop.pipelines.late import in_ego_view
 
     boxes = torch.tensor([[[[10.0, 5.0, 4.5, 2.0, 0.0], [40.0, 0.0, 4.5, 2.0, 0.0], [0.3, -0.2, 4.5, 2.0, 0.1],
                             [-31.0, 31.5, 4.5, 2.0, 0.0], [0.0, -33.0, 4.5, 2.0, 0.0]]]])
     mask = torch.ones(boxes.shape[:-1], dtype=torch.bool)
-    kept = _in_ego_view(boxes, mask, range_m=32.0)
+    kept = in_ego_view(boxes, mask, range_m=32.0)
     assert kept.tolist() == [[[True, False, False, True, False]]]
-    assert not _in_ego_view(boxes, torch.zeros_like(mask), 32.0).any()
+    assert not in_ego_view(boxes, torch.zeros_like(mask), 32.0).any()
 
 
 @pytest.mark.parametrize("compensator", ["none", "syncnet"])
@@ -123,6 +123,26 @@ def test_the_oracle_fuses_the_supervision_target_instead_of_the_estimate(compens
             torch.testing.assert_close(fused_in, target)
         else:
             assert not torch.allclose(fused_in, target)
+
+
+def test_a_fractional_oracle_fuses_that_fraction_of_the_way_to_the_target(tmp_path):
+    """model.oracle=0.25: the fuser receives stale + 0.25 (target - stale), computed here from the
+    stale map and the target of the same batch; 0 and 1 and non-numbers are refused in one line."""
+    overrides = [*BASE, "fuser=disconet", "compensator=none", "channel=fixed", "channel.tau=2"]
+    model = build_model(compose_config([*overrides, "model.oracle=0.25"], tmp_path)).eval()
+    batch = first_batch(compose_config(overrides, tmp_path))
+    seen = []
+    handle = model.fuser.register_forward_hook(lambda _m, args, _o: seen.append(args[1].clone()))
+    with torch.no_grad():
+        out = model(batch)
+    handle.remove()
+    stale, target = out["stale"], out["targets"]["feature"]
+    assert not torch.allclose(stale, target)
+    # the last fuser call is the fused map (the target's own fused map is computed before it)
+    torch.testing.assert_close(seen[-1][batch.neighbour_mask], 0.75 * stale + 0.25 * target)
+    for wrong in ("0", "1.5", "half"):
+        with pytest.raises(ConfigError, match="a number between 0 and 1"):
+            build_model(compose_config([*overrides, f"model.oracle={wrong}"], tmp_path))
 
 
 def test_the_flow_oracle_fuses_the_stale_map_moved_by_the_true_motion(tmp_path):

@@ -10,7 +10,7 @@ from latcoop.errors import ConfigError
 
 def test_merges_present_grids_only(build_fuser):
     fuser = build_fuser("early")
-    assert fuser.stage == "input" and not fuser.has_attention
+    assert fuser.stage == "input"
     gen = torch.Generator().manual_seed(0)
     ego = (torch.rand(2, 3, 8, 8, generator=gen) > 0.8).float()
     neighbours = (torch.rand(2, 3, 3, 8, 8, generator=gen) > 0.8).float()

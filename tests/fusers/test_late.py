@@ -170,8 +170,8 @@ def _shared_batch(b=4, j=3, k=3, seed=0):
 def _reference_late_detections(model, batch):
     """The per-link formulation: every received frame detected and decoded on its own pass."""
     from latcoop.data.world.traffic import FRAME_DT
-    from latcoop.detector import _in_ego_view, _pad_dim
     from latcoop.geometry.boxes import transform_boxes
+    from latcoop.pipelines.late import in_ego_view, pad_dim
 
     mask = batch.neighbour_mask
     b, j = mask.shape
@@ -191,10 +191,10 @@ def _reference_late_detections(model, batch):
     else:
         in_ego, s, m = in_ego[:, -1], s[:, -1], m[:, -1]
     d = max(ego.boxes.shape[1], in_ego.shape[1])
-    boxes = torch.zeros(b, j, d, 5).index_put((mask,), _pad_dim(in_ego, 1, d))
-    scores = torch.zeros(b, j, d).index_put((mask,), _pad_dim(s, 1, d))
-    present = torch.zeros(b, j, d, dtype=torch.bool).index_put((mask,), _pad_dim(m, 1, d))
-    return model.fuser(ego, boxes, scores, _in_ego_view(boxes, present, model.range_m))
+    boxes = torch.zeros(b, j, d, 5).index_put((mask,), pad_dim(in_ego, 1, d))
+    scores = torch.zeros(b, j, d).index_put((mask,), pad_dim(s, 1, d))
+    present = torch.zeros(b, j, d, dtype=torch.bool).index_put((mask,), pad_dim(m, 1, d))
+    return model.fuser(ego, boxes, scores, in_ego_view(boxes, present, model.range_m))
 
 
 @pytest.mark.parametrize("compensator", ["none", "kalman"])

@@ -23,6 +23,7 @@ from latcoop.errors import ConfigError
 from latcoop.geometry import se2
 from latcoop.geometry.boxes import transform_boxes
 from latcoop.geometry.warp import warp_to_ego
+from latcoop.presets import preset as load_preset
 
 CONF = Path(__file__).resolve().parents[2] / "conf"
 TAU = 2
@@ -30,7 +31,7 @@ LOUD = dict(std_x_m=1.5, std_y_m=0.8, std_yaw_deg=3.0)  # large enough that ever
 
 
 def _args(**overrides) -> dict:
-    args = OmegaConf.to_container(OmegaConf.load(CONF / "data" / "tiny.yaml"), resolve=True)
+    args = OmegaConf.to_container(load_preset("data", "tiny"), resolve=True)
     args.pop("name")
     return {**args, **overrides}
 

@@ -4,13 +4,13 @@ the ground-truth radius and a vehicle whose every keyframe was skipped."""
 from __future__ import annotations
 
 import shutil
-from pathlib import Path
 
 import numpy as np
 from v2xsim_fixture import GRID, SCENES, FixtureGrid, box_targets, box_to_local, write_v2xsim
 
 from latcoop.data.channel.ideal import IdealChannel
 from latcoop.data.v2xsim import V2XSimDataModule
+from latcoop.presets import preset as load_preset
 
 # coperception/utils/v2x_sim_scene_split/{val,test}_scenes.txt, typed here from the tool's files
 TOOL_VAL = [1, 3, 4, 63, 65, 68, 76, 78, 79, 84]
@@ -83,8 +83,6 @@ def test_a_vehicle_whose_every_keyframe_was_skipped_is_absent(v2xsim, tmp_path):
 
 
 def test_data_check_finds_the_mirror_and_the_matrix_direction(v2xsim, tmp_path, capsys):
-    from omegaconf import OmegaConf
-
     from latcoop.cli import main
     from latcoop.data.v2xsim.check import check
 
@@ -94,7 +92,7 @@ def test_data_check_finds_the_mirror_and_the_matrix_direction(v2xsim, tmp_path, 
     text = capsys.readouterr().out
     assert "data.boxes_mirrored=true fits" in text and "the matrices fit latcoop's reading" in text
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    cfg = OmegaConf.load(Path(__file__).parents[2] / "conf" / "data" / "v2xsim.yaml")
+    cfg = load_preset("data", "v2xsim")
     cfg.merge_with({"root": str(v2xsim.root), "grid": GRID, "agents": 4})
     result = check(cfg, tmp_path / "direct.png")
     assert result.box_fit[True] > 0.8 > 0.5 > result.box_fit[False]

@@ -22,3 +22,11 @@ def test_gated_fuser_ignores_absent_neighbours():
     before = fuser(ego, neighbours, mask)
     neighbours[:, 1] = 1e3
     torch.testing.assert_close(fuser(ego, neighbours, mask), before)
+
+
+def test_both_keep_latcoop_s_contract():
+    """Every attribute latcoop reads is declared (latcoop.contracts; a missing one raises ConfigError)."""
+    from latcoop import contracts
+
+    contracts.check("compensator", LinearExtrapolation(channels=2))
+    contracts.check("fuser", GatedMeanFuser(channels=3))

@@ -17,13 +17,14 @@ from latcoop.data.channel.base import Channel
 from latcoop.data.channel.exponential import ExponentialChannel
 from latcoop.data.channel.fixed import FixedChannel
 from latcoop.errors import ConfigError
+from latcoop.types import MAX_TAU
 
 
 class LatencyCurriculum(L.Callback):
     """Raise a fixed training latency from ``start`` to ``stop`` frames, one step every
     ``every_n_epochs`` epochs, then switch to exponential sampling (mean ``then_mean``, clipped to ``then_max``)."""
 
-    def __init__(self, start: int = 1, stop: int = 10, every_n_epochs: int = 3, then_mean: float = 5.0, then_max: int = 10) -> None:
+    def __init__(self, start: int = 1, stop: int = MAX_TAU, every_n_epochs: int = 3, then_mean: float = 5.0, then_max: int = MAX_TAU) -> None:
         super().__init__()
         if not (0 <= start <= stop) or every_n_epochs < 1 or then_mean <= 0 or then_max < 0:
             raise ConfigError(

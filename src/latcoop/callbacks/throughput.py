@@ -38,8 +38,8 @@ class Throughput(Callback):
 
     def on_train_batch_end(self, trainer: L.Trainer, module: L.LightningModule, outputs: Any, batch: Any, batch_idx: int) -> None:
         self._end("train", batch)
-        compensator = getattr(module, "compensator", None)
-        learnable = getattr(compensator, "level", None) == "feature" and not getattr(compensator, "passthrough", False)
+        compensator = module.compensator
+        learnable = compensator.level == "feature" and not compensator.passthrough
         if learnable and hasattr(batch, "tau"):
             self.link_steps += link_steps(batch)
 

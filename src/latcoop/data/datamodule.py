@@ -10,6 +10,7 @@ Every split uses the configured pose-error model (``pose_error=...``, injected l
 from __future__ import annotations
 
 import copy
+import math
 from pathlib import Path
 from typing import Any, Optional
 
@@ -25,8 +26,10 @@ from latcoop.data.progress import progress
 from latcoop.data.resumable import ResumableDataLoader
 from latcoop.data.world.cache import cache_root, ensure_scene
 from latcoop.data.world.config import WorldConfig, _plain, world_config
+from latcoop.data.world.traffic import FRAME_DT
 from latcoop.errors import ConfigError
 from latcoop.registry import register
+from latcoop.types import MAX_TAU
 
 SPLITS = ("train", "val", "test")
 
@@ -45,6 +48,21 @@ def split_plan(scenes: Any, seeds: Any) -> dict[str, tuple[int, int]]:
     return {s: (int(seeds[s]), int(scenes[s])) for s in SPLITS}
 
 
+def check_frame_s(frame_s: float, data_frame_s: float, data: str) -> float:
+    """``frame_s`` (the root config's latency.frame_s) if it is the data's frame period, else a
+    one-line ConfigError: the data's frames are where they are, a config cannot respace them."""
+    try:
+        ok = math.isclose(float(frame_s), data_frame_s, rel_tol=1e-9)
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise ConfigError(
+            f"latency.frame_s={frame_s!r}: {data} has one frame every {data_frame_s} s and no other; "
+            f"drop the override (or set latency.frame_s={data_frame_s})."
+        )
+    return float(frame_s)
+
+
 @register("dataset", "synthetic")
 class SyntheticDataModule(L.LightningDataModule):
     """Collaborative batches (``CollabBatch``) from the embedded synthetic V2X world."""
@@ -54,7 +72,7 @@ class SyntheticDataModule(L.LightningDataModule):
         channel: Channel,
         grid: dict,
         history: int = 3,
-        max_tau: int = 10,
+        max_tau: int = MAX_TAU,
         batch_size: int = 4,
         num_workers: int = 0,
         cache_dir: Optional[str] = None,
@@ -70,8 +88,10 @@ class SyntheticDataModule(L.LightningDataModule):
         supervision: str = "current",
         pose_error: Optional[PoseError] = None,
         motion_flow: bool = False,
+        frame_s: float = FRAME_DT,
     ) -> None:
         super().__init__()
+        self.frame_s = check_frame_s(frame_s, FRAME_DT, "the synthetic world")  # its physics runs at FRAME_DT
         self.motion_flow = bool(motion_flow)  # batches carry the world's motion (latcoop.data.motion.motion_flow)
         self.supervision = supervision
         self.pose_error = pose_error  # None: exact poses

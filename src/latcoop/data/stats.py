@@ -28,27 +28,15 @@ from latcoop.data.world.cache import cache_root
 from latcoop.data.world.config import _plain
 from latcoop.data.world.scene import generate_scene, scene_seed
 
-CONF = Path(__file__).resolve().parents[3] / "conf"
-
-
-def _conf_file(group: str, name: str) -> Path:
-    """``conf/<group>/<name>.yaml`` of the source tree, or of the installed wheel (latcoop.conf)."""
-    path = CONF / group / f"{name}.yaml"
-    if not path.exists():
-        import latcoop.conf
-
-        path = Path(latcoop.conf.__file__).parent / group / f"{name}.yaml"
-    return path
-
 
 def load_preset(name_or_path: str) -> dict[str, Any]:
-    """A data preset (``conf/data/<name>.yaml`` or a YAML path) as constructor arguments."""
+    """A data preset (``conf/data/<name>.yaml`` or a YAML path) as constructor arguments (its
+    ``${latency.*}`` from the root config's latency block, as a run composes it)."""
     from omegaconf import OmegaConf
 
-    path = Path(name_or_path)
-    if not path.suffix:
-        path = _conf_file("data", name_or_path)
-    args = OmegaConf.to_container(OmegaConf.load(path), resolve=True)
+    from latcoop.presets import preset
+
+    args = OmegaConf.to_container(preset("data", name_or_path), resolve=True)
     args.pop("name", None)
     return args
 
@@ -155,9 +143,9 @@ def traffic_counts(scenes: list[dict[str, np.ndarray]]) -> dict[str, float]:
 def layer_cell_m(cell: float, stride: int | None = None) -> float:
     """Metres per collaboration-layer cell: the grid cell times the default encoder's stride."""
     if stride is None:
-        from omegaconf import OmegaConf
+        from latcoop.presets import preset
 
-        stride = int(OmegaConf.load(_conf_file("encoder", "bev_unet"))["stride"])
+        stride = int(preset("encoder", "bev_unet")["stride"])
     return cell * stride
 
 
@@ -198,7 +186,7 @@ def measure_config(cfg_data: Any, split: str = "test", tau: int = 5, speed_scene
     dm.prepare_data()
     prepare_s = time.perf_counter() - started
     scenes = dm.load_split(split)
-    first = int(args.get("max_tau", 10)) + int(args.get("history", 3)) - 1
+    first = dm.reach + dm.history - 1  # the first sample frame (an ideal channel: reach = data.max_tau)
     cell = layer_cell_m(dm.world.grid.cell, stride)
     taus = sorted({*TAUS, tau})
     moved = {str(t): displacement(scenes, t, cell) for t in taus}

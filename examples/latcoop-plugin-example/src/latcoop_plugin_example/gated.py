@@ -16,10 +16,12 @@ class GatedMeanFuser(nn.Module):
     """
 
     stage = "feature"
+    uses_neighbours = True
     has_attention = False
 
     def __init__(self, channels: int) -> None:
         super().__init__()
+        self.channels = channels
         self.gate = nn.Conv2d(2 * channels, 1, kernel_size=1)
 
     def forward(self, ego: Tensor, neighbours: Tensor, mask: Tensor, attention: Optional[Tensor] = None) -> Tensor:

@@ -21,7 +21,7 @@ class LinearExtrapolation(nn.Module):
     """
 
     level = "feature"
-    uses_attention = False
+    passthrough = False
 
     def __init__(self, channels: int, gain: float = 0.5) -> None:
         super().__init__()

@@ -20,4 +20,3 @@ class FeatureAttentionSymbioticEstimation(RecurrentCompensator):
 
     component_name = "fase"
     symbiotic = True
-    uses_attention = True

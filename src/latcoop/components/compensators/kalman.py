@@ -80,8 +80,6 @@ class KalmanCompensator(nn.Module):
     """
 
     level = "detection"
-    uses_attention = False
-    compatible_fusers: tuple[str, ...] = ("late",)
 
     def __init__(
         self,

@@ -25,9 +25,7 @@ class NoCompensation(nn.Module):
     """
 
     level = "feature"
-    uses_attention = False
     passthrough = True
-    compatible_fusers: Optional[tuple[str, ...]] = None
 
     def __init__(self, channels: int, history: int) -> None:
         super().__init__()

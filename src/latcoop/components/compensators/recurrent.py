@@ -1,3 +1,5 @@
+# Over 300 lines: Algorithm 1 is one recurrence (warm-up, roll-out, read-out, flow and state
+# warping) over shared LSTM states; the cell and time modulation already live in their own files.
 """The shared engine of ``ve``, ``fase`` and ``syncnet``: Algorithm 1 of the paper, per-link tau.
 
 Not registered itself; the three components are thin subclasses that fix ``symbiotic`` and their
@@ -58,7 +60,7 @@ from latcoop.components.compensators.pyramid_lstm import LSTMState, PyramidConvL
 from latcoop.components.compensators.time_modulation import TimeModulation
 from latcoop.errors import ConfigError
 from latcoop.geometry.warp import sample_flow
-from latcoop.types import AttentionFn, Compensated
+from latcoop.types import MAX_TAU, AttentionFn, Compensated
 
 
 def _decoder(hidden: int, out_channels: int, zero: bool = False) -> nn.Module:
@@ -103,10 +105,9 @@ class RecurrentCompensator(nn.Module):
     """
 
     level = "feature"
+    passthrough = False
     component_name = "recurrent"  # the registered name, for error messages
-    symbiotic = False  # True: FASE's dual branch (feature + attention)
-    uses_attention = False  # True: reads attention_fn and returns the estimated attention
-    compatible_fusers: Optional[tuple[str, ...]] = None  # any intermediate fuser
+    symbiotic = False  # True: FASE's dual branch (feature + attention): reads attention_fn, estimates it
 
     def __init__(
         self,
@@ -116,7 +117,7 @@ class RecurrentCompensator(nn.Module):
         scales: int = 3,
         kernel_size: int = 3,
         time_modulation: bool = False,
-        max_tau: int = 10,
+        max_tau: int = MAX_TAU,
         modulation_hidden: int = 32,
         residual: bool = True,
         frame_differences: bool = True,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from latcoop.components.compensators.recurrent import RecurrentCompensator
 from latcoop.registry import register
+from latcoop.types import MAX_TAU
 
 
 @register("compensator", "syncnet")
@@ -17,7 +18,6 @@ class SyncNet(RecurrentCompensator):
 
     component_name = "syncnet"
     symbiotic = True
-    uses_attention = True
 
     def __init__(
         self,
@@ -27,7 +27,7 @@ class SyncNet(RecurrentCompensator):
         scales: int = 3,
         kernel_size: int = 3,
         time_modulation: bool = True,
-        max_tau: int = 10,
+        max_tau: int = MAX_TAU,
         modulation_hidden: int = 32,
         residual: bool = True,
         frame_differences: bool = True,

@@ -11,11 +11,13 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
+from latcoop.types import MAX_TAU
+
 
 class TimeModulation(nn.Module):
     """Blend an estimate with the newest received map by a learnt, latency-conditioned confidence."""
 
-    def __init__(self, channels: int, hidden: int = 32, max_tau: int = 10, bias: float = 0.0) -> None:
+    def __init__(self, channels: int, hidden: int = 32, max_tau: int = MAX_TAU, bias: float = 0.0) -> None:
         super().__init__()
         self.max_tau = float(max_tau)
         # A lightweight CNN (paper: "lightweight convolution neural network with a sigmoid").

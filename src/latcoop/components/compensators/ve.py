@@ -16,4 +16,3 @@ class VanillaEstimation(RecurrentCompensator):
 
     component_name = "ve"
     symbiotic = False
-    uses_attention = False

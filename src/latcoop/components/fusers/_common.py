@@ -79,6 +79,7 @@ class ParameterFreeFuser(nn.Module):
     """
 
     stage = "feature"
+    uses_neighbours = True
     has_attention = False
     name = "fuser"
 

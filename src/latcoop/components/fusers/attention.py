@@ -31,6 +31,7 @@ class AttentionFuser(nn.Module):
     """
 
     stage = "feature"
+    uses_neighbours = True
     has_attention = False
 
     def __init__(self, channels: int, heads: int = 4, ff_multiplier: int = 2) -> None:

@@ -23,6 +23,7 @@ class CatFuser(nn.Module):
     """
 
     stage = "feature"
+    uses_neighbours = True
     has_attention = False
 
     def __init__(self, channels: int) -> None:

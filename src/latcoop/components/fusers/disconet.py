@@ -29,6 +29,7 @@ class DiscoNetFuser(nn.Module):
     """
 
     stage = "feature"
+    uses_neighbours = True
     has_attention = True
 
     def __init__(self, channels: int, hidden: list[int] = (128, 32, 8), batch_norm: bool = True) -> None:

@@ -20,7 +20,7 @@ class EarlyFuser(nn.Module):
     """
 
     stage = "input"
-    has_attention = False
+    uses_neighbours = True
 
     def forward(self, ego_bev: Tensor, neighbour_bev: Tensor, mask: Tensor) -> Tensor:
         """ego_bev [B, Z, H, W], neighbour_bev [B, J, Z, H, W], mask [B, J] bool -> merged [B, Z, H, W]."""

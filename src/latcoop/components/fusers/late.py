@@ -72,7 +72,7 @@ class LateFuser(nn.Module):
     """
 
     stage = "output"
-    has_attention = False
+    uses_neighbours = True
 
     def __init__(self, iou_threshold: float = 0.15, max_detections: int = 100) -> None:
         super().__init__()

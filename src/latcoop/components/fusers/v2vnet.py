@@ -46,6 +46,7 @@ class V2VNetFuser(nn.Module):
     """
 
     stage = "feature"
+    uses_neighbours = True
     has_attention = False
 
     def __init__(self, channels: int, rounds: int = 3, kernel_size: int = 3) -> None:

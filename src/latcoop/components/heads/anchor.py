@@ -1,3 +1,5 @@
+# Over 300 lines: one head's decoder, anchor assignment, loss and decoding share the anchor layout
+# (sizes, yaw bins, the flattening order), which a split would have to restate in each file.
 """``anchor``: U-Net decoder + anchor-based rotated-box detection head (coperception style)."""
 
 from __future__ import annotations

@@ -26,6 +26,7 @@ from latcoop.data.channel.base import Channel, check_tau
 from latcoop.data.world.traffic import FRAME_DT
 from latcoop.errors import ConfigError, is_number
 from latcoop.registry import register
+from latcoop.types import MAX_TAU
 
 log = logging.getLogger("latcoop")
 
@@ -78,7 +79,7 @@ class BandwidthChannel(Channel):
         rate_sigma: float = 0.5,
         processing_ms: float = 20.0,
         jitter_ms: float = 10.0,
-        max_tau: int = 10,
+        max_tau: int = MAX_TAU,
         drop: float = 0.0,
         seed: int = 0,
     ) -> None:

@@ -7,6 +7,7 @@ import numpy as np
 from latcoop.data.channel.base import Channel, check_tau
 from latcoop.errors import ConfigError
 from latcoop.registry import register
+from latcoop.types import MAX_TAU
 
 
 @register("channel", "exponential")
@@ -16,7 +17,7 @@ class ExponentialChannel(Channel):
     Rounding and clipping shift the realised mean slightly below ``mean`` (mean 5, max 10: 4.32).
     """
 
-    def __init__(self, mean: float = 5.0, max_tau: int = 10, min_tau: int = 0, drop: float = 0.0, seed: int = 0) -> None:
+    def __init__(self, mean: float = 5.0, max_tau: int = MAX_TAU, min_tau: int = 0, drop: float = 0.0, seed: int = 0) -> None:
         super().__init__(drop, seed)
         if not mean > 0:
             raise ConfigError(f"channel.mean={mean} must be positive (frames).")

@@ -7,13 +7,14 @@ import numpy as np
 from latcoop.data.channel.base import Channel, check_tau
 from latcoop.errors import ConfigError
 from latcoop.registry import register
+from latcoop.types import MAX_TAU
 
 
 @register("channel", "uniform")
 class UniformChannel(Channel):
     """tau uniform on {low, ..., high} (both included)."""
 
-    def __init__(self, low: int = 0, high: int = 10, drop: float = 0.0, seed: int = 0) -> None:
+    def __init__(self, low: int = 0, high: int = MAX_TAU, drop: float = 0.0, seed: int = 0) -> None:
         super().__init__(drop, seed)
         self.low, self.high = check_tau(low, "channel.low"), check_tau(high, "channel.high")
         if self.low > self.high:

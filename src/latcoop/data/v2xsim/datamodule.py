@@ -17,7 +17,7 @@ import lightning as L
 import numpy as np
 
 from latcoop.data.channel.base import Channel
-from latcoop.data.datamodule import SPLITS, SyntheticDataModule
+from latcoop.data.datamodule import SPLITS, SyntheticDataModule, check_frame_s
 from latcoop.data.pose_error.base import PoseError
 from latcoop.data.progress import progress
 from latcoop.data.v2xsim.convert import cache_key, cached_scene, convert_scene, store_scene
@@ -26,8 +26,10 @@ from latcoop.data.v2xsim.format import RELEASE_ANCHORS
 from latcoop.data.v2xsim.layout import check_root
 from latcoop.data.world.cache import cache_root
 from latcoop.data.world.config import GridConfig, _plain
+from latcoop.data.world.traffic import FRAME_DT
 from latcoop.errors import ConfigError
 from latcoop.registry import register
+from latcoop.types import MAX_TAU
 
 # The published V2X-Sim 2.0 split (80 / 10 / 10 scenes): coperception's scene lists, which its
 # create_data_det.py reads to put each scene in its split folder (source named in the file).
@@ -50,7 +52,7 @@ class V2XSimDataModule(SyntheticDataModule):
         root: Optional[str],
         grid: dict,
         history: int = 3,
-        max_tau: int = 10,
+        max_tau: int = MAX_TAU,
         batch_size: int = 4,
         num_workers: int = 0,
         cache_dir: Optional[str] = None,
@@ -63,8 +65,11 @@ class V2XSimDataModule(SyntheticDataModule):
         own_car: bool = False,
         shuffle_seed: int = 0,
         pose_error: Optional[PoseError] = None,
+        frame_s: float = FRAME_DT,
     ) -> None:
         L.LightningDataModule.__init__(self)
+        # V2X-Sim 2.0 is recorded at 5 Hz, the rate the synthetic world's FRAME_DT copies
+        self.frame_s = check_frame_s(frame_s, FRAME_DT, "V2X-Sim 2.0")
         grid = dict(_plain(grid) or {})
         unknown = sorted(set(grid) - {"range", "cell", "z_cells"})
         if unknown:

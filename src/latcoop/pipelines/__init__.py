@@ -1,0 +1,19 @@
+"""One pipeline per fusion stage (the fuser's ``stage``), behind the interface of ``base.Pipeline``."""
+
+from __future__ import annotations
+
+from typing import Optional, Union
+
+from latcoop.contracts import Parts
+from latcoop.feature_cache import FeatureCache
+from latcoop.pipelines.base import Pipeline
+from latcoop.pipelines.early import EarlyPipeline
+from latcoop.pipelines.intermediate import IntermediatePipeline
+from latcoop.pipelines.late import LatePipeline
+
+PIPELINES: dict[str, type[Pipeline]] = {p.stage: p for p in (IntermediatePipeline, EarlyPipeline, LatePipeline)}
+
+
+def make_pipeline(parts: Parts, range_m: float, oracle: Union[str, float, None], feature_cache: Optional[FeatureCache]) -> Pipeline:
+    """The pipeline of the fuser's stage (the contract check has made sure it is one of them)."""
+    return PIPELINES[parts.fuser.stage](parts, range_m, oracle, feature_cache)

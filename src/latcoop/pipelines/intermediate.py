@@ -1,0 +1,132 @@
+"""``feature`` stage (intermediate fusion: DiscoNet, V2VNet, ...): neighbours' features are
+encoded, warped into the ego's current frame, brought to the present by the compensator, fused."""
+
+from __future__ import annotations
+
+from typing import Any, Optional, Union
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor
+
+from latcoop.errors import ConfigError, is_number
+from latcoop.flow_loss import target_flow
+from latcoop.geometry.warp import sample_flow, warp_to_ego
+from latcoop.pipelines.base import Pipeline
+from latcoop.types import CollabBatch, Compensated
+
+
+class IntermediatePipeline(Pipeline):
+    """Encoder -> warp -> compensator -> fuser -> head; ``out`` also carries what the losses and the
+    skill read: ``estimate`` (Compensated), ``link_ego``, ``stale``, ``ego``, ``fused``."""
+
+    stage = "feature"
+
+    def forward(self, batch: CollabBatch, skip_head: bool) -> dict[str, Any]:
+        mask = batch.neighbour_mask
+        b, j = mask.shape
+        # A pass-through compensator only reads the newest frame: encoding the k-1 older ones is waste.
+        passthrough = self.compensator.passthrough
+        k = 1 if passthrough else batch.history
+        history = batch.history_bev[:, :, -k:][mask]  # [E, k, Z, H, W]: only present links are encoded
+        e = history.shape[0]
+        keys = batch.history_key[:, :, -k:][mask].flatten() if self.caching(batch) else None
+        if keys is None:  # ego and all received frames go through the encoder in one call
+            encoded = self.encoder(torch.cat([batch.ego_bev, history.flatten(0, 1)]))
+            sent = encoded.feature[b:]
+        else:  # the ego's skips feed the head; the received frames come from the cache
+            encoded = self.encoder(batch.ego_bev)
+            sent = self.feature_cache.features(self.encoder, history.flatten(0, 1), keys, split_of(batch))
+        ego = encoded.feature[:b]
+        c, h, w = ego.shape[1:]
+        neighbours = ego.new_zeros(b, j, c, h, w)
+        attention = None
+        out: dict[str, Any] = {}
+        if e > 0:
+            poses = batch.history_pose[:, :, -k:][mask].flatten(0, 1)
+            received = warp_to_ego(sent, poses, self.range_m).view(e, k, c, h, w)
+            link_ego = ego[mask.nonzero()[:, 0]]
+            if passthrough:
+                estimate = Compensated(feature=received[:, -1])
+            else:
+                attention_fn = self.fuser.attention if self.fuser.has_attention else None
+                estimate = self.compensator(received, batch.tau[mask], link_ego, attention_fn)
+            out.update(estimate=estimate, link_ego=link_ego, stale=received[:, -1], ego=ego)
+            if isinstance(self.oracle, float):  # a fraction s of the way from the stale map to the target
+                stale = received[:, -1]
+                estimate = Compensated(feature=stale + self.oracle * (self.targets(batch, out)["feature"] - stale))
+            elif self.oracle == "target":
+                targets = self.targets(batch, out)
+                estimate = Compensated(feature=targets["feature"], attention=None)
+                if targets["attention"] is not None:
+                    attention = targets["attention"]
+            elif self.oracle == "flow":  # the stale map moved by the world's own motion, nothing else
+                if batch.motion_flow is None:
+                    raise ConfigError("model.oracle=flow needs data that knows each car's motion (the synthetic world).")
+                flow, _ = target_flow(batch.motion_flow[mask], (h, w), self.range_m)
+                estimate = Compensated(feature=sample_flow(received[:, -1], flow))
+            neighbours = neighbours.index_put((mask,), estimate.feature)
+            if estimate.attention is not None:
+                attention = ego.new_zeros(b, j, 1, h, w).index_put((mask,), estimate.attention)
+        fused = self.fuser(ego, neighbours, mask, attention)
+        out.update(raw=None if skip_head else self.head(fused, [s[:b] for s in encoded.skips]), fused=fused, ego=ego)
+        return out
+
+    def targets(self, batch: CollabBatch, out: dict[str, Any]) -> dict[str, Optional[Tensor]]:
+        """What the neighbours would have sent with no latency (computed once per batch, no gradient):
+        their true current features, attention and fused map, and the moving cells of each link."""
+        if "targets" in out:
+            return out["targets"]
+        mask = batch.neighbour_mask
+        estimate, ego = out["estimate"], out["ego"]
+        with torch.no_grad():
+            current = batch.current_bev[mask]
+            if self.caching(batch):
+                sent = self.feature_cache.features(self.encoder, current, batch.current_key[mask], split_of(batch))
+            else:
+                sent = self.encoder(current).feature
+            true = warp_to_ego(sent, batch.current_pose[mask], self.range_m)
+            true_neighbours = torch.zeros_like(ego).unsqueeze(1).repeat(1, mask.shape[1], 1, 1, 1)
+            true_neighbours = true_neighbours.index_put((mask,), true)
+            true_attention = None
+            if estimate.attention is not None:
+                logits = self.fuser.attention(out["link_ego"], true)
+                true_attention = logits.new_zeros(*mask.shape, *logits.shape[1:]).index_put((mask,), logits)
+            true_fused = self.fuser(ego, true_neighbours, mask, true_attention)
+            moving = None
+            if batch.motion_mask is not None:  # grid cells -> feature cells: a cell moves if any of its cells does
+                cells = batch.motion_mask[mask].unsqueeze(1).to(true.dtype)
+                moving = F.adaptive_max_pool2d(cells, true.shape[-2:])
+        out["targets"] = dict(feature=true, attention=true_attention, fused=true_fused, moving=moving)
+        return out["targets"]
+
+    def caching(self, batch: CollabBatch) -> bool:
+        """Whether received grids are encoded through the feature cache: the batch names its grids
+        and the encoder cannot change (frozen, or evaluating without gradients)."""
+        if self.feature_cache is None or batch.history_key is None or batch.current_key is None:
+            return False
+        frozen = not any(p.requires_grad for p in self.encoder.parameters())
+        return frozen or (not self.encoder.training and not torch.is_grad_enabled())
+
+
+def split_of(batch: CollabBatch) -> str:
+    """The split a batch was drawn from (keys are unique within a split only)."""
+    split = batch.meta.get("split")
+    return str(split[0]) if split else ""
+
+
+def oracle_mode(oracle: Union[bool, str, float, None]) -> Union[str, float, None]:
+    """``model.oracle``: false (none), true or ``target`` (the supervision target), ``flow`` (the
+    stale map moved along the world's true motion), or a number s in (0, 1): the stale map moved a
+    fraction s of the way to the target, ``stale + s (target - stale)`` (how good an estimate must
+    be, in feature space, for the detector to use it: its skill is 1 - (1 - s)^2)."""
+    modes = {False: None, None: None, True: "target", "target": "target", "flow": "flow"}
+    if isinstance(oracle, (bool, str)) or oracle is None:
+        if oracle in modes:
+            return modes[oracle]
+    elif is_number(oracle) and 0 < oracle < 1:
+        return float(oracle)
+    raise ConfigError(
+        f"model.oracle={oracle!r}: use false, true (the supervision target), flow (the world's true motion) "
+        "or a number between 0 and 1 (that fraction of the way from the stale map to the target)."
+    )
