@@ -110,6 +110,9 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
             ("test-disconet_e2e", sweep("disconet_e2e", last["disconet_e2e"], "0,1,3,5,7,10", "tag=e2e ")),
             ("test-disconet_syncnet_e2e", sweep("disconet_syncnet_e2e", last["syncnet_e2e"], "0,1,3,5,7,10", "tag=e2e_corr2 ")),
             ("test-disconet_syncnet_e2e_h16", sweep("disconet_syncnet_e2e_h16", last["syncnet_e2e_h16"], "0,1,3,5,7,10", "tag=e2e_h16 ")),
+            # how good an estimate the frozen DiscoNet needs: the stale map part of the way to the target
+            ("test-disconet_oracle_blend", sweep("disconet_oracle_blend", last["disconet"], "5",
+                                                 "model.oracle=0.25,0.5,0.75 data.supervision=motion ")),
         ]
     if round_name == "motion":
         corr = "compensator.correlation=2"
