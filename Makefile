@@ -49,11 +49,11 @@ benchmark-long: $(STAMP) ## Single agent and DiscoNet trained 4 epochs instead o
 
 bench-cost: $(STAMP) ## Parameters and forward time per ego frame of every compensator -> docs/results/compensator_cost.txt
 	@mkdir -p docs/results
-	$(BIN)/python -m latcoop.components.compensators.cost --repeats 5 > docs/results/.compensator_cost.tmp
+	$(BIN)/python -m latcoop.tools.compensator_cost --repeats 5 > docs/results/.compensator_cost.tmp
 	@mv docs/results/.compensator_cost.tmp docs/results/compensator_cost.txt && cat docs/results/compensator_cost.txt
 
 world-stats: $(STAMP) ## Who sees what and how far cars move in the default world -> docs/results/world_stats.json (docs/world.md)
-	$(BIN)/python -m latcoop.data.stats --preset default --split test --json docs/results/world_stats.json
+	$(BIN)/python -m latcoop.tools.world_stats --preset default --split test --json docs/results/world_stats.json
 
 test: $(STAMP) ## Run the default test suite (slow tests excluded)
 	$(BIN)/python -m pytest -q

@@ -273,9 +273,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def world_statistics(out: Path) -> str:
-    """Who sees the default world's cars and how far they move (``latcoop.data.stats``), written to
+    """Who sees the default world's cars and how far they move (``latcoop.tools.world_stats``), written to
     ``<out>/world_stats.json``; returns the markdown table."""
-    from latcoop.data.stats import markdown, measure
+    from latcoop.tools.world_stats import markdown, measure
 
     result = measure("default", split="test", speed_scenes=0)
     atomic_write_text(out / "world_stats.json", json.dumps(result, indent=2) + "\n")

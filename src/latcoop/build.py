@@ -115,7 +115,7 @@ def build_datamodule(cfg: DictConfig) -> L.LightningDataModule:
     pose_cfg = plain(cfg.get("pose_error")) or {"name": "none"}
     pose_error = registry.build("pose_error", pose_cfg)
     data_name = cfg.data.get("name")
-    if _takes("dataset", data_name, "pose_error"):
+    if _takes("data", data_name, "pose_error"):
         extra["pose_error"] = pose_error
     elif pose_cfg["name"] != "none":  # data without reported poses (random, a plugin) cannot honour it
         raise ConfigError(
@@ -124,9 +124,9 @@ def build_datamodule(cfg: DictConfig) -> L.LightningDataModule:
         )
     # the world's motion per cell costs ~5 ms a sample: only flow supervision and the flow oracle read it
     model = cfg.get("model") or {}
-    if _takes("dataset", data_name, "motion_flow") and (float(model.get("flow_weight") or 0) > 0 or model.get("oracle") == "flow"):
+    if _takes("data", data_name, "motion_flow") and (float(model.get("flow_weight") or 0) > 0 or model.get("oracle") == "flow"):
         extra["motion_flow"] = True
-    return registry.build("dataset", plain(cfg.data), **extra)
+    return registry.build("data", plain(cfg.data), **extra)
 
 
 def _instantiate_all(group: str, node: Any) -> list:

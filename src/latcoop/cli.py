@@ -293,13 +293,13 @@ def data_command(rest: list[str]) -> int:
 
 
 def _data_action(action: str, cfg, options: dict) -> int:
-    from latcoop.data import commands
+    from latcoop.tools import data_commands
 
     if action == "generate":
-        files = commands.generate(cfg.data)
+        files = data_commands.generate(cfg.data)
         print(f"{len(files)} scene files ready in the cache.")
     elif action == "show":
-        print(f"wrote {commands.show(cfg.data, Path(options.get('out', 'scene.png')))}")
+        print(f"wrote {data_commands.show(cfg.data, Path(options.get('out', 'scene.png')))}")
     elif action == "check":
         from latcoop.data.v2xsim.check import check
 
@@ -309,7 +309,7 @@ def _data_action(action: str, cfg, options: dict) -> int:
         result = check(cfg.data, Path(options.get("out", "v2xsim_check.png")), options.get("split", "train"), None if scene is None else int(scene))
         print("\n".join(result.lines()))
     else:
-        from latcoop.data.stats import print_stats
+        from latcoop.tools.world_stats import print_stats
 
         print_stats(cfg.data)
     return 0

@@ -8,13 +8,16 @@ A plugin package declares, in its pyproject.toml::
     [project.entry-points."latcoop.configs"]
     latcoop_myflow = "latcoop_myflow.conf"                          # a package holding <group>/<name>.yaml
 
-Entry points are metadata: listing them imports nothing. A component's module is imported only when
-it is built. Set ``LATCOOP_NO_PLUGINS=1`` to ignore every plugin.
+``group`` is a registry group (``latcoop.registry.GROUPS``), named like its config group
+(``data.mydata`` for ``data=mydata``); the old ``dataset.<name>`` still registers under ``data``,
+with a warning. Entry points are metadata: listing them imports nothing. A component's module is
+imported only when it is built. Set ``LATCOOP_NO_PLUGINS=1`` to ignore every plugin.
 """
 
 from __future__ import annotations
 
 import os
+import warnings
 from dataclasses import dataclass
 from importlib import metadata
 
@@ -24,6 +27,8 @@ from latcoop.registry import GROUPS, Registry
 COMPONENTS_GROUP = "latcoop.components"
 CONFIGS_GROUP = "latcoop.configs"
 DISABLE_ENV = "LATCOOP_NO_PLUGINS"
+# Entry-point group prefixes renamed since (old -> new): still registered, with a one-line warning.
+RENAMED_GROUPS = {"dataset": "data"}
 
 
 @dataclass
@@ -58,6 +63,14 @@ def load_entry_points(registry: Registry) -> None:
         if not name or ":" not in ep.value:
             problems.append(PluginProblem(package, ep.name, f"entry point must read 'group.name = module:attr', not '{ep.name} = {ep.value}'"))
             continue
+        if group in RENAMED_GROUPS:
+            new = RENAMED_GROUPS[group]
+            warnings.warn(
+                f"plugin {package}: entry point '{ep.name}' uses the old group '{group}'; declare it as '{new}.{name}'.",
+                FutureWarning,
+                stacklevel=2,
+            )
+            group = new
         try:
             registry.register_lazy(group, name, ep.value, package=package, version=version)
         except ConfigError as err:  # unknown group or a clash: listed by `latcoop plugins`, raised on use

@@ -9,9 +9,6 @@ from latcoop import __version__
 from latcoop.plugins import problems
 from latcoop.registry import GROUPS, REGISTRY
 
-# The registry's group for data modules is `dataset`; on the command line it is the config group `data`.
-CONFIG_GROUP = {"dataset": "data"}
-
 
 def config_options(group: str) -> dict[str, list[str]]:
     """{registered name: the config options (``conf/<group>/*.yaml``) that build it}."""
@@ -22,7 +19,7 @@ def config_options(group: str) -> dict[str, list[str]]:
 
     found: dict[str, list[str]] = {}
     for root in config_roots():
-        folder = root / CONFIG_GROUP.get(group, group)
+        folder = root / group  # a registry group is also its config group
         for file in sorted(folder.glob("*.yaml")) if folder.is_dir() else []:
             node = OmegaConf.load(file)
             if package(file) == "_global_":  # data/tiny.yaml: its group's node sits under the group's name
@@ -46,11 +43,10 @@ def print_plugins() -> None:
             table.add_column(column, no_wrap=True)
     for group in GROUPS:
         options = config_options(group)
-        config_group = CONFIG_GROUP.get(group, group)
         for name, entry in sorted(REGISTRY.entries(group).items()):
             version = entry.version or (__version__ if entry.package == "latcoop" else "")
-            chosen = ", ".join(f"{config_group}={o}" for o in options.get(name, [])) or f"{config_group}.name={name} (no preset)"
-            table.add_row(config_group, name, chosen, entry.package, version)
+            chosen = ", ".join(f"{group}={o}" for o in options.get(name, [])) or f"{group}.name={name} (no preset)"
+            table.add_row(group, name, chosen, entry.package, version)
     console.print(table)
     for problem in problems:
         console.print(f"[red]plugin problem[/red] {problem.package} ({problem.entry}): {problem.reason}")

@@ -23,10 +23,10 @@ from typing import Any, Union
 
 from latcoop.errors import ConfigError
 
-GROUPS = ("encoder", "compensator", "fuser", "head", "dataset", "channel", "pose_error")
+GROUPS = ("encoder", "compensator", "fuser", "head", "data", "channel", "pose_error")
 # Modules (and packages, walked) whose import registers the built-in components.
 BUILTIN_MODULES = (
-    "latcoop.components", "latcoop.data.channel", "latcoop.data.pose_error", "latcoop.data.datamodule", "latcoop.data.random",
+    "latcoop.components", "latcoop.data.channel", "latcoop.data.pose_error", "latcoop.data.synthetic", "latcoop.data.random",
     "latcoop.data.v2xsim",
 )
 

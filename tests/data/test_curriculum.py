@@ -9,7 +9,7 @@ from omegaconf import OmegaConf
 
 from latcoop.callbacks.latency_curriculum import LatencyCurriculum
 from latcoop.data.channel import ExponentialChannel, FixedChannel, IdealChannel
-from latcoop.data.datamodule import SyntheticDataModule
+from latcoop.data.synthetic.datamodule import SyntheticDataModule
 from latcoop.errors import ConfigError
 from latcoop.presets import preset as load_preset
 

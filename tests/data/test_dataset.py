@@ -10,7 +10,7 @@ import torch
 
 from latcoop.data.channel import ExponentialChannel, FixedChannel, IdealChannel
 from latcoop.data.collate import collate
-from latcoop.data.datamodule import SyntheticDataModule
+from latcoop.data.synthetic.datamodule import SyntheticDataModule
 from latcoop.data.world.voxels import unpack
 from latcoop.errors import ConfigError, DataError
 from latcoop.geometry import se2
@@ -186,5 +186,5 @@ def test_prepare_data_returns_every_scene_file_and_registry_builds_it(tiny_modul
     dm, args = tiny_module
     paths = dm.prepare_data()
     assert len(paths) == sum(args["scenes"].values()) and all(p.exists() for p in paths)
-    built = registry.build("dataset", {"name": "synthetic", **args}, channel=IdealChannel())
+    built = registry.build("data", {"name": "synthetic", **args}, channel=IdealChannel())
     assert isinstance(built, SyntheticDataModule) and built.neighbours == args["agents"]["vehicles"]

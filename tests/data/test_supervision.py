@@ -8,7 +8,7 @@ import torch
 from omegaconf import OmegaConf
 
 from latcoop.data.channel import FixedChannel
-from latcoop.data.datamodule import SyntheticDataModule
+from latcoop.data.synthetic.datamodule import SyntheticDataModule
 from latcoop.data.world.scene import moved_grid
 from latcoop.data.world.voxels import unpack
 from latcoop.errors import ConfigError

@@ -77,12 +77,12 @@ def test_a_runs_folder_that_cannot_be_written_is_one_line(capsys, tmp_path, monk
 
 
 def test_ctrl_c_during_data_generate_is_one_line(capsys, monkeypatch):
-    from latcoop.data import commands
+    from latcoop.tools import data_commands
 
     def interrupted(cfg_data):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(commands, "generate", interrupted)
+    monkeypatch.setattr(data_commands, "generate", interrupted)
     assert main(["data", "generate", "data=tiny"]) == 130
     err = capsys.readouterr().err
     assert err.strip().startswith("latcoop: error: interrupted") and "Traceback" not in err

@@ -1,5 +1,5 @@
-"""One contract for every component YAML: conf/<folder>/*.yaml of each registry group (the `dataset`
-group's folder is conf/data/) and the detector's conf/model/. Each YAML
+"""One contract for every component YAML: conf/<group>/*.yaml of each registry group and the
+detector's conf/model/. Each YAML
 
 * names a built-in component of its group (``name``; a file named after a component names that one,
   a preset variant such as encoder/bev_unet_paper.yaml may name another);
@@ -32,11 +32,11 @@ from latcoop.presets import package
 
 CONF = conf_root()
 # group -> its config folder: every registry group, and the detector's own arguments
-FOLDERS = {**{group: group for group in registry.GROUPS}, "dataset": "data", "model": "model"}
+FOLDERS = {**{group: group for group in registry.GROUPS}, "model": "model"}
 # Arguments a builder of latcoop.build passes itself, so that a YAML must not state them.
 INJECTED = {
     "channel": {"message_bytes"},  # build_channel: the bytes per message follow from the model config
-    "dataset": {"channel", "pose_error", "motion_flow"},  # build_datamodule: from channel=, pose_error=, model=
+    "data": {"channel", "pose_error", "motion_flow"},  # build_datamodule: from channel=, pose_error=, model=
     # build_model: the parts, root metric, run config, and the checkpoint loaders of init_from and teacher
     "model": {"encoder", "compensator", "fuser", "head", "metric", "config", "init_loader", "teacher_loader"},
 }
@@ -114,7 +114,7 @@ def test_yaml_composes_and_builds_its_component(group, stem, tmp_path):
         built = build_model(cfg)
     elif group == "channel":
         built = build_channel(cfg)
-    elif group == "dataset":
+    elif group == "data":
         built = build_datamodule(cfg)
     else:
         built = registry.build(group, args)
@@ -146,7 +146,7 @@ BROKEN = [
     # early takes *args/**kwargs, so building would swallow the key: only the contract sees it
     pytest.param("fuser", "early", _set("iou_threshold", 0.1), r"states \['iou_threshold'\]", id="key-swallowed-by-kwargs"),
     pytest.param("channel", "bandwidth", _set("message_bytes", 1000), r"states \['message_bytes'\], which its builder passes itself", id="injected-channel-argument"),
-    pytest.param("dataset", "random", _set("channel", "ideal"), r"states \['channel'\], which its builder passes itself", id="injected-data-argument"),
+    pytest.param("data", "random", _set("channel", "ideal"), r"states \['channel'\], which its builder passes itself", id="injected-data-argument"),
     pytest.param("compensator", "ve", _set("name", "fase"), r"is named ve.yaml but builds compensator 'fase'", id="name-not-the-file"),
     pytest.param("head", "anchor", _set("name", "anchr"), r"name='anchr' is no built-in head", id="unknown-name"),
     pytest.param("pose_error", "none", _drop("name"), r"name=None is no built-in pose_error", id="no-name"),

@@ -74,7 +74,7 @@ def assert_follows(model, datamodule, cfg: DictConfig, chosen: dict[str, str], v
             name = preset(group, option).name
             assert isinstance(getattr(model, group), registry.get(group, name)), f"{group}={option}"
         elif group == "data":
-            assert isinstance(datamodule, registry.get("dataset", preset("data", option).name)), f"data={option}"
+            assert isinstance(datamodule, registry.get("data", preset("data", option).name)), f"data={option}"
         elif group == "channel":
             assert isinstance(datamodule.channel, registry.get("channel", preset("channel", option).name)), f"channel={option}"
     for group in PARTS:

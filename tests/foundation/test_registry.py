@@ -79,5 +79,5 @@ def test_build_checks_argument_names_and_types():
 
 
 def test_builtins_cover_every_group():
-    for group in ("encoder", "compensator", "fuser", "head", "dataset", "channel", "pose_error"):
+    for group in ("encoder", "compensator", "fuser", "head", "data", "channel", "pose_error"):
         assert registry.names(group), f"no built-in {group}"

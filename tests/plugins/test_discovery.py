@@ -66,3 +66,25 @@ def test_autoload_can_be_disabled(tmp_path, monkeypatch, registry_with_builtin):
     monkeypatch.setenv(plugins.DISABLE_ENV, "1")
     plugins.load_entry_points(registry_with_builtin)
     assert "flow2" not in registry_with_builtin.entries("compensator")
+
+
+def test_a_data_module_registers_under_the_config_group_name(tmp_path, monkeypatch, registry_with_builtin):
+    fake_distribution(tmp_path, "lab-data", {"data.lab": "lab_data_mod:LabData"})
+    monkeypatch.syspath_prepend(str(tmp_path))
+    plugins.load_entry_points(registry_with_builtin)
+    assert registry_with_builtin.entries("data")["lab"].package == "lab-data"
+
+
+def test_the_old_dataset_group_still_registers_with_one_warning(tmp_path, monkeypatch, registry_with_builtin):
+    fake_distribution(tmp_path, "old-data", {"dataset.old": "old_data_mod:OldData"})
+    monkeypatch.syspath_prepend(str(tmp_path))
+    with pytest.warns(FutureWarning, match=r"'dataset.old' uses the old group 'dataset'; declare it as 'data.old'") as caught:
+        plugins.load_entry_points(registry_with_builtin)
+    assert len(caught) == 1 and "\n" not in str(caught[0].message)
+    assert registry_with_builtin.entries("data")["old"].package == "old-data"
+    assert not plugins.problems
+
+
+def test_an_unknown_group_lists_data_among_the_groups(registry_with_builtin):
+    with pytest.raises(ConfigError, match=r"Unknown registry group 'dataset'\. Did you mean 'data'\?.*\bdata\b"):
+        registry_with_builtin.entries("dataset")

@@ -16,9 +16,9 @@ from torch.utils.data import DataLoader
 from latcoop.build import build_datamodule
 from latcoop.data.channel import FixedChannel
 from latcoop.data.collate import collate
-from latcoop.data.datamodule import SyntheticDataModule
 from latcoop.data.pose_error import DriftPoseError, GaussianPoseError, NoPoseError
 from latcoop.data.pose_error.base import PoseError
+from latcoop.data.synthetic.datamodule import SyntheticDataModule
 from latcoop.errors import ConfigError
 from latcoop.geometry import se2
 from latcoop.geometry.boxes import transform_boxes

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-import latcoop.data.v2xsim  # noqa: F401  registers dataset/v2xsim (see the report: BUILTIN_MODULES)
+import latcoop.data.v2xsim  # noqa: F401  registers data/v2xsim (see the report: BUILTIN_MODULES)
 from latcoop.cli import main
 
 

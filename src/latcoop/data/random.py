@@ -61,7 +61,7 @@ def collate_random(samples: list[dict[str, torch.Tensor]]) -> CollabBatch:
     return CollabBatch(**stacked, meta={"index": index})
 
 
-@register("dataset", "random")
+@register("data", "random")
 class RandomDataModule(L.LightningDataModule):
     """Random batches with the CollabBatch contract (no learning signal: for wiring tests only)."""
 

@@ -2,7 +2,7 @@
 
 ``format`` reads one agent/keyframe file, ``layout`` finds a scene's files, ``convert`` turns a
 scene into the shared scene schema (cached), ``dataset`` adds presence masks and per-agent ground
-truth to the shared sample builder, ``datamodule`` registers ``dataset/v2xsim``.
+truth to the shared sample builder, ``datamodule`` registers ``data/v2xsim``.
 """
 
 from latcoop.data.v2xsim.datamodule import V2XSimDataModule

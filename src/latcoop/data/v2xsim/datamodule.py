@@ -1,4 +1,4 @@
-"""V2X-Sim as a Lightning data module (registry: ``dataset/v2xsim``).
+"""V2X-Sim as a Lightning data module (registry: ``data/v2xsim``).
 
 It reuses the synthetic data module's channel handling (``train_channel`` for the latency
 curriculum, ``reach``) and loaders; only where scenes come from differs. ``prepare_data``
@@ -17,9 +17,9 @@ import lightning as L
 import numpy as np
 
 from latcoop.data.channel.base import Channel
-from latcoop.data.datamodule import SPLITS, SyntheticDataModule, check_frame_s
 from latcoop.data.pose_error.base import PoseError
 from latcoop.data.progress import progress
+from latcoop.data.synthetic.datamodule import SPLITS, SyntheticDataModule, check_frame_s
 from latcoop.data.v2xsim.convert import cache_key, cached_scene, convert_scene, store_scene
 from latcoop.data.v2xsim.dataset import V2XSimCollabDataset
 from latcoop.data.v2xsim.format import RELEASE_ANCHORS
@@ -42,7 +42,7 @@ def published_scenes() -> dict[str, list[int]]:
     return {split: list(lists[split]) for split in SPLITS}
 
 
-@register("dataset", "v2xsim")
+@register("data", "v2xsim")
 class V2XSimDataModule(SyntheticDataModule):
     """Collaborative batches (``CollabBatch``) from the coperception-preprocessed V2X-Sim detection data."""
 

@@ -19,9 +19,9 @@ import numpy as np
 import torch
 
 from latcoop.data.channel.base import Channel
-from latcoop.data.dataset import SyntheticCollabDataset
 from latcoop.data.groundtruth import compact
 from latcoop.data.pose_error.base import PoseError
+from latcoop.data.synthetic.dataset import SyntheticCollabDataset
 from latcoop.data.world.config import GridConfig, WorldConfig
 from latcoop.errors import ConfigError
 

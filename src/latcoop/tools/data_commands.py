@@ -13,8 +13,8 @@ import numpy as np
 import torch
 
 from latcoop.data.channel import IdealChannel
-from latcoop.data.datamodule import SyntheticDataModule
 from latcoop.data.groundtruth import ground_truth
+from latcoop.data.synthetic.datamodule import SyntheticDataModule
 from latcoop.data.world.boxes import corners, relative_pose
 from latcoop.data.world.config import _plain
 from latcoop.data.world.scene import sweep

@@ -1,4 +1,4 @@
-"""The synthetic world as a Lightning data module (registry: ``dataset/synthetic``).
+"""The synthetic world as a Lightning data module (registry: ``data/synthetic``).
 
 ``prepare_data`` fills the scene cache (generating only missing or invalid scenes); ``setup`` loads
 the split(s) into memory (bit-packed grids). The train loader uses ``train_channel``, which the
@@ -19,11 +19,11 @@ from torch.utils.data import DataLoader
 
 from latcoop.data.channel.base import Channel
 from latcoop.data.collate import collate
-from latcoop.data.dataset import EpochSampler, SyntheticCollabDataset
 from latcoop.data.groundtruth import check_rule
 from latcoop.data.pose_error.base import PoseError
 from latcoop.data.progress import progress
 from latcoop.data.resumable import ResumableDataLoader
+from latcoop.data.synthetic.dataset import EpochSampler, SyntheticCollabDataset
 from latcoop.data.world.cache import cache_root, ensure_scene
 from latcoop.data.world.config import WorldConfig, _plain, world_config
 from latcoop.data.world.traffic import FRAME_DT
@@ -63,7 +63,7 @@ def check_frame_s(frame_s: float, data_frame_s: float, data: str) -> float:
     return float(frame_s)
 
 
-@register("dataset", "synthetic")
+@register("data", "synthetic")
 class SyntheticDataModule(L.LightningDataModule):
     """Collaborative batches (``CollabBatch``) from the embedded synthetic V2X world."""
 

@@ -1,7 +1,7 @@
 """Measure the synthetic world: does collaboration matter, does latency hurt, how fast, how big.
 
-    python -m latcoop.data.stats                    # the default preset, test split
-    python -m latcoop.data.stats --preset tiny --split train --speed-scenes 1
+    python -m latcoop.tools.world_stats             # the default preset, test split
+    python -m latcoop.tools.world_stats --preset tiny --split train --speed-scenes 1
     latcoop data stats data=default                 # the same through the CLI (print_stats)
 
 (a) Of the ground-truth cars in each ego's grid square (rule ``all``), the share the ego itself
@@ -22,8 +22,8 @@ from typing import Any
 import numpy as np
 
 from latcoop.data.channel import IdealChannel
-from latcoop.data.datamodule import SyntheticDataModule
 from latcoop.data.groundtruth import ground_truth
+from latcoop.data.synthetic.datamodule import SyntheticDataModule
 from latcoop.data.world.cache import cache_root
 from latcoop.data.world.config import _plain
 from latcoop.data.world.scene import generate_scene, scene_seed

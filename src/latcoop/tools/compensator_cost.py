@@ -1,7 +1,7 @@
 """Cost of each compensator: parameters and forward time per ego frame.
 
-    python -m latcoop.components.compensators.cost                 # every preset, on CPU
-    python -m latcoop.components.compensators.cost --preset paper --device cuda
+    python -m latcoop.tools.compensator_cost                 # every preset, on CPU
+    python -m latcoop.tools.compensator_cost --preset paper --device cuda
 
 One ego frame = ``links`` neighbour links compensated together (E = links), k received frames,
 every link at latency ``tau``. Feature-level compensators get a stand-in for DiscoNet's attention
