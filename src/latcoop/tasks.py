@@ -26,9 +26,10 @@ from latcoop.callbacks.command_line import StoreOverrides
 from latcoop.callbacks.throughput import Throughput
 from latcoop.checkpoint_config import with_checkpoint_config
 from latcoop.checkpoints import check_fits, load_checkpoint
-from latcoop.errors import ConfigError, is_number
+from latcoop.errors import ConfigError
 from latcoop.io import atomic_torch_save, atomic_write_text
 from latcoop.message_size import message_bytes
+from latcoop.pipelines.intermediate import oracle_mode
 
 log = logging.getLogger("latcoop")
 
@@ -218,8 +219,8 @@ def _quiet_duplicate_logs() -> None:
 def describe(cfg: DictConfig) -> str:
     """A method's full component set, e.g. ``bev_unet/disconet+syncnet/anchor`` (``+kd``: distilled from a teacher)."""
     distilled = "+kd" if cfg.model.get("teacher") else ""
-    mode = cfg.model.get("oracle")
-    fraction = f" x{mode:g}" if is_number(mode) and not isinstance(mode, bool) else ""  # part of the way to the target
+    mode = oracle_mode(cfg.model.get("oracle"))
+    fraction = f" x{mode:g}" if isinstance(mode, float) else ""  # part of the way to the target
     oracle = "" if not mode else "+oracle(flow)" if mode == "flow" else f"+oracle({cfg.data.get('supervision', 'current')}{fraction})"
     tag = f" [{cfg.tag}]" if cfg.get("tag") else ""
     return f"{cfg.encoder.name}/{cfg.fuser.name}+{cfg.compensator.name}/{cfg.head.name}{distilled}{oracle}{tag}"

@@ -180,3 +180,14 @@ def test_batches_carry_the_world_motion_only_when_something_reads_it(overrides, 
     """motion_flow costs ~5 ms a sample: built only for flow supervision and the flow oracle."""
     datamodule = build_datamodule(compose_config(["data=tiny", *overrides], tmp_path))
     assert datamodule.motion_flow is wanted
+
+
+@pytest.mark.parametrize(("oracle", "label"), [
+    ("false", ""), ("true", "+oracle(current)"), ("flow", "+oracle(flow)"), ("0.25", "+oracle(current x0.25)"),
+])
+def test_reports_name_each_oracle_mode(oracle, label, tmp_path):
+    """A fractional oracle's runs are told apart in reports (one row per fraction)."""
+    from latcoop.tasks import describe
+
+    cfg = compose_config([*BASE, "fuser=disconet", f"model.oracle={oracle}"], tmp_path)
+    assert describe(cfg).endswith(f"/anchor{label}")
