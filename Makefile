@@ -16,21 +16,18 @@ help: ## List the targets
 $(STAMP): pyproject.toml setup.py
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q "$(TORCH)" $(if $(TORCH_INDEX),--index-url $(TORCH_INDEX))
-	$(BIN)/python -m pip install -q -e ".[dev]"
+	$(BIN)/python -m pip install -q --no-compile "$(TORCH)" $(if $(TORCH_INDEX),--index-url $(TORCH_INDEX))
+	$(BIN)/python -m pip install -q --no-compile -e ".[dev]"
+	@# pip byte-compiles one file at a time (40 s of a 63 s install on 2 cores); compileall uses every
+	@# core. A file it cannot compile (a package's test fixture) only loads from source, hence || true.
+	@$(BIN)/python -m compileall -q -j 0 "$$($(BIN)/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')" > /dev/null || true
 	@touch $(STAMP)
 
 install: $(STAMP) ## Create .venv (if missing) and install latcoop with dev tools; TORCH=... pins torch, TORCH_INDEX=<url> picks the wheel index (e.g. a CUDA build)
 	@echo "latcoop installed in $(VENV) ($$($(BIN)/python -c 'import torch; print("torch", torch.__version__)'))"
 
-demo: $(STAMP) ## Train DiscoNet, then SyncNet on it; test DiscoNet at latency 0 and 5 frames and SyncNet at 5; print the table
-	$(BIN)/latcoop fit experiment=demo
-	$(BIN)/latcoop fit experiment=demo_syncnet model.init_from=$(RUNS)/demo/fit/checkpoints/last.ckpt
-	$(BIN)/latcoop test -m ckpt_path=$(RUNS)/demo/fit/checkpoints/last.ckpt channel=fixed channel.tau=0,5 \
-		logger=none hydra.sweep.dir=$(RUNS)/demo/latency/disconet
-	$(BIN)/latcoop test ckpt_path=$(RUNS)/demo/syncnet/checkpoints/last.ckpt channel=fixed channel.tau=5 \
-		logger=none hydra.run.dir=$(RUNS)/demo/latency/disconet_syncnet
-	$(BIN)/latcoop report $(RUNS)/demo/latency
+demo: $(STAMP) ## Train DiscoNet, then SyncNet on it; test DiscoNet at latency 0 and 5 frames and SyncNet at 5; print the table (the steps: python -m latcoop.tools.demo --print)
+	$(BIN)/python -m latcoop.tools.demo --runs $(RUNS)
 
 benchmark: $(STAMP) ## The paper's comparison on the default world -> docs/results/ (its steps sum to 4.8 h on a 2-core machine, run up to four at a time; see docs/results/benchmark.md)
 	$(BIN)/python -m latcoop.benchmark --preset full --out docs/results

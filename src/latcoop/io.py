@@ -8,8 +8,6 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import torch
-
 
 def usual_mode(tmp: str | Path) -> None:
     """Give a temporary file the mode a plain ``open`` would (0666 less the umask): ``mkstemp``
@@ -42,4 +40,6 @@ def atomic_write_text(path: str | Path, text: str) -> Path:
 
 def atomic_torch_save(path: str | Path, obj: Any) -> Path:
     """``torch.save`` to ``path`` atomically."""
+    import torch  # here, so the scene cache's writers (numpy only) need not load torch
+
     return atomic_write(path, lambda tmp: torch.save(obj, tmp))

@@ -57,12 +57,12 @@ def latency_of(channel: dict[str, Any], bytes_per_message: Optional[float] = Non
 def _bandwidth_latency(channel: dict[str, Any], bytes_per_message: Optional[float]) -> float:
     """Mean latency in frames of a bandwidth channel for messages of ``bytes_per_message`` bytes."""
     from latcoop.data.channel.bandwidth import mean_latency_s
-    from latcoop.data.world.traffic import FRAME_DT
+    from latcoop.latency import FRAME_S
 
     keys = ("rate_mbit_s", "rate_sigma", "processing_ms", "jitter_ms")
     if bytes_per_message is None or bytes_per_message != bytes_per_message or any(k not in channel for k in keys):
         return float("nan")
-    return mean_latency_s(bytes_per_message, *(float(channel[k]) for k in keys)) / FRAME_DT
+    return mean_latency_s(bytes_per_message, *(float(channel[k]) for k in keys)) / FRAME_S
 
 
 def _bytes_of(results: dict[str, Any], stage: str) -> float:

@@ -21,7 +21,7 @@ from torch import Tensor
 from torchmetrics import Metric
 
 REGIONS = ("all", "moving", "static")
-MAX_TAU = 32  # latencies above are counted with tau = MAX_TAU
+TAU_CAP = 32  # latencies above are counted with tau = TAU_CAP
 
 
 def squared_errors(value: Tensor, target: Tensor, moving: Optional[Tensor]) -> Tensor:
@@ -45,7 +45,7 @@ class FeatureSkill(Metric):
 
     def __init__(self) -> None:
         super().__init__()
-        bins = MAX_TAU + 1
+        bins = TAU_CAP + 1
         self.add_state("estimate_err", torch.zeros(bins, 3, dtype=torch.float64), dist_reduce_fx="sum")
         self.add_state("stale_err", torch.zeros(bins, 3, dtype=torch.float64), dist_reduce_fx="sum")
         self.add_state("confidence_sum", torch.zeros(bins, dtype=torch.float64), dist_reduce_fx="sum")
@@ -54,7 +54,7 @@ class FeatureSkill(Metric):
 
     def update(self, tau: Tensor, estimate_err: Tensor, stale_err: Tensor, confidence: Optional[Tensor] = None) -> None:
         """tau [E]; estimate_err, stale_err [E, 3] (``squared_errors``); confidence [E] mean M per link."""
-        index = tau.long().clamp(0, MAX_TAU)
+        index = tau.long().clamp(0, TAU_CAP)
         self.estimate_err.index_add_(0, index, estimate_err.double().nan_to_num(0.0))
         self.stale_err.index_add_(0, index, stale_err.double().nan_to_num(0.0))
         self.links.index_add_(0, index, torch.ones_like(index, dtype=torch.float64))

@@ -14,11 +14,6 @@ from typing import Optional
 import torch
 from torch import Tensor
 
-# The default latency horizon (frames) of the constructors that take one (channels, data modules,
-# compensators, the curriculum). A run takes its own from the root config's latency.max_tau.
-MAX_TAU = 10
-
-
 @dataclass
 class CollabBatch:
     """A collated batch of collaborative samples (one ego per sample).

@@ -149,3 +149,40 @@ def test_written_files_get_the_usual_mode_not_mkstemps_0600(micro, tmp_path):
         assert path.stat().st_mode & 0o777 == 0o644 and text.stat().st_mode & 0o777 == 0o644
     finally:
         os.umask(umask)
+
+
+def _arrays(path):
+    with np.load(path, allow_pickle=False) as data:
+        return {name: data[name] for name in data.files}
+
+
+def test_scenes_made_on_every_core_equal_scenes_made_one_by_one(micro, tmp_path, monkeypatch):
+    jobs = [("train", 0, 0), ("train", 0, 1), ("val", 1, 0), ("test", 2, 0)]
+    serial = [ensure_scene(micro, tmp_path / "serial", *job, load=False)[0] for job in jobs]
+    started = []
+    real_pool = cache_mod.ProcessPoolExecutor
+
+    def pool(*args, **kwargs):
+        started.append(args[0])
+        return real_pool(*args, **kwargs)
+
+    monkeypatch.setattr(cache_mod, "PARALLEL_AFTER_S", 0.0)  # the micro world is fast: force the pool
+    monkeypatch.setattr(cache_mod, "ProcessPoolExecutor", pool)
+    monkeypatch.setattr(cache_mod.os, "sched_getaffinity", lambda _: {0, 1}, raising=False)
+    parallel = cache_mod.ensure_scenes(micro, tmp_path / "parallel", jobs)
+    assert started == [2]  # the first scene in this process, the other three on two workers
+    assert [p.name for p in parallel] == [p.name for p in serial]
+    for a, b in zip(serial, parallel, strict=True):
+        one, other = _arrays(a), _arrays(b)
+        assert one.keys() == other.keys() and all(np.array_equal(one[k], other[k]) for k in one)
+
+
+def test_ensure_scenes_verifies_present_files_and_stays_in_process_for_fast_worlds(micro, tmp_path, monkeypatch):
+    jobs = [("train", 0, 0), ("train", 0, 1)]
+    first = ensure_scene(micro, tmp_path, *jobs[0], load=False)[0]
+    first.write_bytes(b"not a scene")
+    monkeypatch.setattr(cache_mod, "ProcessPoolExecutor", None)  # a pool would fail: none may start
+    monkeypatch.setattr(cache_mod, "PARALLEL_AFTER_S", 1e9)
+    with pytest.warns(CorruptSceneWarning, match="unreadable"):
+        paths = cache_mod.ensure_scenes(micro, tmp_path, jobs)
+    assert all(read_scene(p, micro.key(), p.stem) for p in paths)

@@ -13,6 +13,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from doc_commands import REPO, DocCommand, doc_commands  # noqa: E402
 
 from latcoop.cli import COMMANDS, check_choices  # noqa: E402
+from latcoop.tools import demo  # noqa: E402
 
 COMMANDS_FOUND = doc_commands()
 # Components of the plugin examples in docs/plugins.md: registered only where the example package is installed.
@@ -67,3 +68,25 @@ def test_doc_command_composes(command: DocCommand):
     elif verb == "data":
         assert rest and rest[0] in DATA_ACTIONS, f"{command.where}: unknown data action in {command.text!r}"
         _compose(_overrides(rest[1:], multirun=False, options=("out=", "split=", "scene=")))
+
+
+@pytest.mark.parametrize("step", demo.steps("somewhere/runs"), ids=lambda s: " ".join(s[:2]))
+def test_the_demo_steps_compose_and_write_under_the_runs_folder(step):
+    verb, rest = step[0], step[1:]
+    assert verb in COMMANDS
+    if verb == "report":
+        assert rest == ["somewhere/runs/demo/latency"]
+        return
+    assert "runs_dir=somewhere/runs" in rest
+    paths = [a.split("=", 1)[1] for a in rest if "/" in a]
+    assert paths and all(p.startswith("somewhere/runs") for p in paths), paths
+    _compose(_overrides(rest, multirun="-m" in rest))
+
+
+def test_the_demo_prints_its_steps_and_stops_at_a_failing_one(capsys, monkeypatch):
+    assert demo.main(["--print", "--runs", "r"]) == 0
+    assert capsys.readouterr().out.splitlines() == ["latcoop " + " ".join(s) for s in demo.steps("r")]
+    ran = []
+    monkeypatch.setattr("latcoop.cli.main", lambda argv: ran.append(argv) or (2 if len(ran) == 2 else 0))
+    assert demo.main(["--runs", "r"]) == 2
+    assert ran == demo.steps("r")[:2]  # the test steps never start without their checkpoint

@@ -1,6 +1,6 @@
 """One latency block in the root config: the frame period and the largest latency are stated once
-(conf/config.yaml `latency`), and the data presets, channels, compensators and the curriculum
-interpolate them; data=tiny sets its own horizon there; the data module refuses a frame period
+(conf/config.yaml `latency`), the data presets, channels, compensators and the curriculum
+interpolate them, and code defaults read them from there (latcoop.latency); data=tiny sets its own horizon there; the data module refuses a frame period
 its data cannot have."""
 
 from __future__ import annotations
@@ -12,9 +12,12 @@ import pytest
 from helpers import compose_config
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
+from latcoop import latency
 from latcoop.build import build_datamodule, plain
 from latcoop.data.channel import IdealChannel
+from latcoop.data.synthetic import SyntheticDataModule
 from latcoop.data.v2xsim import V2XSimDataModule
+from latcoop.data.world import traffic
 from latcoop.errors import ConfigError
 from latcoop.presets import preset
 from latcoop.searchpath import conf_root
@@ -50,7 +53,16 @@ def test_only_the_latency_block_states_the_numbers(path):
 def test_the_code_defaults_name_one_constant():
     typed = [f"{p.relative_to(SRC)}: {line.strip()}" for p in SRC.rglob("*.py") for line in p.read_text().splitlines()
              if re.search(r"\b(max_tau|stop|then_max|high)\s*:\s*int\s*=\s*\d", line)]
-    assert not typed, typed  # latcoop.types.MAX_TAU instead
+    assert not typed, typed  # latcoop.latency.MAX_TAU instead
+
+
+def test_the_code_reads_the_block_and_writes_no_number_of_its_own():
+    written = [f"{p.relative_to(SRC)}: {line.strip()}" for p in SRC.rglob("*.py") for line in p.read_text().splitlines()
+               if re.search(r"\b(FRAME_S|FRAME_DT|FRAME_SECONDS|MAX_TAU)\s*=\s*[\d.]", line)]
+    assert not written, written  # the numbers live in conf/config.yaml's latency block only
+    block = OmegaConf.load(conf_root() / "config.yaml").latency
+    assert (latency.FRAME_S, latency.MAX_TAU) == (block.frame_s, block.max_tau) == (0.2, 10)
+    assert traffic.FRAME_S is latency.FRAME_S and SyntheticDataModule.data_frame_s == latency.FRAME_S
 
 
 def test_data_tiny_sets_the_horizon_of_every_part(tmp_path):

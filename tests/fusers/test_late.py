@@ -169,7 +169,7 @@ def _shared_batch(b=4, j=3, k=3, seed=0):
 
 def _reference_late_detections(model, batch):
     """The per-link formulation: every received frame detected and decoded on its own pass."""
-    from latcoop.data.world.traffic import FRAME_DT
+    from latcoop.latency import FRAME_S
     from latcoop.geometry.boxes import transform_boxes
     from latcoop.pipelines.late import in_ego_view, pad_dim
 
@@ -187,7 +187,7 @@ def _reference_late_detections(model, batch):
     in_ego = transform_boxes(own.boxes, poses[:, None, :].expand(-1, dn, -1)).view(e, k, dn, 5)
     s, m = own.scores.view(e, k, dn), own.mask.view(e, k, dn)
     if level == "detection":
-        in_ego, s, m = model.compensator(in_ego, s, m, batch.tau[mask], FRAME_DT)
+        in_ego, s, m = model.compensator(in_ego, s, m, batch.tau[mask], FRAME_S)
     else:
         in_ego, s, m = in_ego[:, -1], s[:, -1], m[:, -1]
     d = max(ego.boxes.shape[1], in_ego.shape[1])

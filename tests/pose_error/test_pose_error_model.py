@@ -17,7 +17,7 @@ from latcoop import registry
 from latcoop.data.channel import FixedChannel
 from latcoop.data.pose_error import DriftPoseError, GaussianPoseError, NoPoseError
 from latcoop.data.pose_error.base import perturb
-from latcoop.data.world.traffic import FRAME_DT
+from latcoop.latency import FRAME_S
 from latcoop.errors import ConfigError
 from latcoop.geometry import se2
 
@@ -47,8 +47,8 @@ def test_gaussian_matches_its_distribution():
 @pytest.mark.parametrize("time_constant", [0.5, 2.0, 10.0])
 def test_drift_matches_the_ornstein_uhlenbeck_closed_form(time_constant):
     model = DriftPoseError(time_constant_s=time_constant, std_x_m=0.3, std_y_m=0.1, std_yaw_deg=0.5)
-    rho = math.exp(-FRAME_DT / time_constant)
-    assert model.rho == pytest.approx(rho, rel=1e-15) and FRAME_DT == 0.2
+    rho = math.exp(-FRAME_S / time_constant)
+    assert model.rho == pytest.approx(rho, rel=1e-15) and FRAME_S == 0.2
     a, t = 4000, 100
     e = model.errors("val", 3, num_agents=a, num_frames=t)
     # stationary from the first frame: mean 0 and the configured std at every frame (across agents)

@@ -8,7 +8,7 @@ from lightning.fabric.utilities.distributed import DistributedSamplerWrapper
 from torch.utils.data import DataLoader
 
 from latcoop.data.resumable import ResumableDataLoader
-from latcoop.data.synthetic.dataset import EpochSampler
+from latcoop.data.resumable import EpochSampler
 
 
 def shards(size: int, world: int, epoch: int) -> list[list]:

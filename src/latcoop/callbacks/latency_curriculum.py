@@ -17,7 +17,7 @@ from latcoop.data.channel.base import Channel
 from latcoop.data.channel.exponential import ExponentialChannel
 from latcoop.data.channel.fixed import FixedChannel
 from latcoop.errors import ConfigError
-from latcoop.types import MAX_TAU
+from latcoop.latency import MAX_TAU
 
 
 class LatencyCurriculum(L.Callback):

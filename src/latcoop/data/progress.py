@@ -6,8 +6,8 @@ from __future__ import annotations
 import logging
 import sys
 import time
-from collections.abc import Iterator, Sequence
-from typing import TypeVar
+from collections.abc import Iterable, Iterator
+from typing import Optional, TypeVar
 
 from rich.progress import track
 
@@ -15,13 +15,15 @@ log = logging.getLogger("latcoop")
 T = TypeVar("T")
 
 
-def progress(items: Sequence[T], description: str, quiet_s: float = 2.0) -> Iterator[T]:
-    """Iterate ``items`` showing progress: a transient bar on a TTY, else a log line every tenth,
-    once the work has taken ``quiet_s`` seconds (checking a warm cache stays silent)."""
+def progress(items: Iterable[T], description: str, quiet_s: float = 2.0, total: Optional[int] = None) -> Iterator[T]:
+    """Iterate ``items`` (``total`` of them: ``len(items)`` unless given) showing progress: a transient
+    bar on a TTY, else a log line every tenth, once the work has taken ``quiet_s`` seconds
+    (checking a warm cache stays silent)."""
+    total = len(items) if total is None else int(total)
     if sys.stdout.isatty():
-        yield from track(items, description=description, transient=True)
+        yield from track(items, description=description, total=total, transient=True)
         return
-    total, start = len(items), time.perf_counter()
+    start = time.perf_counter()
     every, logged = max(1, total // 10), False
     for done, item in enumerate(items, 1):
         yield item

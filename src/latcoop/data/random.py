@@ -5,12 +5,11 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import lightning as L
 import numpy as np
 import torch
-from torch.utils.data import DataLoader, Dataset
+from torch.utils.data import Dataset
 
-from latcoop.data.resumable import ResumableDataLoader
+from latcoop.data.base import CollabDataModule
 from latcoop.errors import ConfigError
 from latcoop.registry import register
 from latcoop.types import CollabBatch
@@ -28,8 +27,10 @@ class RandomCollabDataset(Dataset):
     def __len__(self) -> int:
         return self.size
 
-    def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
-        rng = np.random.default_rng([self.seed, index])
+    def __getitem__(self, key: int | tuple[int, int]) -> dict[str, torch.Tensor]:
+        # the train sampler's keys are (epoch, index); a new epoch draws new samples
+        epoch, index = key if isinstance(key, tuple) else (0, key)
+        rng = np.random.default_rng([self.seed, index] + ([epoch] if epoch else []))
         j, k = self.agents - 1, self.history
         tau, delivered = self.channel.sample(rng, j)
         grids = (rng.random((1 + j * (k + 1), self.z, self.cells, self.cells)) < 0.02).astype(np.float32)
@@ -62,8 +63,12 @@ def collate_random(samples: list[dict[str, torch.Tensor]]) -> CollabBatch:
 
 
 @register("data", "random")
-class RandomDataModule(L.LightningDataModule):
+class RandomDataModule(CollabDataModule):
     """Random batches with the CollabBatch contract (no learning signal: for wiring tests only)."""
+
+    source = "the random data"
+    collate_fn = staticmethod(collate_random)
+    SPLIT_SEEDS = {"train": 0, "val": 1000, "test": 2000}  # offsets from seed: each split its own samples
 
     def __init__(
         self,
@@ -77,27 +82,17 @@ class RandomDataModule(L.LightningDataModule):
         num_workers: int = 0,
         seed: int = 0,
     ) -> None:
-        super().__init__()
         for key, value, least in (("history", history, 1), ("agents", agents, 2), ("max_boxes", max_boxes, 1),
                                   ("batch_size", batch_size, 1), ("samples", samples, 1), ("num_workers", num_workers, 0)):
             if not isinstance(value, int) or isinstance(value, bool) or value < least:
                 raise ConfigError(f"data.{key}={value!r}: it must be an integer >= {least}.")
-        self.channel, self.grid, self.history, self.agents = channel, dict(grid), history, agents
-        self.max_boxes, self.batch_size, self.samples, self.num_workers, self.seed = max_boxes, batch_size, samples, num_workers, seed
+        super().__init__(channel, history, channel.max_tau, batch_size, num_workers, shuffle_seed=seed)
+        self.grid, self.agents, self.max_boxes, self.samples, self.seed = dict(grid), agents, max_boxes, samples, seed
 
-    def _loader(self, offset: int, shuffle: bool = False) -> DataLoader:
-        dataset = RandomCollabDataset(self.samples, self.grid, self.agents, self.history, self.max_boxes, self.seed + offset, self.channel)
-        kind = ResumableDataLoader if shuffle else DataLoader  # shuffle: the train loader
-        return kind(dataset, batch_size=self.batch_size, shuffle=shuffle, num_workers=self.num_workers, collate_fn=collate_random)
+    @property
+    def num_agents(self) -> int:
+        return self.agents
 
-    def train_dataloader(self) -> DataLoader:
-        return self._loader(0, shuffle=True)
-
-    def val_dataloader(self) -> DataLoader:
-        return self._loader(1000)
-
-    def test_dataloader(self) -> DataLoader:
-        return self._loader(2000)
-
-    def predict_dataloader(self) -> DataLoader:
-        return self._loader(2000)
+    def make_dataset(self, split: str, channel: Any) -> RandomCollabDataset:
+        seed = self.seed + self.SPLIT_SEEDS[split]
+        return RandomCollabDataset(self.samples, self.grid, self.agents, self.history, self.max_boxes, seed, channel)

@@ -1,4 +1,5 @@
-"""A train DataLoader whose position inside an epoch travels in checkpoints (exact mid-epoch resume).
+"""Resumable sampling: a train DataLoader whose position inside an epoch travels in checkpoints (exact
+mid-epoch resume), and the sampler whose keys carry the epoch.
 
 Data modules return it from ``train_dataloader``; a third-party data module that wants exact
 mid-epoch resume does the same (it takes DataLoader's arguments unchanged).
@@ -10,7 +11,8 @@ from collections.abc import Iterator
 from itertools import islice
 from typing import Any, Optional
 
-from torch.utils.data import DataLoader
+import numpy as np
+from torch.utils.data import DataLoader, Sampler
 
 
 class ResumableDataLoader(DataLoader):
@@ -71,3 +73,20 @@ class _SkipFirst:
 def _sampler_epoch(loader: DataLoader) -> Optional[int]:
     epoch = getattr(loader.sampler, "epoch", None)
     return int(epoch) if epoch is not None else None
+
+
+class EpochSampler(Sampler):
+    """Yields ``(epoch, index)`` keys, shuffled per epoch from ``seed``; Lightning calls ``set_epoch``."""
+
+    def __init__(self, size: int, shuffle: bool = True, seed: int = 0) -> None:
+        self.size, self.shuffle, self.seed, self.epoch = int(size), shuffle, int(seed), 0
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = int(epoch)
+
+    def __iter__(self):
+        order = np.random.default_rng([self.seed, self.epoch]).permutation(self.size) if self.shuffle else range(self.size)
+        return iter([(self.epoch, int(i)) for i in order])
+
+    def __len__(self) -> int:
+        return self.size

@@ -8,7 +8,7 @@ from typing import Any
 import torch
 from torch import Tensor
 
-from latcoop.data.world.traffic import FRAME_DT
+from latcoop.latency import FRAME_S
 from latcoop.geometry.boxes import transform_boxes
 from latcoop.pipelines.base import Pipeline
 from latcoop.types import CollabBatch, Detections
@@ -76,7 +76,7 @@ class LatePipeline(Pipeline):
             in_ego = in_ego.view(e, k, dn, 5)
             s, m = own.scores.view(e, k, dn), own.mask.view(e, k, dn)
             if level == "detection":
-                in_ego, s, m = self.compensator(in_ego, s, m, batch.tau[mask], FRAME_DT)
+                in_ego, s, m = self.compensator(in_ego, s, m, batch.tau[mask], FRAME_S)
             else:
                 in_ego, s, m = in_ego[:, -1], s[:, -1], m[:, -1]
             d = max(d, in_ego.shape[1])

@@ -23,7 +23,7 @@ from latcoop.components.compensators.kalman import KalmanCompensator
 from latcoop.components.compensators.none import NoCompensation
 from latcoop.components.compensators.syncnet import SyncNet
 from latcoop.components.compensators.ve import VanillaEstimation
-from latcoop.data.world.traffic import FRAME_DT
+from latcoop.latency import FRAME_S
 
 _CPU = {"hidden": 16, "scales": 2, "modulation_hidden": 16}  # conf/compensator/*.yaml
 _PAPER = {"hidden": 64, "scales": 3, "modulation_hidden": 32}  # conf/experiment/paper_v2xsim.yaml
@@ -90,7 +90,7 @@ def measure(
         det = torch.rand(links, k, boxes, 5, device=device) * 60 - 30
         scores = torch.rand(links, k, boxes, device=device)
         mask = torch.ones(links, k, boxes, dtype=torch.bool, device=device)
-        seconds = _timed(lambda: kalman(det, scores, mask, latency, FRAME_DT), repeats, device)
+        seconds = _timed(lambda: kalman(det, scores, mask, latency, FRAME_S), repeats, device)
         rows.append((preset, "kalman", 0, seconds * 1e3))
     return rows
 

@@ -18,7 +18,7 @@ from latcoop.data.synthetic.datamodule import SyntheticDataModule
 from latcoop.data.world.boxes import corners, relative_pose
 from latcoop.data.world.config import _plain
 from latcoop.data.world.scene import sweep
-from latcoop.data.world.traffic import FRAME_DT
+from latcoop.latency import FRAME_S
 from latcoop.data.world.voxels import unpack
 from latcoop.errors import ConfigError
 
@@ -101,7 +101,7 @@ def show(cfg_data: Any, out: Path, scene: int = 0, t: Optional[int] = None, tau:
             ax.add_patch(Patch(corners(box), closed=True, fill=False, ec="tab:green", lw=1.2))
         ax.set_xlim(-grid.range, grid.range)
         ax.set_ylim(-grid.range, grid.range)
-        when = "at t (no latency)" if delay == 0 else f"delayed by tau={delay} ({delay * FRAME_DT:.1f} s)"
+        when = "at t (no latency)" if delay == 0 else f"delayed by tau={delay} ({delay * FRAME_S:.1f} s)"
         ax.set_title(f"ego (black), agent {nb} {when} (orange), GT at t (green)", fontsize=9)
         ax.set_xlabel("x (m, ego frame)")
         ax.set_ylabel("y (m)")

@@ -60,7 +60,8 @@ from latcoop.components.compensators.pyramid_lstm import LSTMState, PyramidConvL
 from latcoop.components.compensators.time_modulation import TimeModulation
 from latcoop.errors import ConfigError
 from latcoop.geometry.warp import sample_flow
-from latcoop.types import MAX_TAU, AttentionFn, Compensated
+from latcoop.latency import MAX_TAU
+from latcoop.types import AttentionFn, Compensated
 
 
 def _decoder(hidden: int, out_channels: int, zero: bool = False) -> nn.Module:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from latcoop.components.compensators.recurrent import RecurrentCompensator
 from latcoop.registry import register
-from latcoop.types import MAX_TAU
+from latcoop.latency import MAX_TAU
 
 
 @register("compensator", "syncnet")

@@ -23,10 +23,10 @@ from typing import Optional
 import numpy as np
 
 from latcoop.data.channel.base import Channel, check_tau
-from latcoop.data.world.traffic import FRAME_DT
+from latcoop.latency import FRAME_S
 from latcoop.errors import ConfigError, is_number
 from latcoop.registry import register
-from latcoop.types import MAX_TAU
+from latcoop.latency import MAX_TAU
 
 log = logging.getLogger("latcoop")
 
@@ -112,7 +112,7 @@ class BandwidthChannel(Channel):
 
     def draw_tau(self, rng: np.random.Generator, num_links: int) -> np.ndarray:
         """tau in frames, rounded up and not yet capped (``sample`` drops tau > max_tau)."""
-        frames = self.draw_latency_s(rng, num_links) / FRAME_DT
+        frames = self.draw_latency_s(rng, num_links) / FRAME_S
         return np.maximum(np.ceil(frames - BOUNDARY_FRAMES), 0).astype(np.int64)
 
     def sample(self, rng: np.random.Generator, num_links: int) -> tuple[np.ndarray, np.ndarray]:
@@ -129,7 +129,7 @@ class BandwidthChannel(Channel):
     def arrival_bound(self) -> float:
         """An upper bound on P(tau <= max_tau): the probability that processing plus transmission
         alone fit in ``max_tau`` frames (queueing only adds delay)."""
-        budget_s = self._max * FRAME_DT - self.processing_ms / 1e3
+        budget_s = self._max * FRAME_S - self.processing_ms / 1e3
         if budget_s < 0:
             return 0.0
         if self.message_bytes == 0:
@@ -150,7 +150,7 @@ class BandwidthChannel(Channel):
                 "channel bandwidth: a message of %d bytes cannot arrive within max_tau=%d frames (%.1f s) at "
                 "rate_mbit_s=%g (rate_sigma=%g, processing_ms=%g): %s. Raise channel.rate_mbit_s or "
                 "channel.max_tau, or send less (encoder.compression, encoder.precision).",
-                self.message_bytes, self._max, self._max * FRAME_DT, self.rate_mbit_s, self.rate_sigma,
+                self.message_bytes, self._max, self._max * FRAME_S, self.rate_mbit_s, self.rate_sigma,
                 self.processing_ms, how,
             )
 

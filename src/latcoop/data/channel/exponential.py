@@ -7,7 +7,7 @@ import numpy as np
 from latcoop.data.channel.base import Channel, check_tau
 from latcoop.errors import ConfigError
 from latcoop.registry import register
-from latcoop.types import MAX_TAU
+from latcoop.latency import MAX_TAU
 
 
 @register("channel", "exponential")

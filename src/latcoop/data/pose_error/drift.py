@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from latcoop.data.pose_error.base import PoseError
-from latcoop.data.world.traffic import FRAME_DT
+from latcoop.latency import FRAME_S
 from latcoop.errors import ConfigError, is_number
 from latcoop.registry import register
 
@@ -16,7 +16,7 @@ from latcoop.registry import register
 class DriftPoseError(PoseError):
     """Per agent and axis an Ornstein-Uhlenbeck process with time constant ``time_constant_s``.
 
-    Sampled at the frames (``FRAME_DT`` = 0.2 s) it is the AR(1) process
+    Sampled at the frames (``FRAME_S`` = 0.2 s) it is the AR(1) process
     ``e[n] = rho e[n-1] + sqrt(1 - rho^2) std w[n]``, ``rho = exp(-0.2 s / time_constant_s)``,
     started from its stationary law: at every frame the error has mean 0 and the configured standard
     deviation, and errors ``m`` frames apart have correlation ``rho^m``.
@@ -48,7 +48,7 @@ class DriftPoseError(PoseError):
     @property
     def rho(self) -> float:
         """Correlation of the error between consecutive frames, exp(-0.2 s / T)."""
-        return math.exp(-FRAME_DT / self.time_constant_s)
+        return math.exp(-FRAME_S / self.time_constant_s)
 
     def unit_errors(self, rng: np.random.Generator, num_agents: int, num_frames: int) -> np.ndarray:
         innovations = rng.standard_normal((num_agents, num_frames, 3))

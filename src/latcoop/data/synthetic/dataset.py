@@ -6,7 +6,7 @@ order. A sample at time t needs frames back to t - reach - (k - 1), where ``reac
 largest latency the dataset supports; earlier t are excluded, never padded.
 
 The channel draw of sample ``i`` uses ``channel.generator(split, i, epoch)``. The training loader's
-sampler (``EpochSampler``) yields ``(epoch, i)`` keys so that a new epoch gives new latencies while
+sampler (``latcoop.data.resumable.EpochSampler``) yields ``(epoch, i)`` keys so that a new epoch gives new latencies while
 staying reproducible; plain integer keys mean epoch 0 (val/test: identical in every run).
 
 Pose error is applied here and only here: ``history_pose`` is computed from the poses the agents
@@ -22,7 +22,7 @@ from typing import Optional
 
 import numpy as np
 import torch
-from torch.utils.data import Dataset, Sampler
+from torch.utils.data import Dataset
 
 from latcoop.data.channel.base import Channel
 from latcoop.data.groundtruth import check_rule, compact, ground_truth
@@ -156,20 +156,3 @@ class SyntheticCollabDataset(Dataset):
 
 def _grid(occupancy: np.ndarray) -> torch.Tensor:
     return torch.from_numpy(occupancy).to(torch.float32)
-
-
-class EpochSampler(Sampler):
-    """Yields ``(epoch, index)`` keys, shuffled per epoch from ``seed``; Lightning calls ``set_epoch``."""
-
-    def __init__(self, size: int, shuffle: bool = True, seed: int = 0) -> None:
-        self.size, self.shuffle, self.seed, self.epoch = int(size), shuffle, int(seed), 0
-
-    def set_epoch(self, epoch: int) -> None:
-        self.epoch = int(epoch)
-
-    def __iter__(self):
-        order = np.random.default_rng([self.seed, self.epoch]).permutation(self.size) if self.shuffle else range(self.size)
-        return iter([(self.epoch, int(i)) for i in order])
-
-    def __len__(self) -> int:
-        return self.size

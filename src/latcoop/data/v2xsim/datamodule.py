@@ -1,35 +1,32 @@
 """V2X-Sim as a Lightning data module (registry: ``data/v2xsim``).
 
-It reuses the synthetic data module's channel handling (``train_channel`` for the latency
-curriculum, ``reach``) and loaders; only where scenes come from differs. ``prepare_data``
+The shared ``CollabDataModule`` holds the channels (``train_channel`` for the latency curriculum,
+``reach``), the loaders and resumable sampling; only where scenes come from differs. ``prepare_data``
 converts every scene of every split once into the cache (``data.cache_dir``, else
 ``$LATCOOP_CACHE``, else ``~/.cache/latcoop``); ``setup`` memory-maps the converted scenes.
 """
 
 from __future__ import annotations
 
-import copy
 import json
 from pathlib import Path
 from typing import Any, Optional
 
-import lightning as L
 import numpy as np
 
+from latcoop.data.base import SPLITS, CollabDataModule
 from latcoop.data.channel.base import Channel
 from latcoop.data.pose_error.base import PoseError
 from latcoop.data.progress import progress
-from latcoop.data.synthetic.datamodule import SPLITS, SyntheticDataModule, check_frame_s
 from latcoop.data.v2xsim.convert import cache_key, cached_scene, convert_scene, store_scene
 from latcoop.data.v2xsim.dataset import V2XSimCollabDataset
 from latcoop.data.v2xsim.format import RELEASE_ANCHORS
 from latcoop.data.v2xsim.layout import check_root
 from latcoop.data.world.cache import cache_root
 from latcoop.data.world.config import GridConfig, _plain
-from latcoop.data.world.traffic import FRAME_DT
 from latcoop.errors import ConfigError
+from latcoop.latency import FRAME_S, MAX_TAU
 from latcoop.registry import register
-from latcoop.types import MAX_TAU
 
 # The published V2X-Sim 2.0 split (80 / 10 / 10 scenes): coperception's scene lists, which its
 # create_data_det.py reads to put each scene in its split folder (source named in the file).
@@ -43,8 +40,10 @@ def published_scenes() -> dict[str, list[int]]:
 
 
 @register("data", "v2xsim")
-class V2XSimDataModule(SyntheticDataModule):
+class V2XSimDataModule(CollabDataModule):
     """Collaborative batches (``CollabBatch``) from the coperception-preprocessed V2X-Sim detection data."""
+
+    source = "V2X-Sim 2.0"  # recorded at 5 Hz, the rate the synthetic world copies (latcoop.latency.FRAME_S)
 
     def __init__(
         self,
@@ -65,11 +64,9 @@ class V2XSimDataModule(SyntheticDataModule):
         own_car: bool = False,
         shuffle_seed: int = 0,
         pose_error: Optional[PoseError] = None,
-        frame_s: float = FRAME_DT,
+        frame_s: float = FRAME_S,
     ) -> None:
-        L.LightningDataModule.__init__(self)
-        # V2X-Sim 2.0 is recorded at 5 Hz, the rate the synthetic world's FRAME_DT copies
-        self.frame_s = check_frame_s(frame_s, FRAME_DT, "V2X-Sim 2.0")
+        super().__init__(channel, history, max_tau, batch_size, num_workers, cache_dir, shuffle_seed, pose_error, frame_s)
         grid = dict(_plain(grid) or {})
         unknown = sorted(set(grid) - {"range", "cell", "z_cells"})
         if unknown:
@@ -95,22 +92,10 @@ class V2XSimDataModule(SyntheticDataModule):
         if self.anchors.ndim != 2 or self.anchors.shape[1] != 3:
             raise ConfigError(f"data.anchors must be a list of [w, l, angle] (the release's anchor_size), got {anchors!r}.")
         self.boxes_mirrored, self.own_car = bool(boxes_mirrored), bool(own_car)
-        self.history, self.batch_size, self.num_workers = int(history), int(batch_size), int(num_workers)
-        self.max_tau, self.cache_dir, self.shuffle_seed = int(max_tau), cache_dir, int(shuffle_seed)
-        if self.batch_size < 1 or self.num_workers < 0:
-            raise ConfigError(f"data.batch_size={batch_size} must be >= 1 and data.num_workers={num_workers} >= 0.")
-        self.channel = channel
-        self._train_channel = copy.deepcopy(channel)
-        self.pose_error = pose_error  # None: exact poses
-        self.datasets: dict[str, V2XSimCollabDataset] = {}
 
     @property
     def num_agents(self) -> int:
         return self.agents
-
-    @property
-    def neighbours(self) -> int:
-        return self.agents - 1
 
     def _settings(self) -> dict[str, Any]:
         return {
@@ -147,14 +132,8 @@ class V2XSimDataModule(SyntheticDataModule):
     def load_split(self, split: str) -> list[dict]:
         return [self._scene(split, scene) for scene in self.scenes[split]]
 
-    def setup(self, stage: Optional[str] = None) -> None:
-        wanted = {"fit": ("train", "val"), "validate": ("val",), "test": ("test",), "predict": ("test",)}
-        for split in wanted.get(stage, SPLITS):
-            if split not in self.datasets:
-                channel = self._train_channel if split == "train" else self.channel
-                self.datasets[split] = V2XSimCollabDataset(
-                    self.load_split(split), self.grid, split, self.history, self.reach, channel, self.pose_error
-                )
+    def make_dataset(self, split: str, channel: Channel) -> V2XSimCollabDataset:
+        return V2XSimCollabDataset(self.load_split(split), self.grid, split, self.history, self.reach, channel, self.pose_error)
 
 
 def _scene_lists(scenes: Any) -> dict[str, list[int]]:

@@ -4,7 +4,8 @@ Layout: ``<root>/world-<key>/<split>-seed<split_seed>-<index>.npz`` where ``key`
 whole world config plus the file format version, so a changed config never reuses old files.
 Root: the ``cache_dir`` setting, else the ``LATCOOP_CACHE`` environment variable, else
 ``~/.cache/latcoop``. Writes are atomic (a temporary file in the same folder, then
-``os.replace``), so an interrupted run leaves no half-written scene. Every file carries its format
+``os.replace``), so an interrupted run leaves no half-written scene (and processes generating
+scenes side by side never see each other's half-written files). Every file carries its format
 version, config key and a SHA-256 of its arrays; a file that fails any check is reported with a
 warning and regenerated, never silently loaded.
 """
@@ -12,14 +13,20 @@ warning and regenerated, never silently loaded.
 from __future__ import annotations
 
 import hashlib
+import multiprocessing
 import os
 import tempfile
+import time
 import warnings
 import zipfile
+from collections.abc import Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
+from latcoop.data.progress import progress
 from latcoop.data.world.config import FORMAT_VERSION, WorldConfig
 from latcoop.data.world.scene import generate_scene, scene_seed
 from latcoop.errors import DataError
@@ -131,3 +138,70 @@ def ensure_scene(
     scene = generate_scene(cfg, scene_seed(split_seed, index))
     save_scene(path, scene, key, identity)
     return path, scene, True
+
+
+# A missing scene that took longer than this to generate makes ``ensure_scenes`` generate the rest
+# on every core: worth a process start-up (about half a second) for the default world's scenes
+# (about 2 s each on one core), not for the tiny world's (a tenth of that).
+PARALLEL_AFTER_S = 0.5
+
+
+@contextmanager
+def _environment(**values: str) -> Iterator[None]:
+    """Set environment variables for the processes started inside the block, then restore them."""
+    saved = {key: os.environ.get(key) for key in values}
+    os.environ.update(values)
+    try:
+        yield
+    finally:
+        for key, value in saved.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
+
+
+def _generate(cfg: WorldConfig, root: Path, job: tuple[str, int, int]) -> Path:
+    return ensure_scene(cfg, root, *job, load=False)[0]
+
+
+def ensure_scenes(
+    cfg: WorldConfig,
+    root: Path,
+    jobs: Sequence[tuple[str, int, int]],
+    description: str = "scenes",
+) -> list[Path]:
+    """``ensure_scene`` (without loading) for each ``(split, split_seed, index)``; returns the paths.
+
+    Existing files are verified here; missing ones are generated, on every core once one of them
+    has shown itself slow (``PARALLEL_AFTER_S``). Scenes are deterministic functions of (config,
+    seed), so the files do not depend on how many processes made them. Progress is shown under
+    ``description``.
+    """
+    jobs = list(jobs)
+    missing = [job for job in jobs if not scene_path(root, cfg, *job).exists()]
+    present = [job for job in jobs if job not in set(missing)]
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    workers = min(len(missing) - 1, cores)
+
+    def run() -> Iterator[Path]:
+        for job in present:
+            yield _generate(cfg, root, job)  # verify (and regenerate a corrupt one)
+        if not missing:
+            return
+        start = time.perf_counter()
+        yield _generate(cfg, root, missing[0])
+        rest = missing[1:]
+        if workers < 2 or time.perf_counter() - start < PARALLEL_AFTER_S:
+            yield from (_generate(cfg, root, job) for job in rest)
+            return
+        # spawn, not fork: the parent may hold torch's threads; the workers need numpy only, one
+        # thread each (the cores are the workers'), which they read from the environment at start
+        with _environment(OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1"), ProcessPoolExecutor(
+            workers, mp_context=multiprocessing.get_context("spawn")
+        ) as pool:
+            yield from pool.map(_generate, [cfg] * len(rest), [root] * len(rest), rest)
+
+    for _ in progress(run(), description, total=len(jobs)):
+        pass
+    return [scene_path(root, cfg, *job) for job in jobs]

@@ -18,8 +18,7 @@ from latcoop.data.world.boxes import overlap_matrix
 from latcoop.data.world.config import TrafficConfig
 from latcoop.data.world.town import DIRECTIONS, Town
 from latcoop.errors import ConfigError
-
-FRAME_DT = 0.2  # 5 Hz frames, as in V2X-Sim
+from latcoop.latency import FRAME_S  # the world runs at V2X-Sim's 5 Hz
 WARMUP_S = 4.0  # simulated before the first frame so queues and speeds are settled
 LOOKAHEAD_M = 30.0  # path length checked for leaders
 LOOKAHEAD_STEP_M = 1.0
@@ -237,13 +236,13 @@ def simulate(town: Town, cfg: TrafficConfig, frames: int, rng: np.random.Generat
     heights = rng.uniform(*cfg.height, total)
     parked = _place_parked(town, cfg, dims[cfg.moving :], rng)
     edges, s0 = _place_moving(town, cfg, dims[: cfg.moving], parked, rng)
-    duration = frames * FRAME_DT + WARMUP_S
+    duration = frames * FRAME_S + WARMUP_S
     min_length = cfg.speed[1] * duration + 2 * town.pitch
     routes = [town.route(a, b, min_length, cfg.turn_prob, rng) for a, b in edges]
     v_des = rng.uniform(*cfg.speed, cfg.moving)
     sim = _Simulation(town, cfg, routes, s0, dims[: cfg.moving], v_des, v_des * rng.uniform(0.3, 1.0, cfg.moving), parked)
-    dt = FRAME_DT / cfg.substeps
-    for _ in range(int(round(WARMUP_S / FRAME_DT)) * cfg.substeps):
+    dt = FRAME_S / cfg.substeps
+    for _ in range(int(round(WARMUP_S / FRAME_S)) * cfg.substeps):
         sim.step(dt)
     parked_boxes = np.asarray(parked, dtype=float).reshape(-1, 5)
     boxes = np.zeros((frames, total, 5))
