@@ -14,6 +14,7 @@ from typing import Optional
 import torch
 from torch import Tensor
 
+
 @dataclass
 class CollabBatch:
     """A collated batch of collaborative samples (one ego per sample).

@@ -169,8 +169,8 @@ def _shared_batch(b=4, j=3, k=3, seed=0):
 
 def _reference_late_detections(model, batch):
     """The per-link formulation: every received frame detected and decoded on its own pass."""
-    from latcoop.latency import FRAME_S
     from latcoop.geometry.boxes import transform_boxes
+    from latcoop.latency import FRAME_S
     from latcoop.pipelines.late import in_ego_view, pad_dim
 
     mask = batch.neighbour_mask

@@ -17,9 +17,9 @@ from latcoop import registry
 from latcoop.data.channel import FixedChannel
 from latcoop.data.pose_error import DriftPoseError, GaussianPoseError, NoPoseError
 from latcoop.data.pose_error.base import perturb
-from latcoop.latency import FRAME_S
 from latcoop.errors import ConfigError
 from latcoop.geometry import se2
+from latcoop.latency import FRAME_S
 
 CONF = Path(__file__).resolve().parents[2] / "conf"
 STD = np.array([0.3, 0.1, math.radians(0.5)])  # x m, y m, yaw rad (0.5 degrees)

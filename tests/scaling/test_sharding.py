@@ -7,8 +7,7 @@ import torch
 from lightning.fabric.utilities.distributed import DistributedSamplerWrapper
 from torch.utils.data import DataLoader
 
-from latcoop.data.resumable import ResumableDataLoader
-from latcoop.data.resumable import EpochSampler
+from latcoop.data.resumable import EpochSampler, ResumableDataLoader
 
 
 def shards(size: int, world: int, epoch: int) -> list[list]:

@@ -8,8 +8,8 @@ from typing import Any
 import torch
 from torch import Tensor
 
-from latcoop.latency import FRAME_S
 from latcoop.geometry.boxes import transform_boxes
+from latcoop.latency import FRAME_S
 from latcoop.pipelines.base import Pipeline
 from latcoop.types import CollabBatch, Detections
 

@@ -18,9 +18,9 @@ from latcoop.data.synthetic.datamodule import SyntheticDataModule
 from latcoop.data.world.boxes import corners, relative_pose
 from latcoop.data.world.config import _plain
 from latcoop.data.world.scene import sweep
-from latcoop.latency import FRAME_S
 from latcoop.data.world.voxels import unpack
 from latcoop.errors import ConfigError
+from latcoop.latency import FRAME_S
 
 
 def _module(cfg_data: Any) -> SyntheticDataModule:

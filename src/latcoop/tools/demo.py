@@ -13,7 +13,8 @@ from __future__ import annotations
 import argparse
 import shlex
 import sys
-from typing import Optional, Sequence
+from collections.abc import Sequence
+from typing import Optional
 
 
 def steps(runs: str = "runs") -> list[list[str]]:

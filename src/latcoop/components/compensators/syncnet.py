@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 from latcoop.components.compensators.recurrent import RecurrentCompensator
-from latcoop.registry import register
 from latcoop.latency import MAX_TAU
+from latcoop.registry import register
 
 
 @register("compensator", "syncnet")

@@ -23,10 +23,9 @@ from typing import Optional
 import numpy as np
 
 from latcoop.data.channel.base import Channel, check_tau
-from latcoop.latency import FRAME_S
 from latcoop.errors import ConfigError, is_number
+from latcoop.latency import FRAME_S, MAX_TAU
 from latcoop.registry import register
-from latcoop.latency import MAX_TAU
 
 log = logging.getLogger("latcoop")
 

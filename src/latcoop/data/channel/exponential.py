@@ -6,8 +6,8 @@ import numpy as np
 
 from latcoop.data.channel.base import Channel, check_tau
 from latcoop.errors import ConfigError
-from latcoop.registry import register
 from latcoop.latency import MAX_TAU
+from latcoop.registry import register
 
 
 @register("channel", "exponential")

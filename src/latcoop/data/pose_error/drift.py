@@ -7,8 +7,8 @@ import math
 import numpy as np
 
 from latcoop.data.pose_error.base import PoseError
-from latcoop.latency import FRAME_S
 from latcoop.errors import ConfigError, is_number
+from latcoop.latency import FRAME_S
 from latcoop.registry import register
 
 
