@@ -12,4 +12,5 @@ fast_dev_run: false
 limit_train_batches: 1.0
 limit_val_batches: 1.0
 limit_test_batches: 1.0
+limit_predict_batches: 1.0
 check_val_every_n_epoch: 1

@@ -7,6 +7,7 @@
     latcoop test ckpt_path=runs/fit/.../checkpoints/last.ckpt channel=fixed channel.tau=5
     latcoop validate ckpt_path=...                      (the validation split; same overrides as test)
     latcoop predict ckpt_path=...                       (detections of the test split -> predictions.pt)
+    latcoop show runs/predict/<a> [runs/predict/<b>]    (PNGs of frames, runs side by side: TP / FP / missed)
     latcoop test ... untrained=true                     (evaluate random weights on purpose)
     latcoop report runs/multirun/test/<date>            (AP table, CSV and plots of many runs; --help)
     latcoop config fuser=v2vnet                         (print the composed config)
@@ -32,7 +33,7 @@ from latcoop.errors import LatcoopError
 from latcoop.registry import unknown_choice_message
 
 TASKS = ("fit", "validate", "test", "predict")
-COMMANDS = (*TASKS, "config", "plugins", "data", "report")
+COMMANDS = (*TASKS, "config", "plugins", "data", "report", "show")
 MULTIRUN_FLAGS = ("-m", "--multirun")
 
 log = logging.getLogger("latcoop")
@@ -73,6 +74,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             from latcoop.report import report_main
 
             return report_main(rest)
+        if command == "show":
+            from latcoop.pictures.show import show_main
+
+            return show_main(rest)
         raise LatcoopError(unknown_choice_message("command", command, list(COMMANDS)))
     except LatcoopError as err:
         print_error(str(err))

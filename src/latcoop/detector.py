@@ -22,6 +22,7 @@ from latcoop.losses import Distillation, Objective, TeacherLoader
 from latcoop.metrics import split_metrics
 from latcoop.optim import OptimiserSettings
 from latcoop.pairing import check_parts
+from latcoop.pictures.predictions import batch_records, link_maps
 from latcoop.pipelines import make_pipeline
 from latcoop.pipelines.intermediate import oracle_mode
 from latcoop.skill import FeatureSkill, squared_errors
@@ -148,8 +149,10 @@ class CollaborativeDetector(L.LightningModule):
     def test_step(self, batch: CollabBatch, batch_idx: int) -> None:
         self._evaluate(batch, "test")
 
-    def predict_step(self, batch: CollabBatch, batch_idx: int) -> Detections:
-        return self.detect(batch)
+    def predict_step(self, batch: CollabBatch, batch_idx: int) -> list[dict]:
+        out = self(batch)  # one record per ego frame (latcoop.pictures), with a compensator's feature maps
+        estimated = out.get("estimate") is not None and not self.compensator.passthrough
+        return batch_records(batch, self.detect(batch, out), link_maps(out, self._targets(batch, out)) if estimated else None)
 
     def _log_metrics(self, stage: str) -> None:
         metric = self.metrics[stage]

@@ -35,6 +35,27 @@ def match_detections(
     detections, ``sorted_valid`` [B, D] their mask in that order and ``tp`` [B, D, T] bool
     (true positive at each threshold), also in that order.
     """
+    return _greedy_match(boxes, scores, mask, gt_boxes, gt_mask, thresholds)[:3]
+
+
+def match_outcomes(
+    boxes: Tensor, scores: Tensor, mask: Tensor, gt_boxes: Tensor, gt_mask: Tensor, threshold: float
+) -> tuple[Tensor, Tensor]:
+    """The AP matching at one IoU threshold, in the detections' own order (pictures colour by it).
+
+    Returns ``(tp, found)``: ``tp`` [B, D] bool, True for a detection that is a true positive (a
+    real detection that is not one is a false positive), and ``found`` [B, M] bool, True for a
+    ground-truth box some detection matched (a real box that is not found is a miss).
+    """
+    order, _, tp, matched = _greedy_match(boxes, scores, mask, gt_boxes, gt_mask, torch.tensor([float(threshold)]))
+    in_order = torch.zeros_like(mask, dtype=torch.bool).scatter(1, order, tp[..., 0])
+    return in_order & mask, matched[:, 0] & gt_mask
+
+
+def _greedy_match(
+    boxes: Tensor, scores: Tensor, mask: Tensor, gt_boxes: Tensor, gt_mask: Tensor, thresholds: Tensor
+) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+    """``match_detections`` plus ``matched`` [B, T, M]: which ground-truth boxes were matched."""
     b, d = scores.shape
     t, m = thresholds.numel(), gt_boxes.shape[1]
     key = torch.where(mask, scores, torch.full_like(scores, -float("inf")))
@@ -42,14 +63,14 @@ def match_detections(
     sorted_boxes = torch.gather(boxes, 1, order.unsqueeze(-1).expand(b, d, 5))
     sorted_valid = torch.gather(mask, 1, order)
     tp = torch.zeros(b, d, t, dtype=torch.bool, device=scores.device)
+    matched = torch.zeros(b, t, m, dtype=torch.bool, device=scores.device)
     if m == 0 or d == 0:
-        return order, sorted_valid, tp
+        return order, sorted_valid, tp, matched
     pairs = sorted_valid.unsqueeze(-1) & gt_mask.unsqueeze(1)
     iou = rotated_iou(
         sorted_boxes, gt_boxes.to(sorted_boxes.dtype), pair_mask=pairs, min_iou=float(thresholds.min())
     )  # [B, D, M]
     iou = torch.where(gt_mask.unsqueeze(1), iou, torch.full_like(iou, -1.0))
-    matched = torch.zeros(b, t, m, dtype=torch.bool, device=scores.device)
     thr = thresholds.to(iou.dtype)
     for rank in range(d):  # greedy matching is sequential in score rank; batch and thresholds are not
         cand = iou[:, rank].unsqueeze(1).expand(b, t, m)
@@ -58,7 +79,7 @@ def match_detections(
         hit = (best >= thr) & sorted_valid[:, rank].unsqueeze(1)
         tp[:, rank] = hit
         matched |= torch.nn.functional.one_hot(idx, m).bool() & hit.unsqueeze(-1)
-    return order, sorted_valid, tp
+    return order, sorted_valid, tp, matched
 
 
 def average_precision(tp: Tensor, n_gt: int) -> Tensor:

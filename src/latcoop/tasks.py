@@ -27,8 +27,9 @@ from latcoop.callbacks.throughput import Throughput
 from latcoop.checkpoint_config import with_checkpoint_config
 from latcoop.checkpoints import check_fits, load_checkpoint
 from latcoop.errors import ConfigError
-from latcoop.io import atomic_torch_save, atomic_write_text
+from latcoop.io import atomic_write_text
 from latcoop.message_size import message_bytes
+from latcoop.pictures.predictions import write_predictions
 from latcoop.pipelines.intermediate import oracle_mode
 
 log = logging.getLogger("latcoop")
@@ -92,9 +93,9 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     elif task == "test":
         metrics.update(_scalars(_first(trainer.test(model, datamodule=datamodule, ckpt_path=ckpt_path, weights_only=True, verbose=not quiet)), ("test/",)))
     elif task == "predict":
-        predictions = trainer.predict(model, datamodule=datamodule, ckpt_path=ckpt_path, weights_only=True)
-        if trainer.is_global_zero:
-            atomic_torch_save(run_dir / "predictions.pt", predictions)
+        batches = trainer.predict(model, datamodule=datamodule, ckpt_path=ckpt_path, weights_only=True)
+        if trainer.is_global_zero:  # one record per ego frame, for pictures (latcoop show)
+            write_predictions(run_dir, batches, describe(cfg), OmegaConf.to_container(cfg.channel, resolve=True))
     results = {
         "task": task,
         "method": describe(cfg),
@@ -260,10 +261,7 @@ def world_fingerprint(data: dict[str, Any]) -> str:
 
 
 def _best_checkpoint(trainer: L.Trainer) -> Optional[str]:
-    callback = trainer.checkpoint_callback
-    if callback is not None and getattr(callback, "best_model_path", ""):
-        return callback.best_model_path
-    return None
+    return getattr(trainer.checkpoint_callback, "best_model_path", "") or None
 
 
 def _first(results: list[dict]) -> dict:

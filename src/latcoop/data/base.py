@@ -83,6 +83,11 @@ class CollabDataModule(L.LightningDataModule):
     def num_agents(self) -> int:
         raise NotImplementedError
 
+    @property
+    def range_m(self) -> float:
+        """Half the side of the ego's BEV grid square, in metres."""
+        raise NotImplementedError
+
     def make_dataset(self, split: str, channel: Channel) -> Dataset:
         """The samples of one split, drawing latency from ``channel``."""
         raise NotImplementedError

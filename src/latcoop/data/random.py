@@ -93,6 +93,10 @@ class RandomDataModule(CollabDataModule):
     def num_agents(self) -> int:
         return self.agents
 
+    @property
+    def range_m(self) -> float:
+        return float(self.grid["range"])
+
     def make_dataset(self, split: str, channel: Any) -> RandomCollabDataset:
         seed = self.seed + self.SPLIT_SEEDS[split]
         return RandomCollabDataset(self.samples, self.grid, self.agents, self.history, self.max_boxes, seed, channel)

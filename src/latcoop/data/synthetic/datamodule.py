@@ -77,6 +77,10 @@ class SyntheticDataModule(CollabDataModule):
     def num_agents(self) -> int:
         return self.world.agents.count
 
+    @property
+    def range_m(self) -> float:
+        return self.world.grid.range
+
     # -- Lightning hooks --------------------------------------------------------------------
     def prepare_data(self) -> list[Path]:
         """Generate every missing or invalid scene of every split; returns all scene files."""

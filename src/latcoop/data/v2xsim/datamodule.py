@@ -97,6 +97,10 @@ class V2XSimDataModule(CollabDataModule):
     def num_agents(self) -> int:
         return self.agents
 
+    @property
+    def range_m(self) -> float:
+        return self.grid.range
+
     def _settings(self) -> dict[str, Any]:
         return {
             "grid": [self.grid.range, self.grid.cell, self.grid.z_cells],
