@@ -32,7 +32,7 @@ demo: $(STAMP) ## Train DiscoNet, then SyncNet on it; test DiscoNet at latency 0
 benchmark: $(STAMP) ## The paper's comparison on the default world -> docs/results/ (its steps sum to 4.8 h on a 2-core machine, run up to four at a time; see docs/results/benchmark.md)
 	$(BIN)/python -m latcoop.benchmark --preset full --out docs/results
 
-benchmark-quick: $(STAMP) ## A small version of `make benchmark` for iterating -> runs/benchmark-quick-report/ (7 min on the calm world; not re-measured)
+benchmark-quick: $(STAMP) ## A small version of `make benchmark` for iterating -> runs/benchmark-quick-report/ (12 min at 1 thread beside a second run, 2026-12-18)
 	$(BIN)/python -m latcoop.benchmark --preset quick --out $(RUNS)/benchmark-quick-report
 
 benchmark-fusers: $(STAMP) ## The fuser table at tau = 0, plus DiscoNet distilled from early fusion (reuses `make benchmark`'s runs) -> docs/results/fusers/

@@ -1,4 +1,5 @@
-# One batch of train/val/test: checks that a configuration runs at all.
+# One batch of train and validation (Lightning's fast_dev_run; the test after fit is skipped):
+# checks that a configuration runs at all.
 defaults:
   - default
   - _self_

@@ -37,7 +37,8 @@ def check_launcher(overrides: list[str], multirun: bool) -> None:
         if not found:
             raise LatcoopError(
                 f"hydra/launcher={value} needs the Hydra plugin {package}, which is not installed. Install it "
-                f"with `pip install 'latcoop[{extra}]'` (or `pip install {package}`), or drop hydra/launcher "
+                f"with `pip install 'latcoop[{extra}]'` (from a clone: `.venv/bin/pip install -e '.[{extra}]'`; or "
+                f"`pip install {package}`), or drop hydra/launcher "
                 "to run the sweep points one after another."
             )
         if not multirun:

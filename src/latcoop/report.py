@@ -203,6 +203,20 @@ def save_figure(fig: Any, path: Path) -> Path:
     return path
 
 
+def _latency_axis(ax: Any, rows: list[dict[str, Any]]) -> None:
+    """Whole frames on the x axis, from 0 to the largest latency shown (a lone point is not a range)."""
+    from latcoop.latency import FRAME_S
+
+    top = max([float(r["latency"]) for r in rows] + [1.0])
+    ax.set_xlim(-0.5, top + 0.5)
+    ax.xaxis.get_major_locator().set_params(integer=True)
+    ax.set_xlabel(f"latency tau (frames of {FRAME_S:g} s)")
+
+
+def _split(rows: list[dict[str, Any]]) -> str:
+    return "/".join(sorted({str(r.get("split") or "test") for r in rows})) + " split"
+
+
 def plot(rows: list[dict[str, Any]], path: Path) -> Path:
     """AP@0.5 and AP@0.7 versus latency, one line per method and latency model."""
     import matplotlib
@@ -220,9 +234,10 @@ def plot(rows: list[dict[str, Any]], path: Path) -> Path:
             points = sorted(points, key=lambda r: r["latency"])
             label = method if len({c for _, c in series}) == 1 else f"{method} ({channel})"
             ax.plot([p["latency"] for p in points], [100 * p[key] for p in points], marker="o", label=label)
-        ax.set_title(key.upper().replace("AP@", "AP@"))
-        ax.set_xlabel("latency (frames of 0.2 s)")
+        ax.set_title(f"{key.upper()} ({_split(rows)})")
+        _latency_axis(ax, rows)
         ax.set_ylabel("AP (%)")
+        ax.set_ylim(0, min(100, max(100 * r[key] for r in rows) + 5))  # from 0: a small drop looks small
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
     return save_figure(fig, path)
@@ -245,9 +260,9 @@ def skill_plot(rows: list[dict[str, Any]], path: Path) -> Path:
             points = sorted(points, key=lambda r: r["latency"])
             ax.plot([p["latency"] for p in points], [p[key] for p in points], marker="o", label=method)
         ax.axhline(0.0, color="grey", lw=0.8)  # 0 = as good as passing the stale message on
-        ax.set_title(f"{key.replace('_', ' on ')} cells (1 - MSE / MSE of the stale message)")
-        ax.set_xlabel("latency (frames of 0.2 s)")
-        ax.set_ylabel("skill")
+        ax.set_title(f"{key.replace('_', ' on ')} cells (1 - MSE / MSE of the stale message)", fontsize=10)
+        _latency_axis(ax, rows)
+        ax.set_ylabel("skill (1: the true feature, 0: the stale one)")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
     return save_figure(fig, path)
@@ -268,14 +283,11 @@ def bars(rows: list[dict[str, Any]], path: Path) -> Path:
         ax.barh(names, values, color="tab:blue")
         for y, value in enumerate(values):
             ax.text(value + 0.5, y, f"{value:.1f}", va="center", fontsize=8)
-        ax.set_title(f"{key.upper()} at latency {rows[0]['latency']:g} frames")
+        ax.set_title(f"{key.upper()} at latency {rows[0]['latency']:g} frames ({_split(rows)})")
         ax.set_xlabel("AP (%)")
         ax.set_xlim(0, 105)
         ax.grid(axis="x", alpha=0.3)
-    fig.tight_layout()
-    atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=120))
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def write_report(folder: Path, out: Optional[Path] = None, mixed: bool = False) -> dict[str, Path]:

@@ -6,7 +6,9 @@ A quoted figure is a Markdown link to the generated file whose title says which 
     [12.2](world_stats.json "test.visible_per_frame")
 
 For a CSV the title is ``key=value`` selectors (a glob, or a number compared as a number) that must
-match exactly one row, then the column to read. For JSON it is a dotted path. The figure agrees
+match exactly one row, then the column to read. For JSON it is a dotted path. A difference of two
+values quotes both, separated by `` - `` (``"run=a/* latency=0 ap@0.5 - run=a/* latency=5 ap@0.5"``),
+so a page that subtracts figures is checked against the unrounded values. The figure agrees
 when the value, or 100 times the value (AP and shares are stored as fractions, quoted in points or
 per cent), rounds to the quoted number at the quoted number of decimals. A reader clicks through
 to the source; a rerun that changes the file and not the page fails the build.
@@ -92,7 +94,8 @@ def disagreement(figure: QuotedFigure) -> Optional[str]:
         return f"{figure.where}: {figure.text} quotes {figure.source}, which does not exist"
     try:
         read = _from_csv if figure.source.suffix == ".csv" else _from_json
-        value = read(figure.source, figure.query)
+        first, _, second = figure.query.partition(" - ")
+        value = read(figure.source, first) - (read(figure.source, second) if second else 0.0)
     except (LookupError, KeyError, IndexError, ValueError) as error:
         return f"{figure.where}: {figure.text} ({figure.query!r}): {error}"
     quoted = float(figure.text.replace("−", "-"))

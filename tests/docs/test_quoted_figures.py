@@ -36,12 +36,14 @@ def test_a_wrong_figure_is_caught(tmp_path):
         'DiscoNet [75.4](r.csv "run=a/* latency=0 ap@0.5"), [0.507](r.csv "run=a/* latency=5 ap@0.5"),\n'
         'SyncNet [59.2](r.csv "run=b/* ap@0.5"), share [8.3 %](s.json "test.share.1"),\n'
         'ambiguous [50.7](r.csv "latency=5 ap@0.5"), missing [1.0](gone.csv "x"), [1](r.csv "nope=1 ap@0.5")\n'
+        'loss [24.7](r.csv "run=a/0 ap@0.5 - run=a/1 ap@0.5"), rounded first [24.6](r.csv "run=a/0 ap@0.5 - run=a/1 ap@0.5")\n'
     )
     figures = quoted_figures([page])
-    assert [figure.text for figure in figures] == ["75.4", "0.507", "59.2", "8.3", "50.7", "1.0", "1"]
+    assert [figure.text for figure in figures] == ["75.4", "0.507", "59.2", "8.3", "50.7", "1.0", "1", "24.7", "24.6"]
     problems = [disagreement(figure) for figure in figures]
     assert problems[:2] == [None, None] and problems[3] is None
     assert "holds 0.591" in problems[2]
     assert "2 rows" in problems[4]
     assert "does not exist" in problems[5]
     assert "no column 'nope'" in problems[6]
+    assert problems[7] is None and "holds 0.247" in problems[8]  # 75.4 - 50.7 = 24.7, never 24.6
