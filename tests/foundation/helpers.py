@@ -1,5 +1,6 @@
 """Shared test helpers (importable from every test folder: tests/conftest.py puts this folder on the
-path): composing configs the way the CLI does, and an independent shapely oracle for boxes."""
+path): composing configs the way the CLI does, a seconds-long tiny fit, and an independent shapely
+oracle for boxes."""
 
 from __future__ import annotations
 
@@ -12,6 +13,10 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, open_dict
 
 from latcoop.searchpath import register_search_path
+
+# A fit of seconds on the tiny world: two training batches, one validation batch, no logger or test.
+TINY_FIT = ["data=tiny", "logger=none", "trainer.max_epochs=1", "trainer.limit_train_batches=2",
+            "trainer.limit_val_batches=1", "test_after_fit=false"]
 
 
 def compose_config(overrides: list[str], output_dir: Path) -> DictConfig:

@@ -131,7 +131,7 @@ def test_plugins_lists_every_group(capsys):
 def test_help(argv, capsys):
     assert main(argv) == 0
     out = capsys.readouterr().out
-    for command in ("latcoop fit", "latcoop validate", "latcoop test", "latcoop predict", "latcoop report", "latcoop data stats", "latcoop data check"):
+    for command in ("latcoop fit", "latcoop validate", "latcoop test", "latcoop predict", "latcoop report", "latcoop show", "latcoop data stats", "latcoop data check"):
         assert command in out, command
 
 

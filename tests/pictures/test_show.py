@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import pytest
 import torch
+from helpers import TINY_FIT
 from PIL import Image
 
 from latcoop.cli import main
 from latcoop.pictures.predictions import load_predictions
 
-TRAIN = ["data=tiny", "logger=none", "trainer.max_epochs=1", "trainer.limit_train_batches=2",
-         "trainer.limit_val_batches=1", "test_after_fit=false"]
+TRAIN = TINY_FIT
 
 
 @pytest.fixture(scope="module")

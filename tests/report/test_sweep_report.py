@@ -6,13 +6,13 @@ import json
 import shutil
 
 import pytest
+from helpers import TINY_FIT
 from PIL import Image
 
 from latcoop.cli import main
 from latcoop.report import collect
 
-TRAIN = ["data=tiny", "logger=none", "trainer.max_epochs=1", "trainer.limit_train_batches=2",
-         "trainer.limit_val_batches=1", "test_after_fit=false"]
+TRAIN = TINY_FIT
 
 
 @pytest.fixture(scope="module")
