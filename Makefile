@@ -8,7 +8,7 @@ STAMP  := $(VENV)/.installed
 RUNS   ?= $(or $(LATCOOP_RUNS),runs)
 
 .DEFAULT_GOAL := help
-.PHONY: help install demo test test-slow lint benchmark benchmark-quick benchmark-fusers benchmark-coarse benchmark-long bench-cost world-stats clean
+.PHONY: help install demo test test-slow lint benchmark benchmark-quick benchmark-fusers benchmark-coarse benchmark-long benchmark-robustness bench-cost world-stats clean
 
 help: ## List the targets
 	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-12s %s\n", $$1, $$2}'
@@ -43,6 +43,9 @@ benchmark-coarse: $(STAMP) ## Single agent and DiscoNet with the earlier encoder
 
 benchmark-long: $(STAMP) ## Single agent and DiscoNet trained 4 epochs instead of 2 -> docs/results/long/
 	$(BIN)/python -m latcoop.benchmark --preset long --out docs/results/long
+
+benchmark-robustness: $(STAMP) ## AP against pose error (std 0-0.6 m / deg) at tau = 0 and 5 for single, DiscoNet, + SyncNet, late, late + Kalman (reuses `make benchmark`'s training) -> docs/results/robustness/
+	$(BIN)/python -m latcoop.benchmark --preset robustness --out docs/results/robustness
 
 bench-cost: $(STAMP) ## Parameters and forward time per ego frame of every compensator -> docs/results/compensator_cost.txt
 	@mkdir -p docs/results

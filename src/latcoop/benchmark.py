@@ -44,6 +44,7 @@ class Preset:
     compensators: list[str] = field(default_factory=lambda: ["syncnet", "ve", "fase"])
     fusers: list[str] = field(default_factory=list)  # extra latency-free detectors (issue 4's fuser table)
     distill: bool = False  # also train DiscoNet distilled from the early-fusion detector (needs "early" in fusers)
+    pose_stds: list[float] = field(default_factory=list)  # a robustness sweep over these pose-error stds instead
 
 
 COMMON = ["data=default", "data.batch_size=8", "logger=csv", "test_after_fit=false"]
@@ -81,6 +82,13 @@ PRESETS = {
     ]),
     # Twice the training (4 epochs): does DiscoNet's gain over the single agent grow with training?
     "long": latency_free(["trainer.max_epochs=4", "model.lr_milestones=[3]", "trainer.limit_val_batches=20"]),
+    # Robustness to pose error at tau = 0 and 5 (the full preset's training, reused from its run
+    # folder): gaussian pose error of std s m in x and y and s deg in yaw, per agent and frame,
+    # on the first 24 test batches (192 ego frames) to keep the 40 evaluations within 45 minutes.
+    "robustness": Preset(
+        detector=DETECTOR, compensator=COMPENSATOR, test=["trainer.limit_test_batches=24"], taus=[0, 5], ablation_taus=[],
+        compensators=["syncnet"], pose_stds=[0.0, 0.2, 0.4, 0.6],
+    ),
     "quick": Preset(
         detector=["trainer.max_epochs=1", "trainer.limit_train_batches=40", "trainer.limit_val_batches=4"],
         compensator=["trainer.max_epochs=1", "trainer.limit_train_batches=15", "trainer.limit_val_batches=2"],
@@ -125,6 +133,8 @@ def steps(preset: Preset, runs: Path, evaluate: Path) -> list[tuple[str, list[st
     ]
     if preset.compensators:
         sweeps += [("late_kalman", ckpt["single"], ["method=late_kalman"]), ("disconet_syncnet", ckpt["syncnet"], [])]
+    if preset.pose_stds:
+        return plan + pose_sweeps(preset, sweeps, evaluate)
     for name, path, extra in sweeps:
         swept = taus
         if name == "late_kalman" and preset.kalman_taus:
@@ -139,6 +149,21 @@ def steps(preset: Preset, runs: Path, evaluate: Path) -> list[tuple[str, list[st
             "test", "-m", f"ckpt_path={ckpt[comp]}", "channel=fixed", f"channel.tau={ablation}", "logger=none",
             *preset.test, f"hydra.sweep.dir={evaluate / ('disconet_' + comp)}",
         ]))
+    return plan
+
+
+def pose_sweeps(preset: Preset, sweeps: list[tuple[str, Path, list[str]]], evaluate: Path) -> list[tuple[str, list[str]]]:
+    """One latency sweep per method and pose-error std (0: no pose error; s: gaussian, s m in x
+    and y and s deg in yaw, as OpenCOOD's 0.2 m / 0.2 deg)."""
+    plan = []
+    for name, path, extra in sweeps:
+        for std in preset.pose_stds:
+            noise = ["pose_error=none"] if std == 0 else [
+                "pose_error=gaussian", f"pose_error.std_x_m={std:g}", f"pose_error.std_y_m={std:g}", f"pose_error.std_yaw_deg={std:g}"]
+            plan.append((f"test-{name}-pose{std:g}", [
+                "test", "-m", f"ckpt_path={path}", *extra, *noise, "channel=fixed", f"channel.tau={','.join(map(str, preset.taus))}",
+                "logger=none", *preset.test, f"hydra.sweep.dir={evaluate / f'{name}-pose{std:g}'}",
+            ]))
     return plan
 
 
@@ -207,7 +232,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--runs", type=Path, default=None, help="run folders (default: runs/benchmark, quick: runs/benchmark-quick)")
     args = parser.parse_args(argv)
     # full and fusers share one folder so that fusers reuses full's single and DiscoNet training
-    shared = "benchmark" if args.preset in ("full", "fusers") else f"benchmark-{args.preset}"
+    shared = "benchmark" if args.preset in ("full", "fusers", "robustness") else f"benchmark-{args.preset}"
     runs = (args.runs or Path(os.environ.get("LATCOOP_RUNS", "runs")) / shared).resolve()
     out = args.out.resolve()
     evaluate = runs / f"eval-{args.preset}"

@@ -116,6 +116,7 @@ def collect(folder: Path, mixed: bool = False) -> list[dict[str, Any]]:
             "channel": channel.get("name", "?"),
             "latency": latency_of(channel, size),
             "bytes_per_message": size,
+            "pose_error_m": pose_error_m(protocol.get("pose_error")),
             **{key: metrics.get(f"{stage}/{key}", float("nan")) for key in AP_KEYS},
             **{key: metrics.get(f"{stage}/{key}", float("nan")) for key in SKILL_KEYS},
             # AP@0.5 by distance from the ego (test runs with metric.distance_bins): "ap@0.5/0-10m", ...
@@ -124,8 +125,15 @@ def collect(folder: Path, mixed: bool = False) -> list[dict[str, Any]]:
             **({"world": protocol.get("world")} if mixed else {}),
             "run": str(path.parent.relative_to(folder)) or ".",
         })
-    rows.sort(key=lambda r: (r["method"], r["channel"], r["latency"]))
+    rows.sort(key=lambda r: (r["method"], r["channel"], r["latency"], r["pose_error_m"]))
     return rows
+
+
+def pose_error_m(pose_error: Optional[dict[str, Any]]) -> float:
+    """The position error's standard deviation (m) of a run's pose-error model (along the heading;
+    0 for none and for results written before pose errors existed)."""
+    pose_error = pose_error or {}
+    return 0.0 if pose_error.get("name", "none") == "none" else float(pose_error.get("std_x_m", 0.0))
 
 
 def _has_skill(rows: list[dict[str, Any]]) -> bool:
@@ -136,10 +144,12 @@ def markdown(rows: list[dict[str, Any]]) -> str:
     """The rows as a markdown table (AP in percent; bytes per message blank for runs that did not
     record it; skill columns when any run has them, blank where not)."""
     skill = _has_skill(rows)
+    posed = any(r.get("pose_error_m") for r in rows)  # a pose-error column only when some run had one
     extra = " skill (moving) | skill (static) | confidence M |" if skill else ""
     header = (
-        "| method | channel | latency (frames) | bytes/message | AP@0.3 | AP@0.5 | AP@0.7 |" + extra + " split | run |\n"
-        "|---|---|---:|---:|---:|---:|---:|" + ("---:|" * 3 if skill else "") + "---|---|\n"
+        "| method | channel | latency (frames) |" + (" pose error std (m) |" if posed else "")
+        + " bytes/message | AP@0.3 | AP@0.5 | AP@0.7 |" + extra + " split | run |\n"
+        "|---|---|---:|" + ("---:|" if posed else "") + "---:|---:|---:|---:|" + ("---:|" * 3 if skill else "") + "---|---|\n"
     )
 
     def cell(value: float) -> str:
@@ -149,7 +159,8 @@ def markdown(rows: list[dict[str, Any]]) -> str:
         return "" if value != value else f"{value:.0f}"
 
     lines = [
-        f"| {r['method']} | {r['channel']} | {r['latency']:g} | {size(r.get('bytes_per_message', float('nan')))} | "
+        f"| {r['method']} | {r['channel']} | {r['latency']:g} | " + (f"{r['pose_error_m']:g} | " if posed else "")
+        + f"{size(r.get('bytes_per_message', float('nan')))} | "
         + " | ".join(f"{100 * r[k]:.1f}" for k in AP_KEYS)
         + ("".join(f" | {cell(r[k])}" for k in SKILL_KEYS) if skill else "")
         + f" | {r['split']} | {r['run']} |"
@@ -243,6 +254,31 @@ def plot(rows: list[dict[str, Any]], path: Path) -> Path:
     return save_figure(fig, path)
 
 
+def pose_plot(rows: list[dict[str, Any]], path: Path) -> Path:
+    """AP@0.5 and AP@0.7 against the pose error's standard deviation, one line per method and latency."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4), sharex=True)
+    series: dict[tuple[str, float], list[dict[str, Any]]] = {}
+    for row in rows:
+        series.setdefault((row["method"], row["latency"]), []).append(row)
+    for ax, key in zip(axes, ("ap@0.5", "ap@0.7"), strict=True):
+        for (method, tau), points in sorted(series.items()):
+            points = sorted(points, key=lambda r: r["pose_error_m"])
+            ax.plot([p["pose_error_m"] for p in points], [100 * p[key] for p in points], marker="o",
+                    ls="-" if tau == 0 else "--", label=f"{method}, tau={tau:g}")
+        ax.set_title(f"{key.upper()} against pose error ({_split(rows)})")
+        ax.set_xlabel("pose error std: x and y (m), yaw (deg), per agent and frame")
+        ax.set_ylabel("AP (%)")
+        ax.set_ylim(0, min(100, max(100 * r[key] for r in rows) + 5))
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    return save_figure(fig, path)
+
+
 def skill_plot(rows: list[dict[str, Any]], path: Path) -> Path:
     """Skill on moving and on static cells versus latency, one line per method."""
     import matplotlib
@@ -295,10 +331,12 @@ def write_report(folder: Path, out: Optional[Path] = None, mixed: bool = False) 
     rows = collect(folder, mixed)
     out = Path(out or folder)
     one_latency = len({r["latency"] for r in rows}) == 1
+    posed = len({r["pose_error_m"] for r in rows}) > 1
     paths = {
         "markdown": atomic_write_text(out / "report.md", markdown(rows)),
         "csv": atomic_write_text(out / "report.csv", to_csv(rows)),
-        "plot": bars(rows, out / "ap_by_method.png") if one_latency else plot(rows, out / "ap_vs_latency.png"),
+        "plot": pose_plot(rows, out / "ap_vs_pose_error.png") if posed
+        else bars(rows, out / "ap_by_method.png") if one_latency else plot(rows, out / "ap_vs_latency.png"),
     }
     if _has_skill(rows):
         paths["skill"] = skill_plot(rows, out / "skill_vs_latency.png")

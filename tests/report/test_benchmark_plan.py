@@ -69,3 +69,17 @@ def test_finished_steps_are_recognised(tmp_path):
     (tmp_path / "eval" / "1").mkdir()
     (tmp_path / "eval" / "1" / "results.json").write_text("{}")
     assert finished(sweep)
+
+
+def test_the_robustness_preset_sweeps_every_method_over_every_pose_error(tmp_path):
+    preset = PRESETS["robustness"]
+    plan = dict(steps(preset, tmp_path, tmp_path / "eval"))
+    tests = {name: args for name, args in plan.items() if name.startswith("test-")}
+    methods = ("single", "disconet", "late", "late_kalman", "disconet_syncnet")
+    assert sorted(tests) == sorted(f"test-{m}-pose{s:g}" for m in methods for s in preset.pose_stds)
+    assert "pose_error=none" in tests["test-late-pose0"]
+    noisy = tests["test-disconet_syncnet-pose0.4"]
+    assert {"pose_error=gaussian", "pose_error.std_x_m=0.4", "pose_error.std_y_m=0.4", "pose_error.std_yaw_deg=0.4",
+            "channel.tau=0,5", "method=late_kalman"} - set(noisy) == {"method=late_kalman"}
+    assert "method=late_kalman" in tests["test-late_kalman-pose0.6"]
+    assert list(plan)[:3] == ["train-single", "train-disconet", "train-syncnet"]  # the full preset's, reused

@@ -114,3 +114,20 @@ def test_runs_on_different_worlds_do_not_share_a_report(sweep, tmp_path, capsys)
     other.write_text(json.dumps(results))
     assert main(["report", str(mixed)]) == 2
     assert "'world'" in capsys.readouterr().err
+
+
+def test_a_pose_error_sweep_reports_the_std_and_draws_ap_against_it(sweep, tmp_path):
+    from latcoop.report import write_report
+
+    for i, std in enumerate((0.0, 0.2, 0.4)):
+        for run in sorted(sweep.rglob("results.json"))[:2]:  # tau = 0 and 2
+            results = json.loads(run.read_text())
+            results["protocol"]["pose_error"] = {"name": "none"} if std == 0 else {"name": "gaussian", "std_x_m": std}
+            target = tmp_path / f"pose{i}" / run.parent.name / "results.json"
+            target.parent.mkdir(parents=True)
+            target.write_text(json.dumps(results))
+    paths = write_report(tmp_path)
+    assert paths["plot"].name == "ap_vs_pose_error.png" and Image.open(paths["plot"]).format == "PNG"
+    header, _, *lines = (tmp_path / "report.md").read_text().split("AP@0.5 by distance")[0].strip().splitlines()
+    assert "pose error std (m)" in header and len(lines) == 6
+    assert sorted(line.split(" | ")[3] for line in lines) == ["0", "0", "0.2", "0.2", "0.4", "0.4"]
