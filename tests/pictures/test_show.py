@@ -74,6 +74,7 @@ def test_a_validation_picture_each_epoch(tmp_path):
     (["{root}/nothing"], "No predictions file at"),
     (["{p0}", "colour=red"], "unknown option 'colour'"),
     (["{p0}", "scene=77"], "scene=77 is not in"),
+    (["{p0}", "worst=2"], "pass two runs"),
     ([], "needs a predict run folder"),
 ])
 def test_bad_input_is_one_line(runs, capsys, args, says):

@@ -90,7 +90,9 @@ def choose_frames(runs: list[Predictions], options: dict[str, Any]) -> list[int]
     count = options.get("worst", 4)
     if count < 1:
         raise ConfigError(f"latcoop show: worst={count} must be >= 1.")
-    if len(runs) == 1 or "worst" not in options and len(runs) == 1:
+    if len(runs) == 1:
+        if "worst" in options:
+            raise ConfigError(f"latcoop show: worst={count} ranks frames by the AP lost from the first run to the second; pass two runs.")
         return [r["index"] for r in sorted(first.frames, key=lambda r: -len(r["gt_boxes"]))[:count]]
     iou = options.get("iou", 0.5)
     loss = [(frame_ap(r, iou) - frame_ap(runs[1].frame(r["index"]), iou), r["index"]) for r in first.frames]
