@@ -261,22 +261,28 @@ def pose_plot(rows: list[dict[str, Any]], path: Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4), sharex=True)
     series: dict[tuple[str, float], list[dict[str, Any]]] = {}
     for row in rows:
         series.setdefault((row["method"], row["latency"]), []).append(row)
+    methods, taus = sorted({m for m, _ in series}), sorted({t for _, t in series})
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4 + 0.2 * len(series)), sharex=True)
     for ax, key in zip(axes, ("ap@0.5", "ap@0.7"), strict=True):
-        for (method, tau), points in sorted(series.items()):
+        for (method, tau), points in sorted(series.items()):  # colour: method; line style: latency
             points = sorted(points, key=lambda r: r["pose_error_m"])
             ax.plot([p["pose_error_m"] for p in points], [100 * p[key] for p in points], marker="o",
-                    ls="-" if tau == 0 else "--", label=f"{method}, tau={tau:g}")
+                    color=plt.cm.tab10(methods.index(method) % 10), ls=("-", "--", ":", "-.")[taus.index(tau) % 4],
+                    label=f"{method}, tau={tau:g}")
         ax.set_title(f"{key.upper()} against pose error ({_split(rows)})")
         ax.set_xlabel("pose error std: x and y (m), yaw (deg), per agent and frame")
         ax.set_ylabel("AP (%)")
         ax.set_ylim(0, min(100, max(100 * r[key] for r in rows) + 5))
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=7)
-    return save_figure(fig, path)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=2, fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.03 * len(series) / 2 + 0.04, 1, 1))
+    atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=120))
+    plt.close(fig)
+    return path
 
 
 def skill_plot(rows: list[dict[str, Any]], path: Path) -> Path:
