@@ -19,8 +19,9 @@ $(STAMP): pyproject.toml setup.py
 	$(BIN)/python -m pip install -q --no-compile "$(TORCH)" $(if $(TORCH_INDEX),--index-url $(TORCH_INDEX))
 	$(BIN)/python -m pip install -q --no-compile -e ".[dev]"
 	@# pip byte-compiles one file at a time (40 s of a 63 s install on 2 cores); compileall uses every
-	@# core. A file it cannot compile (a package's test fixture) only loads from source, hence || true.
-	@$(BIN)/python -m compileall -q -j 0 "$$($(BIN)/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')" > /dev/null || true
+	@# core, on what latcoop imports (not pip's or networkx's files) and on latcoop's own src/. A file
+	@# it cannot compile (a package's test fixture) only loads from source, hence || true.
+	@$(BIN)/python -m compileall -q -j 0 -x '/(pip|networkx)/' src "$$($(BIN)/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')" > /dev/null || true
 	@touch $(STAMP)
 
 install: $(STAMP) ## Create .venv (if missing) and install latcoop with dev tools; TORCH=... pins torch, TORCH_INDEX=<url> picks the wheel index (e.g. a CUDA build)
