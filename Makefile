@@ -5,6 +5,7 @@ TORCH  ?= torch==2.13.0
 TORCH_INDEX ?=
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+COMPILED := $(VENV)/.compiled
 RUNS   ?= $(or $(LATCOOP_RUNS),runs)
 
 .DEFAULT_GOAL := help
@@ -14,55 +15,63 @@ help: ## List the targets
 	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-12s %s\n", $$1, $$2}'
 
 $(STAMP): pyproject.toml setup.py
-	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install -q --upgrade pip
+	@# a venv without pip, then today's pip into it through the system's pip (pip >= 22.3: --python), is 6 s
+	@# faster than venv's own ensurepip and an upgrade; an older or missing system pip takes that way.
+	@test -x $(BIN)/python || $(PYTHON) -m venv --without-pip $(VENV)
+	@$(PYTHON) -m pip --python $(BIN)/python install -q --no-compile --upgrade pip 2> /dev/null \
+		|| { $(BIN)/python -m ensurepip -q && $(BIN)/python -m pip install -q --upgrade pip; }
 	$(BIN)/python -m pip install -q --no-compile "$(TORCH)" $(if $(TORCH_INDEX),--index-url $(TORCH_INDEX))
 	$(BIN)/python -m pip install -q --no-compile -e ".[dev]"
-	@# pip byte-compiles one file at a time (40 s of a 63 s install on 2 cores); compileall uses every
-	@# core, on what latcoop imports (not pip's or networkx's files) and on latcoop's own src/. A file
-	@# it cannot compile (a package's test fixture) only loads from source, hence || true.
-	@$(BIN)/python -m compileall -q -j 0 -x '/(pip|networkx)/' src "$$($(BIN)/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')" > /dev/null || true
 	@touch $(STAMP)
 
-install: $(STAMP) ## Create .venv (if missing) and install latcoop with dev tools; TORCH=... pins torch, TORCH_INDEX=<url> picks the wheel index (e.g. a CUDA build)
+# pip byte-compiles one file at a time (40 s of a 63 s install on 2 cores); compileall uses every
+# core, on what latcoop imports (not pip's or networkx's files) and on latcoop's own src/. A file it
+# cannot compile (a package's test fixture) only loads from source, hence || true. `make demo` skips
+# it: the demo is one process, whose imports compile what they use (about 8 s) for less than the
+# whole venv takes (about 20 s).
+$(COMPILED): $(STAMP)
+	@$(BIN)/python -m compileall -q -j 0 -x '/(pip|networkx)/' src "$$($(BIN)/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')" > /dev/null || true
+	@touch $(COMPILED)
+
+install: $(COMPILED) ## Create .venv (if missing) and install latcoop with dev tools; TORCH=... pins torch, TORCH_INDEX=<url> picks the wheel index (e.g. a CUDA build)
 	@echo "latcoop installed in $(VENV) ($$($(BIN)/python -c 'import torch; print("torch", torch.__version__)'))"
 
 demo: $(STAMP) ## Train DiscoNet, then SyncNet on it; test DiscoNet at latency 0 and 5 frames and SyncNet at 5; print the table (the steps: python -m latcoop.tools.demo --print)
 	$(BIN)/python -m latcoop.tools.demo --runs $(RUNS)
 
-benchmark: $(STAMP) ## The paper's comparison on the default world -> docs/results/ (its steps sum to 4.8 h on a 2-core machine, run up to four at a time; see docs/results/benchmark.md)
+benchmark: $(COMPILED) ## The paper's comparison on the default world -> docs/results/ (its steps sum to 4.8 h on a 2-core machine, run up to four at a time; see docs/results/benchmark.md)
 	$(BIN)/python -m latcoop.benchmark --preset full --out docs/results
 
-benchmark-quick: $(STAMP) ## A small version of `make benchmark` for iterating -> runs/benchmark-quick-report/ (12 min at 1 thread beside a second run, 2026-12-18)
+benchmark-quick: $(COMPILED) ## A small version of `make benchmark` for iterating -> runs/benchmark-quick-report/ (12 min at 1 thread beside a second run, 2026-12-18)
 	$(BIN)/python -m latcoop.benchmark --preset quick --out $(RUNS)/benchmark-quick-report
 
-benchmark-fusers: $(STAMP) ## The fuser table at tau = 0, plus DiscoNet distilled from early fusion (reuses `make benchmark`'s runs) -> docs/results/fusers/
+benchmark-fusers: $(COMPILED) ## The fuser table at tau = 0, plus DiscoNet distilled from early fusion (reuses `make benchmark`'s runs) -> docs/results/fusers/
 	$(BIN)/python -m latcoop.benchmark --preset fusers --out docs/results/fusers
 
-benchmark-coarse: $(STAMP) ## Single agent and DiscoNet with the earlier encoder (fusion at 1/8, 4 m cells) -> docs/results/coarse/
+benchmark-coarse: $(COMPILED) ## Single agent and DiscoNet with the earlier encoder (fusion at 1/8, 4 m cells) -> docs/results/coarse/
 	$(BIN)/python -m latcoop.benchmark --preset coarse --out docs/results/coarse
 
-benchmark-long: $(STAMP) ## Single agent and DiscoNet trained 4 epochs instead of 2 -> docs/results/long/
+benchmark-long: $(COMPILED) ## Single agent and DiscoNet trained 4 epochs instead of 2 -> docs/results/long/
 	$(BIN)/python -m latcoop.benchmark --preset long --out docs/results/long
 
-benchmark-robustness: $(STAMP) ## AP against pose error (std 0-0.6 m / deg) at tau = 0 and 5 for single, DiscoNet, + SyncNet, late, late + Kalman (reuses `make benchmark`'s training) -> docs/results/robustness/
+benchmark-robustness: $(COMPILED) ## AP against pose error (std 0-0.6 m / deg) at tau = 0 and 5 for single, DiscoNet, + SyncNet, late, late + Kalman (reuses `make benchmark`'s training) -> docs/results/robustness/
 	$(BIN)/python -m latcoop.benchmark --preset robustness --out docs/results/robustness
 
-bench-cost: $(STAMP) ## Parameters and forward time per ego frame of every compensator -> docs/results/compensator_cost.txt
+bench-cost: $(COMPILED) ## Parameters and forward time per ego frame of every compensator -> docs/results/compensator_cost.txt
 	@mkdir -p docs/results
 	$(BIN)/python -m latcoop.tools.compensator_cost --repeats 5 > docs/results/.compensator_cost.tmp
 	@mv docs/results/.compensator_cost.tmp docs/results/compensator_cost.txt && cat docs/results/compensator_cost.txt
 
-world-stats: $(STAMP) ## Who sees what and how far cars move in the default world -> docs/results/world_stats.json (docs/world.md)
+world-stats: $(COMPILED) ## Who sees what and how far cars move in the default world -> docs/results/world_stats.json (docs/world.md)
 	$(BIN)/python -m latcoop.tools.world_stats --preset default --split test --json docs/results/world_stats.json
 
-test: $(STAMP) ## Run the default test suite (slow tests excluded)
+test: $(COMPILED) ## Run the default test suite (slow tests excluded)
 	$(BIN)/python -m pytest -q
 
-test-slow: $(STAMP) ## Run only the slow tests
+test-slow: $(COMPILED) ## Run only the slow tests
 	$(BIN)/python -m pytest -q -m slow
 
-lint: $(STAMP) ## Ruff lint of src/, tests/ and benchmarks/
+lint: $(COMPILED) ## Ruff lint of src/, tests/ and benchmarks/
 	$(BIN)/ruff check src tests benchmarks
 
 clean: ## Remove run folders and build artefacts (keeps .venv and the scene cache)
