@@ -20,8 +20,8 @@ import shlex
 import time
 from pathlib import Path
 
-from latcoop.benchmark import COMMON, COMPENSATOR
-from latcoop.benchmark import DETECTOR as BENCH_DETECTOR
+from latcoop.benchmark_presets import COMMON, COMPENSATOR
+from latcoop.benchmark_presets import DETECTOR as BENCH_DETECTOR
 from latcoop.io import atomic_write_text
 from latcoop.learning_curve import learning_curves
 from latcoop.report import collect, write_report

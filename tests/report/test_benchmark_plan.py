@@ -9,7 +9,8 @@ import pytest
 from hydra import compose, initialize_config_module
 from hydra.core.global_hydra import GlobalHydra
 
-from latcoop.benchmark import PRESETS, Preset, finished, steps
+from latcoop.benchmark import finished, steps
+from latcoop.benchmark_presets import PRESETS, Preset
 from latcoop.searchpath import register_search_path
 
 

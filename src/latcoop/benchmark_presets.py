@@ -1,0 +1,74 @@
+"""The benchmark's presets: how much training and which latencies (and pose errors) each one uses.
+``latcoop.benchmark`` turns a preset into its steps and runs them."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass
+class Preset:
+    """How much training and which latencies one benchmark preset uses."""
+
+    detector: list[str]  # trainer overrides for the latency-free detectors
+    compensator: list[str]  # trainer overrides for the two-stage compensator training
+    test: list[str]  # overrides of every evaluation
+    taus: list[int]  # latencies (frames) of the main sweep
+    ablation_taus: list[int]  # latencies of the VE/FASE ablation
+    kalman_taus: list[int] = field(default_factory=list)  # late + Kalman's latencies (empty: the main sweep's)
+    compensators: list[str] = field(default_factory=lambda: ["syncnet", "ve", "fase"])
+    fusers: list[str] = field(default_factory=list)  # extra latency-free detectors (issue 4's fuser table)
+    distill: bool = False  # also train DiscoNet distilled from the early-fusion detector (needs "early" in fusers)
+    pose_stds: list[float] = field(default_factory=list)  # a robustness sweep over these pose-error stds instead
+
+
+COMMON = ["data=default", "data.batch_size=8", "logger=csv", "test_after_fit=false"]
+# The detectors' budget: 2 epochs of the default world, learning rate stepped down after the first.
+DETECTOR = ["trainer.max_epochs=2", "model.lr_milestones=[1]", "trainer.limit_val_batches=20"]
+# Stage 2 (the compensator on the frozen DiscoNet): 8 short epochs of 50 batches (400 steps), the
+# learning rate stepped down for the last two, each followed by a validation whose skill and AP draw
+# the learning curve (benchmark.md, stage2_curve.png).
+COMPENSATOR = [
+    "trainer.max_epochs=8", "trainer.limit_train_batches=50", "trainer.limit_val_batches=6", "model.lr_milestones=[6]",
+]
+
+
+def latency_free(detector: list[str], **extra) -> Preset:
+    """A preset that trains detectors only and tests them at tau = 0."""
+    return Preset(detector=detector, compensator=[], test=[], taus=[0], ablation_taus=[], compensators=[], **extra)
+
+
+PRESETS = {
+    "full": Preset(
+        detector=DETECTOR,
+        compensator=COMPENSATOR,
+        test=[],
+        taus=[0, 1, 3, 5, 7, 10],
+        ablation_taus=[1, 5],
+        fusers=["early"],  # early fusion under latency: the neighbours' stale raw grids
+    ),
+    # The fuser comparison at tau = 0 (single, early, late, disconet, v2vnet, attention, DiscoNet + KD);
+    # it reuses the single and DiscoNet runs of `full` when they exist (same run folder).
+    "fusers": latency_free(DETECTOR, fusers=["early", "v2vnet", "attention"], distill=True),
+    # The earlier CPU encoder (collaboration layer at 1/8: 16 x 16 cells of 4 m, about a car's length,
+    # one conv per stage, no context after fusion), against today's 1/4 with context blocks.
+    "coarse": latency_free([
+        *DETECTOR, "encoder.stride=8", "encoder.widths=[8,16,32]", "encoder.convs_per_stage=1", "head.context=0",
+    ]),
+    # Twice the training (4 epochs): does DiscoNet's gain over the single agent grow with training?
+    "long": latency_free(["trainer.max_epochs=4", "model.lr_milestones=[3]", "trainer.limit_val_batches=20"]),
+    # Robustness to pose error at tau = 0 and 5 (the full preset's training, reused from its run
+    # folder): gaussian pose error of std s m in x and y and s deg in yaw, per agent and frame,
+    # on the first 24 test batches (192 ego frames) to keep the 40 evaluations within 45 minutes.
+    "robustness": Preset(
+        detector=DETECTOR, compensator=COMPENSATOR, test=["trainer.limit_test_batches=24"], taus=[0, 5], ablation_taus=[],
+        compensators=["syncnet"], pose_stds=[0.0, 0.2, 0.4, 0.6],
+    ),
+    "quick": Preset(
+        detector=["trainer.max_epochs=1", "trainer.limit_train_batches=40", "trainer.limit_val_batches=4"],
+        compensator=["trainer.max_epochs=1", "trainer.limit_train_batches=15", "trainer.limit_val_batches=2"],
+        test=["trainer.limit_test_batches=12"],
+        taus=[0, 2, 5],
+        ablation_taus=[5],
+    ),
+}
