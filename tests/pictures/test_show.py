@@ -11,15 +11,13 @@ from PIL import Image
 from latcoop.cli import main
 from latcoop.pictures.predictions import load_predictions
 
-TRAIN = TINY_FIT
-
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     root = tmp_path_factory.mktemp("show")
-    assert main(["fit", *TRAIN, f"hydra.run.dir={root}/fit"]) == 0
+    assert main(["fit", *TINY_FIT, f"hydra.run.dir={root}/fit"]) == 0
     ckpt = root / "fit" / "checkpoints" / "last.ckpt"
-    assert main(["fit", *TRAIN, "method=disconet_syncnet", "model=two_stage", f"model.init_from={ckpt}",
+    assert main(["fit", *TINY_FIT, "method=disconet_syncnet", "model=two_stage", f"model.init_from={ckpt}",
                  "channel=exponential", f"hydra.run.dir={root}/syncnet"]) == 0
     predict = ["logger=none", "channel=fixed", "trainer.limit_predict_batches=2"]
     assert main(["predict", f"ckpt_path={ckpt}", *predict, "channel.tau=0", f"hydra.run.dir={root}/p0"]) == 0
@@ -62,7 +60,7 @@ def test_worst_frames_are_those_whose_ap_falls_most(runs, capsys, monkeypatch):
 
 
 def test_a_validation_picture_each_epoch(tmp_path):
-    assert main(["fit", *TRAIN, "trainer.max_epochs=2", "callbacks=pictures", f"hydra.run.dir={tmp_path}/run"]) == 0
+    assert main(["fit", *TINY_FIT, "trainer.max_epochs=2", "callbacks=pictures", f"hydra.run.dir={tmp_path}/run"]) == 0
     pictures = sorted((tmp_path / "run" / "pictures").glob("*.png"))
     assert [p.name for p in pictures] == ["val_epoch001.png", "val_epoch002.png"]
     assert Image.open(pictures[0]).size == (540, 594)

@@ -12,13 +12,11 @@ from PIL import Image
 from latcoop.cli import main
 from latcoop.report import collect
 
-TRAIN = TINY_FIT
-
 
 @pytest.fixture(scope="module")
 def sweep(tmp_path_factory):
     root = tmp_path_factory.mktemp("sweep")
-    assert main(["fit", *TRAIN, f"hydra.run.dir={root}/fit"]) == 0
+    assert main(["fit", *TINY_FIT, f"hydra.run.dir={root}/fit"]) == 0
     ckpt = root / "fit" / "checkpoints" / "last.ckpt"
     assert main(["test", "-m", f"ckpt_path={ckpt}", "channel=fixed", "channel.tau=0,2,4", "logger=none",
                  "trainer.limit_test_batches=2", f"hydra.sweep.dir={root}/sweep"]) == 0
