@@ -180,7 +180,7 @@ def ensure_scenes(
     """
     jobs = list(jobs)
     missing = [job for job in jobs if not scene_path(root, cfg, *job).exists()]
-    present = [job for job in jobs if job not in set(missing)]
+    present = [job for job in jobs if job not in missing]  # a handful of jobs: a list is fine
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
     workers = min(len(missing) - 1, cores)
 
