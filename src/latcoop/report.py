@@ -204,11 +204,11 @@ def to_csv(rows: list[dict[str, Any]]) -> str:
     return buffer.getvalue()
 
 
-def save_figure(fig: Any, path: Path) -> Path:
-    """Lay out, write atomically as PNG and close a matplotlib figure."""
+def save_figure(fig: Any, path: Path, rect: tuple[float, float, float, float] = (0, 0, 1, 1)) -> Path:
+    """Lay out (within ``rect`` of the figure), write atomically as PNG and close a matplotlib figure."""
     import matplotlib.pyplot as plt
 
-    fig.tight_layout()
+    fig.tight_layout(rect=rect)
     atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=120))
     plt.close(fig)
     return path
@@ -279,10 +279,7 @@ def pose_plot(rows: list[dict[str, Any]], path: Path) -> Path:
         ax.grid(alpha=0.3)
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=2, fontsize=8, frameon=False)
-    fig.tight_layout(rect=(0, 0.03 * len(series) / 2 + 0.04, 1, 1))
-    atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=120))
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, rect=(0, 0.03 * len(series) / 2 + 0.04, 1, 1))  # room for the legend
 
 
 def skill_plot(rows: list[dict[str, Any]], path: Path) -> Path:

@@ -9,7 +9,7 @@ import torch
 from latcoop.data.base import CollabDataModule
 from latcoop.data.channel import FixedChannel, IdealChannel
 from latcoop.data.random import RandomDataModule
-from latcoop.data.resumable import EpochSampler, ResumableDataLoader
+from latcoop.data.resumable import EpochSampler, ResumableDataLoader, sample_key
 from latcoop.data.synthetic import SyntheticDataModule
 from latcoop.data.v2xsim import V2XSimDataModule
 from latcoop.errors import ConfigError
@@ -26,6 +26,7 @@ def test_the_base_owns_loaders_sampling_and_the_training_channel():
     assert (dm.num_agents, dm.neighbours, dm.range_m, dm.reach) == (3, 2, 8.0, 2)
     train = dm.train_dataloader()
     assert isinstance(train, ResumableDataLoader) and isinstance(train.sampler, EpochSampler)
+    assert [sample_key(k) for k in ((3, 5), [1, 2], 7, torch.tensor(4))] == [(3, 5), (1, 2), (0, 7), (0, 4)]
     first = next(iter(train))
     train.sampler.set_epoch(1)
     assert not torch.equal(next(iter(train)).ego_bev, first.ego_bev)  # a new epoch draws new samples

@@ -10,6 +10,7 @@ import torch
 from torch.utils.data import Dataset
 
 from latcoop.data.base import CollabDataModule
+from latcoop.data.resumable import sample_key
 from latcoop.errors import ConfigError
 from latcoop.registry import register
 from latcoop.types import CollabBatch
@@ -28,8 +29,7 @@ class RandomCollabDataset(Dataset):
         return self.size
 
     def __getitem__(self, key: int | tuple[int, int]) -> dict[str, torch.Tensor]:
-        # the train sampler's keys are (epoch, index); a new epoch draws new samples
-        epoch, index = key if isinstance(key, tuple) else (0, key)
+        epoch, index = sample_key(key)  # a new epoch draws new samples
         rng = np.random.default_rng([self.seed, index] + ([epoch] if epoch else []))
         j, k = self.agents - 1, self.history
         tau, delivered = self.channel.sample(rng, j)

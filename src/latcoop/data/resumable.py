@@ -75,6 +75,12 @@ def _sampler_epoch(loader: DataLoader) -> Optional[int]:
     return int(epoch) if epoch is not None else None
 
 
+def sample_key(key: int | tuple[int, int] | list[int]) -> tuple[int, int]:
+    """``(epoch, index)`` of a dataset key: the train sampler's ``(epoch, index)`` pairs, or a plain
+    index (val / test, and any loader without an ``EpochSampler``) meaning epoch 0."""
+    return (int(key[0]), int(key[1])) if isinstance(key, (tuple, list)) else (0, int(key))
+
+
 class EpochSampler(Sampler):
     """Yields ``(epoch, index)`` keys, shuffled per epoch from ``seed``; Lightning calls ``set_epoch``."""
 

@@ -39,25 +39,28 @@ def link_maps(out: dict[str, Any], targets: dict[str, Any]) -> dict[str, torch.T
 def batch_records(batch: CollabBatch, det: Detections, links: dict[str, torch.Tensor] | None = None) -> list[dict[str, Any]]:
     """One record per ego frame of a batch: real detections and ground truth only, on the CPU, and
     the ``link_maps`` of the frame's present links (by neighbour slot) when there are any."""
-    link_frame, link_slot = batch.neighbour_mask.nonzero(as_tuple=True)  # the order of the E links
+    cpu = {name: value.detach().cpu() for name, value in (
+        ("boxes", det.boxes.float()), ("scores", det.scores.float()), ("mask", det.mask.bool()), ("gt_boxes", batch.gt_boxes.float()),
+        ("gt_mask", batch.gt_mask.bool()), ("tau", batch.tau), ("delivered", batch.neighbour_mask.bool()))}
+    link_frame, link_slot = cpu["delivered"].nonzero(as_tuple=True)  # the order of the E links
     meta = batch.meta or {}
-    index = meta.get("index", torch.arange(len(det.boxes)))
+    index = meta.get("index", torch.arange(len(cpu["boxes"])))
     keys = {key: meta[key] for key in ("scene", "t", "ego") if key in meta}
     records = []
-    for b in range(det.boxes.shape[0]):  # bookkeeping after the forward pass, not inside it
-        keep, real = det.mask[b].bool(), batch.gt_mask[b].bool()
+    for b in range(len(cpu["boxes"])):  # bookkeeping after the forward pass, not inside it
+        keep, real = cpu["mask"][b], cpu["gt_mask"][b]
         records.append({
             "index": int(index[b]),
             **{key: int(value[b]) for key, value in keys.items()},
-            "boxes": det.boxes[b][keep].detach().float().cpu(),
-            "scores": det.scores[b][keep].detach().float().cpu(),
-            "gt_boxes": batch.gt_boxes[b][real].float().cpu(),
-            "tau": batch.tau[b].cpu(),
-            "delivered": batch.neighbour_mask[b].cpu(),
+            "boxes": cpu["boxes"][b][keep],
+            "scores": cpu["scores"][b][keep],
+            "gt_boxes": cpu["gt_boxes"][b][real],
+            "tau": cpu["tau"][b],
+            "delivered": cpu["delivered"][b],
         })
         if links is not None:
-            mine = (link_frame == b).cpu()
-            records[-1]["links"] = {"slot": link_slot.cpu()[mine], **{key: value[mine] for key, value in links.items()}}
+            mine = link_frame == b
+            records[-1]["links"] = {"slot": link_slot[mine], **{key: value[mine] for key, value in links.items()}}
     return records
 
 
@@ -70,11 +73,13 @@ class Predictions:
     method: str
     channel: str
 
+    def __post_init__(self) -> None:
+        self._by_index = {record["index"]: record for record in self.frames}
+
     def frame(self, index: int) -> dict[str, Any]:
         """The record of dataset sample ``index``."""
-        for record in self.frames:
-            if record["index"] == index:
-                return record
+        if index in self._by_index:
+            return self._by_index[index]
         raise DataError(
             f"Frame {index} is not in {self.path}: it holds sample indices {self.frames[0]['index']}..{self.frames[-1]['index']}."
         )

@@ -29,6 +29,7 @@ from latcoop.data.groundtruth import check_rule, compact, ground_truth
 from latcoop.data.motion import motion_flow, motion_mask
 from latcoop.data.pose_error.base import PoseError
 from latcoop.data.pose_error.none import NoPoseError
+from latcoop.data.resumable import sample_key
 from latcoop.data.world.boxes import relative_pose
 from latcoop.data.world.config import WorldConfig
 from latcoop.data.world.scene import moved_grid
@@ -90,7 +91,7 @@ class SyntheticCollabDataset(Dataset):
         return len(self.index)
 
     def __getitem__(self, key) -> dict:
-        epoch, i = (int(key[0]), int(key[1])) if isinstance(key, (tuple, list)) else (0, int(key))
+        epoch, i = sample_key(key)
         s, t, ego = (int(v) for v in self.index[i])
         scene, grid, k = self.scenes[s], self.world.grid, self.history
         num_agents = scene["bev"].shape[0]
