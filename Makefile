@@ -9,7 +9,7 @@ COMPILED := $(VENV)/.compiled
 RUNS   ?= $(or $(LATCOOP_RUNS),runs)
 
 .DEFAULT_GOAL := help
-.PHONY: help install demo test test-slow lint benchmark benchmark-quick benchmark-fusers benchmark-coarse benchmark-long benchmark-robustness bench-cost world-stats clean
+.PHONY: help install demo test test-slow lint benchmark benchmark-quick benchmark-fusers benchmark-coarse benchmark-long benchmark-robustness benchmark-bandwidth bench-cost world-stats clean
 
 help: ## List the targets
 	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-12s %s\n", $$1, $$2}'
@@ -56,6 +56,9 @@ benchmark-long: $(COMPILED) ## Single agent and DiscoNet trained 4 epochs instea
 
 benchmark-robustness: $(COMPILED) ## AP against pose error (std 0-0.6 m / deg) at tau = 0 and 5 for single, DiscoNet, + SyncNet, late, late + Kalman (reuses `make benchmark`'s training) -> docs/results/robustness/
 	$(BIN)/python -m latcoop.benchmark --preset robustness --out docs/results/robustness
+
+benchmark-bandwidth: $(COMPILED) ## Latency from message size: DiscoNet per compression / precision (and SyncNet) against link rate, two steps at a time (reuses `make benchmark`'s DiscoNet) -> docs/results/bandwidth/
+	$(BIN)/python -m latcoop.benchmark --preset bandwidth --out docs/results/bandwidth --jobs 2
 
 bench-cost: $(COMPILED) ## Parameters and forward time per ego frame of every compensator -> docs/results/compensator_cost.txt
 	@mkdir -p docs/results

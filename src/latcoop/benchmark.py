@@ -4,13 +4,16 @@
     python -m latcoop.benchmark --preset fusers --out docs/results/fusers   (fusers at tau = 0, after full)
     python -m latcoop.benchmark --preset coarse --out docs/results/coarse   (the earlier encoder: fusion at 1/8)
     python -m latcoop.benchmark --preset long   --out docs/results/long     (4 training epochs instead of 2)
+    python -m latcoop.benchmark --preset robustness --out docs/results/robustness  (AP against pose error)
+    python -m latcoop.benchmark --preset bandwidth --out docs/results/bandwidth --jobs 2  (latency from message size)
     python -m latcoop.benchmark --preset quick  --out runs/bench-quick      (small budgets, for iterating)
 
 Measured durations are in docs/results/benchmark.md and docs/experiments.md.
 
-Every step is one `latcoop` command in its own process (so peak memory is per step), logged to
-``<out>/logs/<step>.log``; the exact commands, wall times, date and machine go to
-``<out>/benchmark.md`` next to the report table, CSV and AP-versus-latency plot.
+``--jobs N`` runs up to N steps side by side (each at cores / N threads), each once the trainings
+whose checkpoints it reads have finished. Every step is one `latcoop` command in its own process
+(so peak memory is per step), logged to ``<out>/logs/<step>.log``; the exact commands, wall times,
+date and machine go to ``<out>/benchmark.md`` next to the report table, CSV and AP-versus-latency plot.
 """
 
 from __future__ import annotations
@@ -23,8 +26,11 @@ import shlex
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Optional
 
+from latcoop import benchmark_bandwidth
 from latcoop.benchmark_presets import COMMON, PRESETS, Preset
 from latcoop.io import atomic_write_text
 from latcoop.learning_curve import learning_curves
@@ -33,6 +39,8 @@ from latcoop.report import collect, write_report
 
 def steps(preset: Preset, runs: Path, evaluate: Path) -> list[tuple[str, list[str]]]:
     """(name, latcoop arguments) of every step, in order; evaluations go under ``evaluate``."""
+    if preset.rates_mbit_s:
+        return benchmark_bandwidth.steps(preset, runs, evaluate, COMMON)
     train = runs / "train"
     ckpt = {name: train / name / "checkpoints" / "last.ckpt" for name in ("single", "disconet", *preset.compensators)}
     plan: list[tuple[str, list[str]]] = []
@@ -106,14 +114,15 @@ def _value(args: list[str], key: str) -> str | None:
 def finished(args: list[str]) -> bool:
     """A step whose outputs already exist, so that a rerun (after an interruption, or after deleting
     one sweep's folder to re-evaluate it) reuses it: a training run folder with its results.json,
-    or a sweep folder with one results.json per swept latency."""
+    or a sweep folder with one results.json per swept latency (or link rate)."""
     if args[0] == "fit":
         folder = _value(args, "hydra.run.dir")
         return folder is not None and (Path(folder) / "results.json").is_file()
-    folder, taus = _value(args, "hydra.sweep.dir"), _value(args, "channel.tau")
-    if folder is None or taus is None:
+    folder = _value(args, "hydra.sweep.dir")
+    swept = _value(args, "channel.tau") or _value(args, "channel.rate_mbit_s")
+    if folder is None or swept is None:
         return False
-    return len(list(Path(folder).rglob("results.json"))) == len(taus.split(","))
+    return len(list(Path(folder).rglob("results.json"))) == len(swept.split(","))
 
 
 def recorded_wall(args: list[str]) -> float:
@@ -122,18 +131,65 @@ def recorded_wall(args: list[str]) -> float:
     return sum(json.loads(p.read_text()).get("wall_s", 0.0) for p in Path(folder).rglob("results.json"))
 
 
-def run_step(name: str, args: list[str], logs: Path) -> float:
-    """Run one latcoop command in a child process; returns its wall time. A failure stops the benchmark."""
+def needs(args: list[str]) -> list[Path]:
+    """The training run folders whose checkpoints a step reads (``model.init_from``, ``ckpt_path``, ``model.teacher``)."""
+    return [Path(v).parents[1] for key in ("model.init_from", "ckpt_path", "model.teacher") if (v := _value(args, key))]
+
+
+def ready(args: list[str]) -> bool:
+    """Every training the step reads from has finished (its results.json exists; last.ckpt alone appears mid-run)."""
+    return all((folder / "results.json").is_file() for folder in needs(args))
+
+
+def start_step(name: str, args: list[str], logs: Path, threads: Optional[int]) -> tuple[subprocess.Popen, float]:
+    """Start one latcoop command in a child process logging to ``<logs>/<name>.log``; returns it and its start time."""
     logs.mkdir(parents=True, exist_ok=True)
-    log = logs / f"{name}.log"
-    start = time.perf_counter()
-    with log.open("w") as out:
-        code = subprocess.call([sys.executable, "-m", "latcoop.cli", *args], stdout=out, stderr=subprocess.STDOUT)
-    wall = time.perf_counter() - start
-    if code != 0:
-        tail = "".join(log.read_text().splitlines(keepends=True)[-15:])
-        raise SystemExit(f"benchmark step {name} failed (exit {code}); see {log}:\n{tail}")
-    return wall
+    env = dict(os.environ)
+    if threads:  # steps side by side share the cores
+        env.update(OMP_NUM_THREADS=str(threads), MKL_NUM_THREADS=str(threads))
+    with (logs / f"{name}.log").open("w") as out:
+        child = subprocess.Popen([sys.executable, "-m", "latcoop.cli", *args], stdout=out, stderr=subprocess.STDOUT, env=env)
+    return child, time.perf_counter()
+
+
+def run_plan(make_plan: Callable[[], list[tuple[str, list[str]]]], logs: Path, jobs: int) -> tuple[dict[str, float], set[str]]:
+    """Run every step of ``make_plan()`` not finished yet, up to ``jobs`` at a time, each once the trainings
+    it reads from have finished. The plan is made again after every step (a preset's later steps may
+    depend on earlier results). Returns the steps' wall times and the names of the reused ones.
+    A failed step stops the benchmark (the others running are stopped too)."""
+    threads = None if jobs == 1 or "OMP_NUM_THREADS" in os.environ else max(1, (os.cpu_count() or 1) // jobs)
+    walls: dict[str, float] = {}
+    reused: set[str] = set()
+    running: dict[str, tuple[subprocess.Popen, float]] = {}
+    while True:
+        plan = make_plan()
+        for name, args in plan:
+            if name not in walls and name not in running and finished(args):
+                walls[name] = recorded_wall(args)
+                reused.add(name)
+                print(f"        {name}: reused, its outputs exist from an earlier invocation ({walls[name]:.0f} s then)", flush=True)
+        waiting = [(n, a) for n, a in plan if n not in walls and n not in running]
+        for name, args in [step for step in waiting if ready(step[1])][: jobs - len(running)]:
+            print(f"[{len(walls) + len(running) + 1}/{len(plan)}] {name}: latcoop {shlex.join(args)}", flush=True)
+            running[name] = start_step(name, args, logs, threads)
+        if not running:
+            if waiting:
+                raise SystemExit(f"benchmark steps {', '.join(n for n, _ in waiting)} read checkpoints that no step makes "
+                                 f"({', '.join(str(p) for _, a in waiting for p in needs(a))}).")
+            return walls, reused
+        done = next((n for n, (child, _) in running.items() if child.poll() is not None), None)
+        if done is None:
+            time.sleep(1.0)
+            continue
+        child, begin = running.pop(done)
+        walls[done] = time.perf_counter() - begin
+        if child.returncode != 0:
+            for other, _ in running.values():
+                other.terminate()
+            log = logs / f"{done}.log"
+            tail = "".join(log.read_text().splitlines(keepends=True)[-15:])
+            raise SystemExit(f"benchmark step {done} failed (exit {child.returncode}); see {log}:\n{tail}")
+        print(f"        {done}: done in {walls[done]:.0f} s", flush=True)
 
 
 def speed_table(runs: Path, folders: list[Path]) -> str:
@@ -162,33 +218,41 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--out", type=Path, default=Path("docs/results"))
     parser.add_argument("--runs", type=Path, default=None, help="run folders (default: runs/benchmark, quick: runs/benchmark-quick)")
+    parser.add_argument(
+        "--jobs", type=int, default=1,
+        help="steps run side by side, each once the trainings it reads have finished (threads: cores / jobs)",
+    )
     args = parser.parse_args(argv)
+    if args.jobs < 1:
+        parser.error(f"--jobs {args.jobs}: at least 1 step must run at a time")
     # full and fusers share one folder so that fusers reuses full's single and DiscoNet training
-    shared = "benchmark" if args.preset in ("full", "fusers", "robustness") else f"benchmark-{args.preset}"
+    shared = "benchmark" if args.preset in ("full", "fusers", "robustness", "bandwidth") else f"benchmark-{args.preset}"
     runs = (args.runs or Path(os.environ.get("LATCOOP_RUNS", "runs")) / shared).resolve()
     out = args.out.resolve()
     evaluate = runs / f"eval-{args.preset}"
-    plan = steps(PRESETS[args.preset], runs, evaluate)
+    preset = PRESETS[args.preset]
+
+    def make_plan() -> list[tuple[str, list[str]]]:
+        return steps(preset, runs, evaluate)
+
+    plan = make_plan()
     if args.plan:
         for name, step_args in plan:
             print(f"{name}\tlatcoop {shlex.join(step_args)}{'  (done)' if finished(step_args) else ''}")
+        if preset.rates_mbit_s and not any(n.startswith("train-syncnet-") and n != "train-syncnet-c0" for n, _ in plan):
+            print("(then SyncNet on the best DiscoNet setting, once every DiscoNet sweep has finished)")
         return 0
-    started, walls, reused = time.strftime("%Y-%m-%d %H:%M:%S"), {}, set()
+    started = time.strftime("%Y-%m-%d %H:%M:%S")
     begin = time.perf_counter()
     missing: list[str] = []
     if args.report_only:
         missing = [name for name, step_args in plan if not finished(step_args)]
-        plan = [(name, step_args) for name, step_args in plan if name not in missing]
         print(f"report only; not run yet: {', '.join(missing) or 'none'}", flush=True)
-    for number, (name, step_args) in enumerate(plan, 1):
-        print(f"[{number}/{len(plan)}] {name}: latcoop {shlex.join(step_args)}", flush=True)
-        if finished(step_args):
-            walls[name] = recorded_wall(step_args)
-            reused.add(name)
-            print(f"        reused: its outputs exist from an earlier invocation ({walls[name]:.0f} s then)", flush=True)
-            continue
-        walls[name] = run_step(name, step_args, out / "logs")
-        print(f"        done in {walls[name]:.0f} s", flush=True)
+        walls = {name: recorded_wall(a) for name, a in plan if name not in missing}
+        reused = set(walls)
+    else:
+        walls, reused = run_plan(make_plan, out / "logs", args.jobs)
+    plan = [(name, a) for name, a in make_plan() if name in walls]
     total = time.perf_counter() - begin
     world = world_statistics(out)
     figure = write_report(evaluate, out)["plot"].name
@@ -201,7 +265,13 @@ def main(argv: list[str] | None = None) -> int:
         for n, a in plan
     )
     rows = collect(evaluate)
-    curves = learning_curves({comp: runs / "train" / comp for comp in PRESETS[args.preset].compensators}, out)
+    stage2 = {comp: runs / "train" / comp for comp in preset.compensators}
+    trade_off = ""
+    if preset.rates_mbit_s:
+        stage2 = {Path(_value(a, "hydra.run.dir")).name: Path(_value(a, "hydra.run.dir")) for n, a in plan if n.startswith("train-syncnet-")}
+        rate_plot, table = benchmark_bandwidth.write_trade_off(evaluate, out)
+        trade_off = f"## AP@0.5 against link rate ([{rate_plot.name}]({rate_plot.name}), [trade_off.md](trade_off.md))\n\n{table}\n"
+    curves = learning_curves(stage2, out)
     curve_section = (
         f"## Stage-2 learning curves ([stage2_curve.png](stage2_curve.png))\n\nValidation split, under the training "
         f"latency model, after every stage-2 epoch:\n\n{curves['markdown']}\n"
@@ -220,7 +290,7 @@ def main(argv: list[str] | None = None) -> int:
         f"- {len(rows)} evaluation runs; table: [report.md](report.md), CSV: [report.csv](report.csv), "
         f"plot: [{figure}]({figure})\n\n"
         f"## The world (test split; [world_stats.json](world_stats.json))\n\n{world}\n"
-        f"## Results\n\n{(out / 'report.md').read_text()}\n{curve_section}"
+        f"{trade_off}## Results\n\n{(out / 'report.md').read_text()}\n{curve_section}"
         f"## Speed and memory (same run)\n\n{speed_table(runs, [*trained, evaluate])}\n"
         f"## Commands (in order, with wall times)\n\n```\n{commands}\n```\n"
     )

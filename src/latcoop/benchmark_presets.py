@@ -20,6 +20,11 @@ class Preset:
     fusers: list[str] = field(default_factory=list)  # extra latency-free detectors (issue 4's fuser table)
     distill: bool = False  # also train DiscoNet distilled from the early-fusion detector (needs "early" in fusers)
     pose_stds: list[float] = field(default_factory=list)  # a robustness sweep over these pose-error stds instead
+    # A bandwidth trade-off sweep instead (latcoop.benchmark_bandwidth): link rates, the message
+    # settings (encoder overrides), and the fine-tuning each setting's DiscoNet gets
+    rates_mbit_s: list[float] = field(default_factory=list)
+    messages: list[list[str]] = field(default_factory=list)
+    finetune: list[str] = field(default_factory=list)
 
 
 COMMON = ["data=default", "data.batch_size=8", "logger=csv", "test_after_fit=false"]
@@ -63,6 +68,19 @@ PRESETS = {
     "robustness": Preset(
         detector=DETECTOR, compensator=COMPENSATOR, test=["trainer.limit_test_batches=24"], taus=[0, 5], ablation_taus=[],
         compensators=["syncnet"], pose_stds=[0.0, 0.2, 0.4, 0.6],
+    ),
+    # Latency from bandwidth: DiscoNet per message setting (compression c = 0-4 at float32, c = 0 at
+    # float16 and int8), each fine-tuned from the full preset's DiscoNet for 200 batches (the loaded
+    # parts at lr 1e-4, where that training ended; a fresh bottleneck at 1e-3), tested under
+    # channel=bandwidth at link rates from 0.5 to 100 Mbit/s (an uncompressed float32 message is 2.1
+    # Mbit), on the first 24 test batches; SyncNet (the full preset's stage 2) on c = 0 and on the best setting.
+    "bandwidth": Preset(
+        detector=DETECTOR, compensator=COMPENSATOR, test=["trainer.limit_test_batches=24"], taus=[], ablation_taus=[],
+        compensators=["syncnet"], rates_mbit_s=[0.5, 1, 2, 5, 10, 20, 50, 100],
+        messages=[[f"encoder.compression={c}"] for c in range(5)]
+        + [["encoder.compression=0", f"encoder.precision={p}"] for p in ("float16", "int8")],
+        finetune=["trainer.max_epochs=1", "trainer.limit_train_batches=200", "trainer.limit_val_batches=20",
+                  "model.init_lr_scale=0.1"],
     ),
     "quick": Preset(
         detector=["trainer.max_epochs=1", "trainer.limit_train_batches=40", "trainer.limit_val_batches=4"],
