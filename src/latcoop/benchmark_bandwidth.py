@@ -53,28 +53,32 @@ def steps(preset: Any, runs: Path, evaluate: Path, common: list[str]) -> list[tu
     messages = {setting_label(s): s for s in preset.messages}
     labels = list(messages)
     rates = ",".join(f"{r:g}" for r in preset.rates_mbit_s)
-    for label, overrides in messages.items():
-        plan.append((f"train-disconet-{label}", [
-            "fit", "method=disconet", *overrides, f"model.init_from={base}", *common, *preset.finetune,
+
+    def tune(label: str) -> tuple[str, list[str]]:
+        return (f"train-disconet-{label}", [
+            "fit", "method=disconet", *messages[label], f"model.init_from={base}", *common, *preset.finetune,
             f"hydra.run.dir={tuned / f'disconet-{label}'}",
-        ]))
+        ])
+
+    def syncnet(label: str) -> tuple[str, list[str]]:
+        return (f"train-syncnet-{label}", [
+            "fit", "method=disconet_syncnet", *messages[label], "model=two_stage",
+            f"model.init_from={tuned / f'disconet-{label}' / 'checkpoints' / 'last.ckpt'}", "channel=exponential",
+            *common, *preset.compensator, f"hydra.run.dir={tuned / f'syncnet-{label}'}",
+        ])
+
+    best = best_setting(evaluate, labels, len(preset.rates_mbit_s))
+    compensated = list(dict.fromkeys([REFERENCE] + ([best] if best else [])))
+    # The runner starts ready steps in this order: the SyncNet trainings, the longest, as soon as they can
+    plan += [tune(REFERENCE), *map(syncnet, compensated), *(tune(label) for label in labels if label != REFERENCE)]
     # the single agent, which sends nothing, at any rate: the floor every setting falls to when all is dropped
     plan.append(("test-single", [
         "test", "-m", f"ckpt_path={train / 'single' / 'checkpoints' / 'last.ckpt'}", "channel=fixed", "channel.tau=0",
         "logger=none", *preset.test, f"hydra.sweep.dir={evaluate / 'single'}",
     ]))
-    for label in labels:
-        ckpt = tuned / f"disconet-{label}" / "checkpoints" / "last.ckpt"
-        plan.append(_test(f"test-disconet-{label}", ckpt, rates, preset, evaluate / f"disconet-{label}", [f"tag={label}"]))
-    best = best_setting(evaluate, labels, len(preset.rates_mbit_s))
-    for label in dict.fromkeys([REFERENCE] + ([best] if best else [])):
-        plan.append((f"train-syncnet-{label}", [
-            "fit", "method=disconet_syncnet", *messages[label], "model=two_stage",
-            f"model.init_from={tuned / f'disconet-{label}' / 'checkpoints' / 'last.ckpt'}", "channel=exponential",
-            *common, *preset.compensator, f"hydra.run.dir={tuned / f'syncnet-{label}'}",
-        ]))
-        ckpt = tuned / f"syncnet-{label}" / "checkpoints" / "last.ckpt"
-        plan.append(_test(f"test-syncnet-{label}", ckpt, rates, preset, evaluate / f"syncnet-{label}", [f"tag={label}"]))
+    for kind, label in [*(("disconet", label) for label in labels), *(("syncnet", label) for label in compensated)]:
+        ckpt = tuned / f"{kind}-{label}" / "checkpoints" / "last.ckpt"
+        plan.append(_test(f"test-{kind}-{label}", ckpt, rates, preset, evaluate / f"{kind}-{label}", [f"tag={label}"]))
     return plan
 
 
