@@ -69,16 +69,19 @@ def steps(preset: Any, runs: Path, evaluate: Path, common: list[str]) -> list[tu
 
     best = best_setting(evaluate, labels, len(preset.rates_mbit_s))
     compensated = list(dict.fromkeys([REFERENCE] + ([best] if best else [])))
-    # The runner starts ready steps in this order: the SyncNet trainings, the longest, as soon as they can
-    plan += [tune(REFERENCE), *map(syncnet, compensated), *(tune(label) for label in labels if label != REFERENCE)]
+    plan += [tune(label) for label in labels]
     # the single agent, which sends nothing, at any rate: the floor every setting falls to when all is dropped
     plan.append(("test-single", [
         "test", "-m", f"ckpt_path={train / 'single' / 'checkpoints' / 'last.ckpt'}", "channel=fixed", "channel.tau=0",
         "logger=none", *preset.test, f"hydra.sweep.dir={evaluate / 'single'}",
     ]))
-    for kind, label in [*(("disconet", label) for label in labels), *(("syncnet", label) for label in compensated)]:
-        ckpt = tuned / f"{kind}-{label}" / "checkpoints" / "last.ckpt"
-        plan.append(_test(f"test-{kind}-{label}", ckpt, rates, preset, evaluate / f"{kind}-{label}", [f"tag={label}"]))
+    plan += [_test(f"test-disconet-{label}", tuned / f"disconet-{label}" / "checkpoints" / "last.ckpt", rates, preset,
+                   evaluate / f"disconet-{label}", [f"tag={label}"]) for label in labels]
+    # The runner starts ready steps in plan order: the DiscoNet sweeps before the SyncNet trainings, so
+    # that the best setting is known early and its SyncNet trains beside c = 0's, not after it
+    plan += [syncnet(label) for label in compensated]
+    plan += [_test(f"test-syncnet-{label}", tuned / f"syncnet-{label}" / "checkpoints" / "last.ckpt", rates, preset,
+                   evaluate / f"syncnet-{label}", [f"tag={label}"]) for label in compensated]
     return plan
 
 

@@ -55,8 +55,11 @@ def test_every_setting_is_fine_tuned_from_the_full_presets_disconet_and_swept_ov
         assert rates in test and "channel=bandwidth" in test and f"tag={label}" in test
         assert f"ckpt_path={tmp_path / 'train' / 'bandwidth' / f'disconet-{label}' / 'checkpoints' / 'last.ckpt'}" in test
     assert "encoder.precision=int8" in plan["train-disconet-c0-int8"]
-    # before the DiscoNet sweeps have finished only c = 0 has a SyncNet
-    assert [n for n in plan if n.startswith("train-syncnet")] == ["train-syncnet-c0"]
+    # before the DiscoNet sweeps have finished only c = 0 has a SyncNet; it comes after them in the
+    # plan (the runner starts ready steps in plan order), so the best setting's SyncNet can train beside it
+    names = list(plan)
+    assert [n for n in names if n.startswith("train-syncnet")] == ["train-syncnet-c0"]
+    assert names.index("train-syncnet-c0") > max(names.index(f"test-disconet-{label}") for label in LABELS)
     assert f"model.init_from={tmp_path / 'train' / 'bandwidth' / 'disconet-c0' / 'checkpoints' / 'last.ckpt'}" in plan["train-syncnet-c0"]
 
 
