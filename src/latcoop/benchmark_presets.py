@@ -70,16 +70,17 @@ PRESETS = {
         compensators=["syncnet"], pose_stds=[0.0, 0.2, 0.4, 0.6],
     ),
     # Latency from bandwidth: DiscoNet per message setting (compression c = 0-4 at float32, c = 0 at
-    # float16 and int8), each fine-tuned from the full preset's DiscoNet for 200 batches (the loaded
+    # float16 and int8), each fine-tuned from the full preset's DiscoNet for 150 batches (the loaded
     # parts at lr 1e-4, where that training ended; a fresh bottleneck at 1e-3), tested under
-    # channel=bandwidth at link rates from 0.5 to 100 Mbit/s (an uncompressed float32 message is 2.1
-    # Mbit), on the first 24 test batches; SyncNet (the full preset's stage 2) on c = 0 and on the best setting.
+    # channel=bandwidth at link rates from 0.5 to 50 Mbit/s (an uncompressed float32 message is 2.1
+    # Mbit; at 50 every setting already meets the one-frame floor of latency), on the first 24 test
+    # batches; SyncNet (the full preset's stage 2) on c = 0 and on the best setting.
     "bandwidth": Preset(
         detector=DETECTOR, compensator=COMPENSATOR, test=["trainer.limit_test_batches=24"], taus=[], ablation_taus=[],
-        compensators=["syncnet"], rates_mbit_s=[0.5, 1, 2, 5, 10, 20, 50, 100],
+        compensators=["syncnet"], rates_mbit_s=[0.5, 1, 2, 5, 10, 20, 50],
         messages=[[f"encoder.compression={c}"] for c in range(5)]
         + [["encoder.compression=0", f"encoder.precision={p}"] for p in ("float16", "int8")],
-        finetune=["trainer.max_epochs=1", "trainer.limit_train_batches=200", "trainer.limit_val_batches=20",
+        finetune=["trainer.max_epochs=1", "trainer.limit_train_batches=150", "trainer.limit_val_batches=20",
                   "model.init_lr_scale=0.1"],
     ),
     "quick": Preset(

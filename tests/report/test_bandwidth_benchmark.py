@@ -95,7 +95,7 @@ def test_trade_off_table_and_plot_mark_the_best_setting_per_rate(tmp_path):
     body = {float(line.split("|")[1]): line for line in lines[3:3 + rates]}
     assert body[0.5].endswith("| DiscoNet c4 |") and "**60.0**" in body[0.5]
     assert body[10.0].rstrip().endswith("| DiscoNet c0 |") and "**70.0**" in body[10.0]
-    assert body[100.0].endswith("| DiscoNet + SyncNet c0 |") and "**75.0**" in body[100.0]
+    assert body[PRESET.rates_mbit_s[-1]].endswith("| DiscoNet + SyncNet c0 |") and "**75.0**" in body[PRESET.rates_mbit_s[-1]]
     # the mean latency in brackets: 8 * bytes / rate, no processing or jitter in these runs
     assert f"({8 * 262144 / 1e6 / 0.2:.1f})" in body[1.0]
     assert "single agent (sends nothing): 35.0" in table
