@@ -57,7 +57,7 @@ benchmark-long: $(COMPILED) ## Single agent and DiscoNet trained 4 epochs instea
 benchmark-robustness: $(COMPILED) ## AP against pose error (std 0-0.6 m / deg) at tau = 0 and 5 for single, DiscoNet, + SyncNet, late, late + Kalman (reuses `make benchmark`'s training) -> docs/results/robustness/
 	$(BIN)/python -m latcoop.benchmark --preset robustness --out docs/results/robustness
 
-benchmark-bandwidth: $(COMPILED) ## Latency from message size: DiscoNet per compression / precision (and SyncNet) against link rate, two steps at a time (reuses `make benchmark`'s DiscoNet) -> docs/results/bandwidth/
+benchmark-bandwidth: $(COMPILED) ## Latency from message size: DiscoNet per compression / precision (and SyncNet) against link rate, two steps at a time, 41 min on 2 cores (reuses `make benchmark`'s DiscoNet) -> docs/results/bandwidth/
 	$(BIN)/python -m latcoop.benchmark --preset bandwidth --out docs/results/bandwidth --jobs 2
 
 bench-cost: $(COMPILED) ## Parameters and forward time per ego frame of every compensator -> docs/results/compensator_cost.txt

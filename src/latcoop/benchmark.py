@@ -279,9 +279,10 @@ def main(argv: list[str] | None = None) -> int:
         else ""
     )
     machine = f"{platform.node()}, {platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}"
+    jobs = f" --jobs {args.jobs}" if args.jobs > 1 else ""
     text = (
         f"# latcoop benchmark ({args.preset})\n\n"
-        f"Produced by `python -m latcoop.benchmark --preset {args.preset} --out {args.out}` "
+        f"Produced by `python -m latcoop.benchmark --preset {args.preset} --out {args.out}{jobs}` "
         f"(`make {'benchmark' if args.preset == 'full' else 'benchmark-' + args.preset}`).\n\n"
         f"- started: {started}; wall time of this invocation: {total / 60:.1f} min ({len(plan) - len(reused)} of "
         f"{len(plan)} steps run, the others reused); sum of all steps' "
