@@ -23,15 +23,13 @@ import json
 import os
 import platform
 import shlex
-import subprocess
 import sys
 import time
-from collections.abc import Callable
 from pathlib import Path
-from typing import Optional
 
 from latcoop import benchmark_bandwidth
 from latcoop.benchmark_presets import COMMON, PRESETS, Preset
+from latcoop.benchmark_runner import arg_value, finished, recorded_wall, run_plan
 from latcoop.io import atomic_write_text
 from latcoop.learning_curve import learning_curves
 from latcoop.report import collect, write_report
@@ -107,91 +105,6 @@ def pose_sweeps(preset: Preset, sweeps: list[tuple[str, Path, list[str]]], evalu
     return plan
 
 
-def _value(args: list[str], key: str) -> str | None:
-    return next((a.split("=", 1)[1] for a in args if a.startswith(f"{key}=")), None)
-
-
-def finished(args: list[str]) -> bool:
-    """A step whose outputs already exist, so that a rerun (after an interruption, or after deleting
-    one sweep's folder to re-evaluate it) reuses it: a training run folder with its results.json,
-    or a sweep folder with one results.json per swept latency (or link rate)."""
-    if args[0] == "fit":
-        folder = _value(args, "hydra.run.dir")
-        return folder is not None and (Path(folder) / "results.json").is_file()
-    folder = _value(args, "hydra.sweep.dir")
-    swept = _value(args, "channel.tau") or _value(args, "channel.rate_mbit_s")
-    if folder is None or swept is None:
-        return False
-    return len(list(Path(folder).rglob("results.json"))) == len(swept.split(","))
-
-
-def recorded_wall(args: list[str]) -> float:
-    """Wall seconds a finished step took when it ran (from its results.json files)."""
-    folder = _value(args, "hydra.run.dir") or _value(args, "hydra.sweep.dir")
-    return sum(json.loads(p.read_text()).get("wall_s", 0.0) for p in Path(folder).rglob("results.json"))
-
-
-def needs(args: list[str]) -> list[Path]:
-    """The training run folders whose checkpoints a step reads (``model.init_from``, ``ckpt_path``, ``model.teacher``)."""
-    return [Path(v).parents[1] for key in ("model.init_from", "ckpt_path", "model.teacher") if (v := _value(args, key))]
-
-
-def ready(args: list[str]) -> bool:
-    """Every training the step reads from has finished (its results.json exists; last.ckpt alone appears mid-run)."""
-    return all((folder / "results.json").is_file() for folder in needs(args))
-
-
-def start_step(name: str, args: list[str], logs: Path, threads: Optional[int]) -> tuple[subprocess.Popen, float]:
-    """Start one latcoop command in a child process logging to ``<logs>/<name>.log``; returns it and its start time."""
-    logs.mkdir(parents=True, exist_ok=True)
-    env = dict(os.environ)
-    if threads:  # steps side by side share the cores
-        env.update(OMP_NUM_THREADS=str(threads), MKL_NUM_THREADS=str(threads))
-    with (logs / f"{name}.log").open("w") as out:
-        child = subprocess.Popen([sys.executable, "-m", "latcoop.cli", *args], stdout=out, stderr=subprocess.STDOUT, env=env)
-    return child, time.perf_counter()
-
-
-def run_plan(make_plan: Callable[[], list[tuple[str, list[str]]]], logs: Path, jobs: int) -> tuple[dict[str, float], set[str]]:
-    """Run every step of ``make_plan()`` not finished yet, up to ``jobs`` at a time, each once the trainings
-    it reads from have finished. The plan is made again after every step (a preset's later steps may
-    depend on earlier results). Returns the steps' wall times and the names of the reused ones.
-    A failed step stops the benchmark (the others running are stopped too)."""
-    threads = None if jobs == 1 or "OMP_NUM_THREADS" in os.environ else max(1, (os.cpu_count() or 1) // jobs)
-    walls: dict[str, float] = {}
-    reused: set[str] = set()
-    running: dict[str, tuple[subprocess.Popen, float]] = {}
-    while True:
-        plan = make_plan()
-        for name, args in plan:
-            if name not in walls and name not in running and finished(args):
-                walls[name] = recorded_wall(args)
-                reused.add(name)
-                print(f"        {name}: reused, its outputs exist from an earlier invocation ({walls[name]:.0f} s then)", flush=True)
-        waiting = [(n, a) for n, a in plan if n not in walls and n not in running]
-        for name, args in [step for step in waiting if ready(step[1])][: jobs - len(running)]:
-            print(f"[{len(walls) + len(running) + 1}/{len(plan)}] {name}: latcoop {shlex.join(args)}", flush=True)
-            running[name] = start_step(name, args, logs, threads)
-        if not running:
-            if waiting:
-                raise SystemExit(f"benchmark steps {', '.join(n for n, _ in waiting)} read checkpoints that no step makes "
-                                 f"({', '.join(str(p) for _, a in waiting for p in needs(a))}).")
-            return walls, reused
-        done = next((n for n, (child, _) in running.items() if child.poll() is not None), None)
-        if done is None:
-            time.sleep(1.0)
-            continue
-        child, begin = running.pop(done)
-        walls[done] = time.perf_counter() - begin
-        if child.returncode != 0:
-            for other, _ in running.values():
-                other.terminate()
-            log = logs / f"{done}.log"
-            tail = "".join(log.read_text().splitlines(keepends=True)[-15:])
-            raise SystemExit(f"benchmark step {done} failed (exit {child.returncode}); see {log}:\n{tail}")
-        print(f"        {done}: done in {walls[done]:.0f} s", flush=True)
-
-
 def speed_table(runs: Path, folders: list[Path]) -> str:
     """Training throughput, inference time per ego frame and peak memory of every step, from results.json."""
     lines = [
@@ -256,7 +169,7 @@ def main(argv: list[str] | None = None) -> int:
     total = time.perf_counter() - begin
     world = world_statistics(out)
     figure = write_report(evaluate, out)["plot"].name
-    trained = [Path(_value(a, "hydra.run.dir")) for _, a in plan if a[0] == "fit"]  # this preset's trainings only
+    trained = [Path(arg_value(a, "hydra.run.dir")) for _, a in plan if a[0] == "fit"]  # this preset's trainings only
     not_run = (
         f"- not run (`--report-only`): {', '.join(missing)}\n" if missing else ""
     )
@@ -268,7 +181,7 @@ def main(argv: list[str] | None = None) -> int:
     stage2 = {comp: runs / "train" / comp for comp in preset.compensators}
     trade_off = ""
     if preset.rates_mbit_s:
-        stage2 = {Path(_value(a, "hydra.run.dir")).name: Path(_value(a, "hydra.run.dir")) for n, a in plan if n.startswith("train-syncnet-")}
+        stage2 = {Path(arg_value(a, "hydra.run.dir")).name: Path(arg_value(a, "hydra.run.dir")) for n, a in plan if n.startswith("train-syncnet-")}
         rate_plot, table = benchmark_bandwidth.write_trade_off(evaluate, out)
         trade_off = f"## AP@0.5 against link rate ([{rate_plot.name}]({rate_plot.name}), [trade_off.md](trade_off.md))\n\n{table}\n"
     curves = learning_curves(stage2, out)

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 from PIL import Image
 
-from latcoop import benchmark
+from latcoop import benchmark, benchmark_runner
 from latcoop.benchmark_bandwidth import best_setting, setting_label, write_trade_off
 from latcoop.benchmark_presets import PRESETS
 
@@ -109,7 +109,7 @@ def _fake_step(monkeypatch, log: list) -> None:
 
     def start(name, args, logs, threads):
         logs.mkdir(parents=True, exist_ok=True)
-        folder = benchmark._value(args, "hydra.run.dir")
+        folder = benchmark_runner.arg_value(args, "hydra.run.dir")
         code = "import sys; sys.exit(3)" if "fail" in name else (
             f"import time, pathlib; time.sleep(0.6); p = pathlib.Path({folder!r}); p.mkdir(parents=True); "
             "(p / 'results.json').write_text('{\"wall_s\": 0.6}')"
@@ -118,7 +118,7 @@ def _fake_step(monkeypatch, log: list) -> None:
         (logs / f"{name}.log").write_text("it went wrong\n" if "fail" in name else "")
         return subprocess.Popen([sys.executable, "-c", code]), time.perf_counter()
 
-    monkeypatch.setattr(benchmark, "start_step", start)
+    monkeypatch.setattr(benchmark_runner, "start_step", start)
     monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
 
 
@@ -133,7 +133,7 @@ def test_runner_runs_independent_steps_side_by_side_and_a_dependent_one_after(tm
     ]
     grown = [("train-d", ["fit", f"model.init_from={ckpt('c')}", f"hydra.run.dir={tmp_path / 'd'}"])]
     # the plan grows once c has finished, as the bandwidth preset's does once its sweeps are done
-    walls, reused = benchmark.run_plan(lambda: plan + (grown if (tmp_path / "c" / "results.json").exists() else []),
+    walls, reused = benchmark_runner.run_plan(lambda: plan + (grown if (tmp_path / "c" / "results.json").exists() else []),
                                        tmp_path / "logs", jobs=2)
     assert set(walls) == {"train-a", "train-b", "train-c", "train-d"} and not reused
     starts = [entry[1] for entry in log]
@@ -141,7 +141,7 @@ def test_runner_runs_independent_steps_side_by_side_and_a_dependent_one_after(tm
     assert {entry[3] for entry in log} == {max(1, (os.cpu_count() or 1) // 2)}
     # a second invocation reuses everything
     log.clear()
-    walls, reused = benchmark.run_plan(lambda: plan + grown, tmp_path / "logs", jobs=2)
+    walls, reused = benchmark_runner.run_plan(lambda: plan + grown, tmp_path / "logs", jobs=2)
     assert not log and reused == set(walls) and walls["train-a"] == 0.6
 
 
@@ -149,11 +149,11 @@ def test_runner_stops_at_a_failed_step_naming_its_log(tmp_path, monkeypatch):
     _fake_step(monkeypatch, [])
     plan = [("train-fail", ["fit", f"hydra.run.dir={tmp_path / 'x'}"])]
     with pytest.raises(SystemExit, match=r"train-fail failed \(exit 3\).*train-fail.log:\nit went wrong"):
-        benchmark.run_plan(lambda: plan, tmp_path / "logs", jobs=1)
+        benchmark_runner.run_plan(lambda: plan, tmp_path / "logs", jobs=1)
 
 
 def test_runner_refuses_steps_whose_checkpoints_no_step_makes(tmp_path, monkeypatch):
     _fake_step(monkeypatch, [])
     plan = [("test-x", ["test", f"ckpt_path={tmp_path / 'nowhere' / 'checkpoints' / 'last.ckpt'}"])]
     with pytest.raises(SystemExit, match="test-x read checkpoints that no step makes"):
-        benchmark.run_plan(lambda: plan, tmp_path / "logs", jobs=1)
+        benchmark_runner.run_plan(lambda: plan, tmp_path / "logs", jobs=1)

@@ -9,8 +9,9 @@ import pytest
 from hydra import compose, initialize_config_module
 from hydra.core.global_hydra import GlobalHydra
 
-from latcoop.benchmark import finished, steps
+from latcoop.benchmark import steps
 from latcoop.benchmark_presets import PRESETS, Preset
+from latcoop.benchmark_runner import finished
 from latcoop.searchpath import register_search_path
 
 
