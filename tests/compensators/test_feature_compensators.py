@@ -40,6 +40,7 @@ FORMS = {
     "warp": {"residual": True, "frame_differences": True, "warp": True},
     "correlation": {"residual": True, "frame_differences": True, "warp": True, "correlation": 1},
     "warp_state": {"residual": True, "frame_differences": True, "warp": True, "warp_state": True},
+    "erase": {"residual": True, "frame_differences": True, "warp": True, "erase": True},
 }
 
 
@@ -47,7 +48,8 @@ def trained_like(module):
     """Randomise the zero-initialised last layers of the decoders, as training would move them."""
     generator = torch.Generator().manual_seed(7)
     with torch.no_grad():
-        for decoder in (module.decode_feature, getattr(module, "decode_attention", None), module.decode_flow):
+        decoders = (module.decode_feature, getattr(module, "decode_attention", None), module.decode_flow, module.decode_erase)
+        for decoder in decoders:
             if decoder is not None:
                 decoder[-1].weight.copy_(0.3 * torch.randn(decoder[-1].weight.shape, generator=generator))
                 decoder[-1].bias.copy_(0.1 * torch.randn(decoder[-1].bias.shape, generator=generator))
@@ -156,7 +158,7 @@ def test_each_link_costs_only_its_own_tau(name, make_inputs):
 
 @pytest.mark.parametrize("name", RECURRENT)
 @pytest.mark.parametrize("with_attention", [True, False])
-@pytest.mark.parametrize("form", ["residual", "warp"])
+@pytest.mark.parametrize("form", ["residual", "warp", "erase"])
 def test_residual_form_starts_equal_to_none(name, with_attention, form, attention_net, make_inputs):
     """Untrained, a residual (or warping) compensator returns the newest received map (and its attention) exactly."""
     module = build(name, time_modulation=True, **FORMS[form])
@@ -251,7 +253,8 @@ def reference_algorithm_1(module, history, tau, ego, attention_fn):
     Residual form: each read-out adds d(h) to the previous estimate (the newest frame first);
     frame differences: the input also carries the change from the previous frame (zero at first);
     warp: each read-out also moves the newest map along the flow so far composed with this step's
-    flow, and adds d(h) to that.
+    flow, and adds d(h) to that; erase: the moved feature map is first multiplied by
+    1 - clamp(d_E(h), 0, 1).
     """
     features, attentions = [], []
     symbiotic = module.symbiotic and attention_fn is not None
@@ -275,6 +278,9 @@ def reference_algorithm_1(module, history, tau, ego, attention_fn):
     def flow_after(h, total):
         step = module.max_flow * torch.tanh(module.decode_flow(h))
         return step, step if total is None else step + bilinear(total, step, border=True)
+
+    def erased(moved, h):
+        return moved if module.decode_erase is None else moved * (1 - module.decode_erase(h).clamp(0, 1))
 
     def follow(state, step):  # warp_state: the LSTM state moves along the step's flow
         if state is None or not module.warp_state:
@@ -301,7 +307,7 @@ def reference_algorithm_1(module, history, tau, ego, attention_fn):
         total = step = moved_f = moved_w = None
         if module.warp:
             step, total = flow_after(sf[0], None)
-            moved_f, moved_w = bilinear(frames[:, -1], total), bilinear(received_w[-1], total)
+            moved_f, moved_w = erased(bilinear(frames[:, -1], total), sf[0]), bilinear(received_w[-1], total)
         f_est, f_prev = read(module.decode_feature, sf[0], frames[:, -1], moved_f), frames[:, -1]
         w_est = read(module.decode_attention, sw[0], received_w[-1], moved_w) if symbiotic else None
         for _ in range(t - 1):
@@ -312,7 +318,7 @@ def reference_algorithm_1(module, history, tau, ego, attention_fn):
             sw = module.cell_attention(x, sw) if symbiotic else None
             if module.warp:
                 step, total = flow_after(sf[0], total)
-                moved_f, moved_w = bilinear(frames[:, -1], total), bilinear(received_w[-1], total)
+                moved_f, moved_w = erased(bilinear(frames[:, -1], total), sf[0]), bilinear(received_w[-1], total)
             f_prev, f_est = f_est, read(module.decode_feature, sf[0], f_est, moved_f)
             w_est = read(module.decode_attention, sw[0], w_est, moved_w) if symbiotic else None
         if module.time_modulation:
@@ -408,3 +414,20 @@ def test_warp_state_needs_warp():
 
     with pytest.raises(ConfigError, match="warp_state=true .* needs compensator.warp=true"):
         build("ve", warp=False, warp_state=True)
+
+
+def test_erase_needs_warp():
+    with pytest.raises(ConfigError, match="erase=true .* needs compensator.warp=true"):
+        build("syncnet", warp=False, erase=True)
+
+
+def test_a_full_erase_gate_clears_the_moved_map(make_inputs):
+    """Gate 0 everywhere (d_E = 1) and no change: every link with tau >= 1 gets an all-zero estimate."""
+    module = build("ve", erase=True)
+    with torch.no_grad():
+        module.decode_erase[-1].bias.fill_(1.0)
+    history, ego = make_inputs(seed=3)
+    out = module(history, TAU, ego)
+    moved = TAU >= 1
+    assert torch.count_nonzero(out.feature[moved]) == 0
+    torch.testing.assert_close(out.feature[~moved], history[~moved, -1])

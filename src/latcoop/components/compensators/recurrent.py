@@ -103,6 +103,9 @@ class RecurrentCompensator(nn.Module):
         correlation: radius (cells) of the cost volume of each frame against the previous one that
             the LSTM also reads ((2r+1)^2 channels); 0 = none (the paper's form).
         warp_state: with ``warp``, the roll-out also moves the LSTM states along each step's flow.
+        erase: with ``warp``, the moved map is also multiplied by a learnt gate in [0, 1] (one per
+            cell, 1 at the start), so that the cells a car has left can be cleared instead of having
+            to be cancelled by the change; false: no gate.
     """
 
     level = "feature"
@@ -128,6 +131,7 @@ class RecurrentCompensator(nn.Module):
         max_flow: float = 2.0,
         correlation: int = 0,
         warp_state: bool = False,
+        erase: bool = False,
     ) -> None:
         super().__init__()
         for key, value in (
@@ -148,6 +152,11 @@ class RecurrentCompensator(nn.Module):
                 "compensator.warp_state=true moves the LSTM states along the estimate's flow, which needs "
                 "compensator.warp=true; set both, or warp_state=false."
             )
+        if erase and not warp:
+            raise ConfigError(
+                "compensator.erase=true gates the map moved along the flow, which needs compensator.warp=true; "
+                "set both, or erase=false."
+            )
         self.warp, self.max_flow, self.warp_state = bool(warp), float(max_flow), bool(warp_state)
         self.channels, self.history, self.time_modulation = channels, history, time_modulation
         self.residual, self.frame_differences = bool(residual), bool(frame_differences)
@@ -164,6 +173,8 @@ class RecurrentCompensator(nn.Module):
         self.decode_feature = _decoder(hidden, channels, zero=self.residual or self.warp)
         # the flow is read from the feature branch's state and moves feature and attention alike
         self.decode_flow = _decoder(hidden, 2, zero=True) if self.warp else None
+        # zero-initialised: the gate starts at exactly 1 (the compensator still starts equal to none)
+        self.decode_erase = _decoder(hidden, 1, zero=True) if erase else None
         self.modulate_feature = (
             TimeModulation(channels, modulation_hidden, max_tau, confidence_bias) if time_modulation else None
         )
@@ -251,6 +262,12 @@ class RecurrentCompensator(nn.Module):
         total = step if total is None else step + sample_flow(total, step, padding="border")
         return step, total
 
+    def _erased(self, moved: Tensor, hidden: Tensor) -> Tensor:
+        """The moved map times the erase gate ``1 - clamp(d_E(h), 0, 1)`` (``erase``; else unchanged)."""
+        if self.decode_erase is None:
+            return moved
+        return moved * (1.0 - self.decode_erase(hidden).clamp(0.0, 1.0))
+
     def _moved_state(self, state: Optional[LSTMState], step: Optional[Tensor]) -> Optional[LSTMState]:
         """The LSTM state moved along the last step's flow, as the estimate was (``warp_state``)."""
         if state is None or step is None or not self.warp_state:
@@ -296,7 +313,7 @@ class RecurrentCompensator(nn.Module):
         flow = step_flow = moved_f = moved_w = None
         if self.warp:
             step_flow, flow = self._flow(state_f[0], None)
-            moved_f = sample_flow(newest, flow)
+            moved_f = self._erased(sample_flow(newest, flow), state_f[0])
             moved_w = sample_flow(newest_w, flow) if with_attention else None
         feature = self._read_out(self.decode_feature, state_f[0], newest, moved_f)  # read-out for tau = 1
         attention = None
@@ -319,7 +336,7 @@ class RecurrentCompensator(nn.Module):
                 if self.warp:
                     newest = newest[keep]
                     step_flow, flow = self._flow(state_f[0], flow[keep])
-                    moved_f = sample_flow(newest, flow)
+                    moved_f = self._erased(sample_flow(newest, flow), state_f[0])
                     if with_attention:
                         newest_w = newest_w[keep]
                         moved_w = sample_flow(newest_w, flow)

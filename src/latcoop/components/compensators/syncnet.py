@@ -37,9 +37,10 @@ class SyncNet(RecurrentCompensator):
         max_flow: float = 2.0,
         correlation: int = 0,
         warp_state: bool = False,
+        erase: bool = False,
     ) -> None:
         super().__init__(
             channels, history, hidden, scales, kernel_size, time_modulation, max_tau, modulation_hidden,
             residual, frame_differences, confidence_bias, input_width, warp, max_flow,
-            correlation, warp_state,
+            correlation, warp_state, erase,
         )
