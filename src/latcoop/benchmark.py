@@ -181,7 +181,8 @@ def main(argv: list[str] | None = None) -> int:
     stage2 = {comp: runs / "train" / comp for comp in preset.compensators}
     trade_off = ""
     if preset.rates_mbit_s:
-        stage2 = {Path(arg_value(a, "hydra.run.dir")).name: Path(arg_value(a, "hydra.run.dir")) for n, a in plan if n.startswith("train-syncnet-")}
+        folders = [Path(arg_value(a, "hydra.run.dir")) for n, a in plan if n.startswith("train-syncnet-")]
+        stage2 = {folder.name: folder for folder in folders}
         rate_plot, table = benchmark_bandwidth.write_trade_off(evaluate, out)
         trade_off = f"## AP@0.5 against link rate ([{rate_plot.name}]({rate_plot.name}), [trade_off.md](trade_off.md))\n\n{table}\n"
     curves = learning_curves(stage2, out)

@@ -2,16 +2,20 @@
 
 Read from each run's ``metrics.csv`` (the CSV logger): one row per validation. The benchmark draws
 them (``stage2_curve.png``) and tabulates them, so a reader sees whether the stage-2 budget has
-flattened the curve.
+flattened the curve. To compare any runs by hand (writes ``<out>/curves.md`` and ``<out>/stage2_curve.png``):
+
+    python -m latcoop.learning_curve --out docs/results/compensation_erase off=runs/a on=runs/b
 """
 
 from __future__ import annotations
 
+import argparse
 import csv
 import math
 from pathlib import Path
 from typing import Any
 
+from latcoop.io import atomic_write_text
 from latcoop.report import save_figure
 
 COLUMNS = ("val/skill_moving", "val/skill_static", "val/skill_all", "val/confidence", "val/ap@0.5")
@@ -75,3 +79,28 @@ def learning_curves(runs: dict[str, Path], out: Path) -> dict[str, Any]:
     if not curves:
         return {"markdown": "", "plot": None}
     return {"markdown": markdown(curves), "plot": plot(curves, out / "stage2_curve.png")}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``NAME=RUN ...``: the runs' curves as ``<out>/curves.md`` (the table) and ``<out>/stage2_curve.png``."""
+    parser = argparse.ArgumentParser(prog="python -m latcoop.learning_curve", description=main.__doc__)
+    parser.add_argument("--out", type=Path, required=True, help="folder for curves.md and stage2_curve.png")
+    parser.add_argument("runs", nargs="+", metavar="NAME=RUN", help="a name for the table and a run folder with metrics.csv")
+    args = parser.parse_args(argv)
+    runs = {}
+    for item in args.runs:
+        name, sep, folder = item.partition("=")
+        if not sep or not name or not folder:
+            parser.error(f"{item!r}: give each run as NAME=RUN_FOLDER, e.g. syncnet=runs/syncnet")
+        if not (Path(folder) / "metrics.csv").is_file():
+            parser.error(f"{folder}/metrics.csv does not exist: pass a run folder written with logger=csv")
+        runs[name] = Path(folder)
+    args.out.mkdir(parents=True, exist_ok=True)
+    curves = learning_curves(runs, args.out)
+    atomic_write_text(args.out / "curves.md", curves["markdown"])
+    print(f"wrote {args.out / 'curves.md'} and {curves['plot']}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

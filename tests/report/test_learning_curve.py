@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import math
 
-from latcoop.learning_curve import learning_curves, read_curve
+import pytest
+
+from latcoop.learning_curve import learning_curves, main, read_curve
 
 HEADER = "epoch,step,train/loss,val/ap@0.5,val/confidence,val/skill_all,val/skill_moving,val/skill_static\n"
 
@@ -33,3 +35,20 @@ def test_curve_keeps_validation_rows_in_order(tmp_path):
 
 def test_no_curves_without_runs(tmp_path):
     assert learning_curves({"syncnet": tmp_path / "missing"}, tmp_path) == {"markdown": "", "plot": None}
+
+
+def test_the_command_writes_the_table_and_plot(tmp_path, capsys):
+    run = tmp_path / "syncnet"
+    run.mkdir()
+    (run / "metrics.csv").write_text(HEADER + "0,49,,0.58,0.49,0.05,0.21,-0.01\n")
+    assert main(["--out", str(tmp_path / "out"), f"with gate={run}"]) == 0
+    table = (tmp_path / "out" / "curves.md").read_text().splitlines()
+    assert table[-1] == "| with gate | 49 | 0.210 | -0.010 | 0.050 | 0.490 | 58.0 |"
+    assert (tmp_path / "out" / "stage2_curve.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("item, says", [("syncnet", "NAME=RUN_FOLDER"), ("a=missing-folder", "metrics.csv does not exist")])
+def test_the_command_rejects_bad_runs_in_one_line(item, says, tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["--out", str(tmp_path), item])
+    assert exit_.value.code == 2 and says in capsys.readouterr().err
