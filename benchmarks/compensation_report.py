@@ -1,7 +1,8 @@
 """The compensation rounds of 2026-12-17: SyncNet with and without warp, VE and FASE, and the
 ceiling (round ``warp``); SyncNet with a cost volume and with flow supervision (round ``motion``);
 SyncNet trained end to end with the fuser and head, beside DiscoNet fine-tuned the same way
-(round ``e2e``).
+(round ``e2e``); the one-pass U-Net compensator ``direct``, two-stage and end to end (round
+``direct``, 2026-12-21).
 
 Runs nothing itself: it lists the exact commands that made the runs (run them first, one or two at
 a time), then writes ``<out>/report.md`` (``latcoop report`` of the evaluations), the recovery and
@@ -75,6 +76,19 @@ ROUNDS = {
             "syncnet_e2e_h16": "r4/syncnet_e2e_h16",
         },
     },
+    # Round "direct" (2026-12-21): the one-pass U-Net compensator (compensator=direct), two-stage and
+    # end to end, beside SyncNet by the same two-stage recipe, on the benchmark's DiscoNet (retrained
+    # on 2026-12-21 for the bandwidth sweep: its AP differs from the earlier rounds' by up to 0.x).
+    "direct": {
+        "out": "docs/results/compensation_direct",
+        "eval": "r5/eval",
+        "folders": {
+            "disconet": "benchmark/train/disconet",
+            "syncnet": "r5/syncnet",
+            "direct": "r5/direct",
+            "direct_e2e": "r5/direct_e2e",
+        },
+    },
 }
 
 # The methods whose loss under latency a recovery is measured against (report.py's method names).
@@ -113,6 +127,17 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
             # how good an estimate the frozen DiscoNet needs: the stale map part of the way to the target
             ("test-disconet_oracle_blend", sweep("disconet_oracle_blend", last["disconet"], "5",
                                                  "model.oracle=0.25,0.5,0.75 data.supervision=motion ")),
+        ]
+    if round_name == "direct":
+        return [
+            train_disconet,
+            ("train-syncnet", f"latcoop fit method=disconet_syncnet {stage2} hydra.run.dir={folder['syncnet']}"),
+            ("train-direct", f"latcoop fit method=disconet_direct {stage2} hydra.run.dir={folder['direct']}"),
+            ("train-direct_e2e", f"latcoop fit method=disconet_direct {stage2} {END_TO_END} hydra.run.dir={folder['direct_e2e']}"),
+            ("test-disconet", sweep("disconet", last["disconet"], "0,1,3,5,7,10")),
+            ("test-disconet_syncnet", sweep("disconet_syncnet", last["syncnet"], "0,1,3,5,7,10")),
+            ("test-disconet_direct", sweep("disconet_direct", last["direct"], "0,1,3,5,7,10")),
+            ("test-disconet_direct_e2e", sweep("disconet_direct_e2e", last["direct_e2e"], "0,1,3,5,7,10", "tag=e2e ")),
         ]
     if round_name == "motion":
         corr = "compensator.correlation=2"

@@ -18,6 +18,7 @@ import time
 import torch
 from torch import nn
 
+from latcoop.components.compensators.direct import DirectEstimation
 from latcoop.components.compensators.fase import FeatureAttentionSymbioticEstimation
 from latcoop.components.compensators.kalman import KalmanCompensator
 from latcoop.components.compensators.none import NoCompensation
@@ -37,6 +38,7 @@ FEATURE = {
     "ve": VanillaEstimation,
     "fase": FeatureAttentionSymbioticEstimation,
     "syncnet": SyncNet,
+    "direct": DirectEstimation,  # its own defaults (no conv-LSTM sizes)
 }
 
 
@@ -81,7 +83,7 @@ def measure(
     rows = []
     with torch.no_grad():
         for name, cls in FEATURE.items():
-            extra = {} if name == "none" else sizes
+            extra = {} if name in ("none", "direct") else sizes
             module = cls(channels=channels, history=k, **extra).to(device).eval()
             params = sum(p.numel() for p in module.parameters())
             seconds = _timed(lambda m=module: m(history, latency, ego, attention_fn), repeats, device)
