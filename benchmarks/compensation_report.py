@@ -78,12 +78,13 @@ ROUNDS = {
     },
     # Round "direct" (2026-12-21): the one-pass U-Net compensator (compensator=direct), two-stage and
     # end to end, beside SyncNet by the same two-stage recipe, on the benchmark's DiscoNet (retrained
-    # on 2026-12-21 for the bandwidth sweep: its AP differs from the earlier rounds' by up to 0.x).
+    # on 2026-12-21 for the bandwidth sweep: its AP differs from the earlier rounds' by up to 0.8).
     "direct": {
         "out": "docs/results/compensation_direct",
         "eval": "r5/eval",
         "folders": {
             "disconet": "benchmark/train/disconet",
+            "disconet_e2e": "r5/disconet_e2e",
             "syncnet": "r5/syncnet",
             "direct": "r5/direct",
             "direct_e2e": "r5/direct_e2e",
@@ -132,10 +133,12 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
         return [
             train_disconet,
             ("train-syncnet", f"latcoop fit method=disconet_syncnet {stage2} hydra.run.dir={folder['syncnet']}"),
+            ("train-disconet_e2e", f"latcoop fit method=disconet {stage2} {END_TO_END} hydra.run.dir={folder['disconet_e2e']}"),
             ("train-direct", f"latcoop fit method=disconet_direct {stage2} hydra.run.dir={folder['direct']}"),
             ("train-direct_e2e", f"latcoop fit method=disconet_direct {stage2} {END_TO_END} hydra.run.dir={folder['direct_e2e']}"),
             ("test-disconet", sweep("disconet", last["disconet"], "0,1,3,5,7,10")),
             ("test-disconet_syncnet", sweep("disconet_syncnet", last["syncnet"], "0,1,3,5,7,10")),
+            ("test-disconet_e2e", sweep("disconet_e2e", last["disconet_e2e"], "0,1,3,5,7,10", "tag=e2e ")),
             ("test-disconet_direct", sweep("disconet_direct", last["direct"], "0,1,3,5,7,10")),
             ("test-disconet_direct_e2e", sweep("disconet_direct_e2e", last["direct_e2e"], "0,1,3,5,7,10", "tag=e2e ")),
         ]
@@ -230,7 +233,7 @@ def main(argv: list[str] | None = None) -> int:
         "",
         recovery_table(rows),
         *([f"Recovery against DiscoNet fine-tuned the same way with no compensator (`{E2E_BASE}`), the fair baseline "
-           "of an end-to-end stage 2:", "", recovery_table(rows, E2E_BASE)] if args.round == "e2e" else []),
+           "of an end-to-end stage 2:", "", recovery_table(rows, E2E_BASE)] if args.round in ("e2e", "direct") else []),
         "Full table (AP@0.3/0.5/0.7, skill, confidence M, AP by distance): [report.md](report.md), [report.csv](report.csv).",
         "",
         "## Stage-2 learning curves (validation: 6 batches at the training latency, every 50 steps)",
