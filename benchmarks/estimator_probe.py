@@ -115,8 +115,16 @@ def validate(model, val: dict[str, torch.Tensor], chunk: int = 64) -> tuple[list
     return (1 - total[0] / total[1]).tolist(), (1 - sums[:, 0, 1] / sums[:, 1, 1]).tolist()
 
 
+def load_links(links: Path, split: str) -> dict[str, torch.Tensor]:
+    """``<links>/<split>.pt`` as written by ``dump``; a missing file is one line naming the fix."""
+    path = links / f"{split}.pt"
+    if not path.is_file():
+        raise SystemExit(f"{path} does not exist: write it first with `python benchmarks/estimator_probe.py dump --out {links} ...`.")
+    return torch.load(path)
+
+
 def train(links: Path, specs: list[str], steps: int, every: int, batch: int, lr: float, seed: int) -> None:
-    data = {split: torch.load(links / f"{split}.pt") for split in ("train", "val")}
+    data = {split: load_links(links, split) for split in ("train", "val")}
     n, k, c = data["train"]["history"].shape[:3]
     for spec in specs:
         torch.manual_seed(seed)
@@ -149,7 +157,7 @@ def ceiling(links: Path, other: Path) -> None:
     dumped with another ``data.supervision``): e.g. how much of the current target the motion
     target (all that a compensator can know) explains."""
     for split in ("val", "train"):
-        data, alternative = torch.load(links / f"{split}.pt"), torch.load(other / f"{split}.pt")
+        data, alternative = load_links(links, split), load_links(other, split)
         if not torch.equal(data["tau"], alternative["tau"]) or not torch.equal(data["history"], alternative["history"]):
             raise SystemExit(f"{links} and {other} hold different links ({split}); dump both with the same checkpoint and seeds.")
         late = torch.nonzero(data["tau"] > 0).squeeze(1)
