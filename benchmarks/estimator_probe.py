@@ -28,12 +28,14 @@ import yaml
 from hydra import compose, initialize_config_dir
 
 from latcoop.build import build_datamodule, build_model
+from latcoop.losses import motion_feature_loss
 from latcoop.presets import preset
 from latcoop.registry import get
 from latcoop.skill import REGIONS, squared_errors
 from latcoop.types import Compensated
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
+STATIC_WEIGHT = 0.5  # model.static_weight of conf/model/default.yaml
 
 
 def dump(init: str, out: Path, batches: dict[str, int], overrides: list[str]) -> None:
@@ -81,11 +83,6 @@ def candidate(spec: str, channels: int, history: int) -> torch.nn.Module:
         key, value = pair.split("=", 1)
         args[key] = yaml.safe_load(value)
     return get("compensator", name)(**args)
-
-
-def motion_loss(value, stale, target, moving, static_weight: float = 0.5):
-    weight = static_weight + (1 - static_weight) * moving
-    return (weight * (value - target).square()).sum() / (weight * (stale - target).square()).sum().clamp_min(1e-12)
 
 
 def attention_fn(ego, other):  # FASE's branch needs some attention; a fixed similarity suffices here
@@ -139,9 +136,9 @@ def train(links: Path, specs: list[str], steps: int, every: int, batch: int, lr:
             part = {key: v[pick].float() if key != "tau" else v[pick] for key, v in data["train"].items()}
             out = model(part["history"], part["tau"], part["ego"], attention_fn)
             stale = part["history"][:, -1]
-            loss = motion_loss(out.feature, stale, part["target"], part["moving"])
+            loss = motion_feature_loss(out.feature, stale, part["target"], part["moving"], STATIC_WEIGHT)
             if out.estimate is not None:
-                loss = loss + motion_loss(out.estimate, stale, part["target"], part["moving"])
+                loss = loss + motion_feature_loss(out.estimate, stale, part["target"], part["moving"], STATIC_WEIGHT)
             optimiser.zero_grad()
             loss.backward()
             optimiser.step()

@@ -22,6 +22,17 @@ Targets = Callable[[CollabBatch, dict[str, Any]], dict[str, Optional[Tensor]]]
 TeacherLoader = Callable[[str], nn.Module]
 
 
+def motion_feature_loss(
+    value: Tensor, stale: Tensor, target: Tensor, moving: Optional[Tensor], static_weight: float
+) -> Tensor:
+    """``model.feature_loss=motion``: squared error weighted 1 on moving cells and ``static_weight``
+    elsewhere, divided by the same sum for the stale message (1 = as good as none, 0 = perfect)."""
+    weight = torch.ones_like(value[:, :1]) if moving is None else static_weight + (1 - static_weight) * moving
+    error = (weight * (value - target).square()).sum()
+    baseline = (weight * (stale - target).square()).sum()
+    return error / baseline.clamp_min(1e-12)
+
+
 class Distillation:
     """MSE between the fused map and an early-fusion teacher's feature of the latency-free scene.
 
@@ -109,10 +120,7 @@ class Objective:
         good as passing the stale message on", 0 perfect (its scale is 1 - skill)."""
         if self.kind == "mse":
             return F.mse_loss(value, target)
-        weight = torch.ones_like(value[:, :1]) if moving is None else self.static_weight + (1 - self.static_weight) * moving
-        error = (weight * (value - target).square()).sum()
-        baseline = (weight * (stale - target).square()).sum()
-        return error / baseline.clamp_min(1e-12)
+        return motion_feature_loss(value, stale, target, moving, self.static_weight)
 
     def supervision(self, batch: CollabBatch, out: dict[str, Any], targets: dict[str, Optional[Tensor]]) -> dict[str, Tensor]:
         """Feature, attention and fused-feature losses against the neighbours' true current frames,
