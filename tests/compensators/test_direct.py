@@ -67,7 +67,6 @@ def test_a_full_erase_gate_leaves_only_the_change(make_inputs):
     set_output(module, change=0.25, gate=1.0)
     out = module(history, torch.tensor([2, 5]), ego).feature
     assert torch.allclose(out, torch.full_like(out, 0.25))
-    set_output(module, change=0.25, gate=1.0)
     module.erase = False  # without the gate the moved (here: unmoved) map stays
     assert torch.allclose(module(history, torch.tensor([2, 5]), ego).feature, history[:, -1] + 0.25)
 
