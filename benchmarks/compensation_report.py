@@ -2,7 +2,8 @@
 ceiling (round ``warp``); SyncNet with a cost volume and with flow supervision (round ``motion``);
 SyncNet trained end to end with the fuser and head, beside DiscoNet fine-tuned the same way
 (round ``e2e``); the one-pass U-Net compensator ``direct``, two-stage and end to end (round
-``direct``, 2026-12-21).
+``direct``, 2026-12-21); what the history can tell, as oracles, and ``direct`` trained towards the
+traffic extrapolated from it (round ``extrapolated``, 2026-12-21 evening).
 
 Runs nothing itself: it lists the exact commands that made the runs (run them first, one or two at
 a time), then writes ``<out>/report.md`` (``latcoop report`` of the evaluations), the recovery and
@@ -91,6 +92,22 @@ ROUNDS = {
             "direct_e2e": "r5/direct_e2e",
         },
     },
+    # Round "extrapolated" (2026-12-21, evening): what can be known from the history, on the same
+    # DiscoNet as round direct. Oracles: the motion target, the traffic extrapolated from the k
+    # received frames (data.supervision=extrapolated), the true flow with and without erasing the
+    # vacated cells; and `direct` trained towards the extrapolated target, two-stage and end to end.
+    # Round direct's sweeps are linked into this round's eval folder (the same runs, one table).
+    "extrapolated": {
+        "out": "docs/results/compensation_extrapolated",
+        "eval": "r6/eval",
+        "linked": {name: "r5/eval/" + name for name in (
+            "disconet", "disconet_e2e", "disconet_syncnet", "disconet_syncnet_e2e", "disconet_direct", "disconet_direct_e2e")},
+        "folders": {
+            "disconet": "benchmark/train/disconet",
+            "direct_extrap": "r6/direct_extrap",
+            "direct_extrap_e2e": "r6/direct_extrap_e2e",
+        },
+    },
 }
 
 # The methods whose loss under latency a recovery is measured against (report.py's method names).
@@ -144,6 +161,23 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
             ("test-disconet_syncnet_e2e", sweep("disconet_syncnet_e2e", last["syncnet_e2e"], "0,1,3,5,7,10", "tag=e2e ")),
             ("test-disconet_direct", sweep("disconet_direct", last["direct"], "0,1,3,5,7,10")),
             ("test-disconet_direct_e2e", sweep("disconet_direct_e2e", last["direct_e2e"], "0,1,3,5,7,10", "tag=e2e ")),
+        ]
+    if round_name == "extrapolated":
+        extrap = "data.supervision=extrapolated"
+        linked = [(f"test-{name} (round direct's sweep, linked)", f"ln -s {runs / path} {evaluate / name}")
+                  for name, path in spec["linked"].items()]
+        return [
+            train_disconet,
+            ("train-direct_extrap", f"latcoop fit method=disconet_direct {stage2} {extrap} hydra.run.dir={folder['direct_extrap']}"),
+            ("train-direct_extrap_e2e", f"latcoop fit method=disconet_direct {stage2} {END_TO_END} {extrap} "
+             f"hydra.run.dir={folder['direct_extrap_e2e']}"),
+            *linked,
+            ("test-disconet_oracle_motion", sweep("disconet_oracle_motion", last["disconet"], "1,3,5,7,10", "model.oracle=true data.supervision=motion ")),
+            ("test-disconet_oracle_extrapolated", sweep("disconet_oracle_extrapolated", last["disconet"], "1,3,5,7,10", f"model.oracle=true {extrap} ")),
+            ("test-disconet_oracle_flow", sweep("disconet_oracle_flow", last["disconet"], "1,5,10", "model.oracle=flow ")),
+            ("test-disconet_oracle_flow_erase", sweep("disconet_oracle_flow_erase", last["disconet"], "1,5,10", "model.oracle=flow_erase ")),
+            ("test-disconet_direct_extrap", sweep("disconet_direct_extrap", last["direct_extrap"], "0,1,3,5,7,10", "tag=extrap ")),
+            ("test-disconet_direct_extrap_e2e", sweep("disconet_direct_extrap_e2e", last["direct_extrap_e2e"], "0,1,3,5,7,10", "tag=e2e_extrap ")),
         ]
     if round_name == "motion":
         corr = "compensator.correlation=2"
@@ -236,7 +270,7 @@ def main(argv: list[str] | None = None) -> int:
         "",
         recovery_table(rows),
         *([f"Recovery against DiscoNet fine-tuned the same way with no compensator (`{E2E_BASE}`), the fair baseline "
-           "of an end-to-end stage 2:", "", recovery_table(rows, E2E_BASE)] if args.round in ("e2e", "direct") else []),
+           "of an end-to-end stage 2:", "", recovery_table(rows, E2E_BASE)] if args.round in ("e2e", "direct", "extrapolated") else []),
         "Full table (AP@0.3/0.5/0.7, skill, confidence M, AP by distance): [report.md](report.md), [report.csv](report.csv).",
         "",
         "## Stage-2 learning curves (validation: 6 batches at the training latency, every 50 steps)",

@@ -128,6 +128,7 @@ def train(links: Path, specs: list[str], steps: int, every: int, batch: int, lr:
         model = candidate(spec, c, k)
         optimiser = torch.optim.Adam(model.parameters(), lr)
         late = torch.nonzero(data["train"]["tau"] > 0).squeeze(1)
+        seen = {key: v[: len(data["val"]["tau"])] for key, v in data["train"].items()}
         params = sum(p.numel() for p in model.parameters())
         print(f"== {spec} ({params:,} parameters)", flush=True)
         start, generator = time.perf_counter(), torch.Generator().manual_seed(seed)
@@ -146,15 +147,20 @@ def train(links: Path, specs: list[str], steps: int, every: int, batch: int, lr:
                 skill, by_tau = validate(model, data["val"])
                 shown = "  ".join(f"{r} {v:.3f}" for r, v in zip(REGIONS, skill, strict=True))
                 shown += "  | moving at tau " + " ".join(f"{lo}-{hi}: {v:.3f}" for (lo, hi), v in zip(TAU_BINS, by_tau, strict=True))
+                fitted = validate(model, seen)[0][1]  # the same on training links: is the plateau a fit or a generalisation limit?
+                shown += f"  | train moving {fitted:.3f}"
                 print(f"step {step:5d}  loss {loss.item():.3f}  val skill: {shown}  ({time.perf_counter() - start:.0f} s)", flush=True)
 
 
 def ceiling(links: Path, other: Path) -> None:
     """The skill, against ``links``' target, of ``other``'s target as the estimate (the same links
     dumped with another ``data.supervision``): e.g. how much of the current target the motion
-    target (all that a compensator can know) explains."""
+    target (all that a compensator can know) explains. Dumps of different lengths are compared on
+    the links both hold (the same loader order, so the shorter one's are the longer one's first)."""
     for split in ("val", "train"):
         data, alternative = load_links(links, split), load_links(other, split)
+        n = min(len(data["tau"]), len(alternative["tau"]))  # a shorter dump compares on the links it holds
+        data, alternative = ({k: v[:n] for k, v in d.items()} for d in (data, alternative))
         if not torch.equal(data["tau"], alternative["tau"]) or not torch.equal(data["history"], alternative["history"]):
             raise SystemExit(f"{links} and {other} hold different links ({split}); dump both with the same checkpoint and seeds.")
         late = torch.nonzero(data["tau"] > 0).squeeze(1)

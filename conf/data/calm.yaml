@@ -16,7 +16,7 @@ batch_size: 4
 num_workers: 0
 cache_dir: null  # null: $LATCOOP_CACHE, else ~/.cache/latcoop
 gt_rule: visible # all | visible (>= 1 LiDAR point from any agent)
-supervision: current  # compensator target: current (true grid at t) | motion (newest received grid re-rendered with the traffic of t)
+supervision: current  # compensator target: current (true grid at t) | motion (newest received grid re-rendered with the traffic of t) | extrapolated (... with the traffic its history predicts)
 frames: 40       # 8 s at 5 Hz
 scenes: {train: 32, val: 4, test: 6}
 seeds: {train: 0, val: 1, test: 2}

@@ -20,7 +20,7 @@ data:
   num_workers: 0
   cache_dir: null   # null: $LATCOOP_CACHE, else ~/.cache/latcoop
   gt_rule: visible  # all | visible (>= 1 LiDAR point from any agent)
-  supervision: current  # compensator target: current (true grid at t) | motion (newest received grid re-rendered with the traffic of t)
+  supervision: current  # compensator target: current (true grid at t) | motion (newest received grid re-rendered with the traffic of t) | extrapolated (... with the traffic its history predicts)
   frames: 20
   scenes: {train: 2, val: 1, test: 1}
   seeds: {train: 100, val: 101, test: 102}

@@ -124,7 +124,7 @@ def build_datamodule(cfg: DictConfig) -> L.LightningDataModule:
         )
     # the world's motion per cell costs ~5 ms a sample: only flow supervision and the flow oracle read it
     model = cfg.get("model") or {}
-    if _takes("data", data_name, "motion_flow") and (float(model.get("flow_weight") or 0) > 0 or model.get("oracle") == "flow"):
+    if _takes("data", data_name, "motion_flow") and (float(model.get("flow_weight") or 0) > 0 or model.get("oracle") in ("flow", "flow_erase")):
         extra["motion_flow"] = True
     return registry.build("data", plain(cfg.data), **extra)
 

@@ -222,7 +222,8 @@ def describe(cfg: DictConfig) -> str:
     distilled = "+kd" if cfg.model.get("teacher") else ""
     mode = oracle_mode(cfg.model.get("oracle"))
     fraction = f" x{mode:g}" if isinstance(mode, float) else ""  # part of the way to the target
-    oracle = "" if not mode else "+oracle(flow)" if mode == "flow" else f"+oracle({cfg.data.get('supervision', 'current')}{fraction})"
+    flows = ("flow", "flow_erase")
+    oracle = "" if not mode else f"+oracle({mode})" if mode in flows else f"+oracle({cfg.data.get('supervision', 'current')}{fraction})"
     tag = f" [{cfg.tag}]" if cfg.get("tag") else ""
     return f"{cfg.encoder.name}/{cfg.fuser.name}+{cfg.compensator.name}/{cfg.head.name}{distilled}{oracle}{tag}"
 

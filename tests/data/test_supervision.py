@@ -63,3 +63,18 @@ def test_motion_target_keeps_the_stale_pose_and_differs_only_by_traffic(pair):
 def test_unknown_supervision_is_a_clear_error():
     with pytest.raises(ConfigError, match="data.supervision='future'.*current, motion"):
         _module("future")
+
+
+def test_the_extrapolated_target_is_nearer_the_true_traffic_than_the_stale_grid(pair):
+    """data.supervision=extrapolated: the stale pose and inputs as motion's, and a grid that, where
+    cars kept their motion for tau = 3 frames, mostly shows them where they are (the motion target)."""
+    motion, extrapolated = pair[1].datasets["train"], _module("extrapolated").datasets["train"]
+    stale_off, extrapolated_off = 0, 0
+    for i in range(0, len(motion), 7):
+        a, b = motion[i], extrapolated[i]
+        late = b["neighbour_mask"] & (b["tau"] > 0)
+        assert torch.equal(a["history_bev"], b["history_bev"]) and torch.equal(a["current_pose"], b["current_pose"])
+        assert torch.equal(a["current_bev"][~late], b["current_bev"][~late])
+        stale_off += int((b["history_bev"][late, -1] != a["current_bev"][late]).sum())
+        extrapolated_off += int((b["current_bev"][late] != a["current_bev"][late]).sum())
+    assert 0 < extrapolated_off < stale_off / 2

@@ -173,8 +173,33 @@ def test_the_flow_oracle_fuses_the_stale_map_moved_by_the_true_motion(tmp_path):
     torch.testing.assert_close(seen[-1][mask][..., :-1], stale[..., 1:])  # each cell reads its right neighbour
 
 
+def test_the_erasing_flow_oracle_also_empties_the_cells_a_moved_car_vacated(tmp_path):
+    """model.oracle=flow_erase: as flow, and feature cells whose grid cells are mostly unknown (only
+    a moved car's old footprint covers them) are zero; the rest is the plain flow oracle's map."""
+    overrides = [*BASE, "fuser=disconet", "compensator=none", "channel=fixed", "channel.tau=2"]
+    batch = first_batch(compose_config(overrides, tmp_path))
+    (b, j), grid = batch.neighbour_mask.shape, batch.history_bev.shape[-1]
+    batch.motion_flow = torch.zeros(b, j, 3, grid, grid)
+    batch.motion_flow[:, :, 2] = 1.0
+    batch.motion_flow[:, :, 2, : grid // 2, : grid // 2] = 0.0  # the top-left quarter was vacated
+    seen = {}
+    for oracle in ("flow", "flow_erase"):
+        torch.manual_seed(0)  # the same weights for both
+        model = build_model(compose_config([*overrides, f"model.oracle={oracle}"], tmp_path)).eval()
+        handle = model.fuser.register_forward_hook(lambda _m, args, _o, o=oracle: seen.__setitem__(o, args[1].clone()))
+        with torch.no_grad():
+            model(batch)
+        handle.remove()
+    mask = batch.neighbour_mask
+    plain, erased = seen["flow"][mask], seen["flow_erase"][mask]
+    h = plain.shape[-1] // 2
+    assert plain[..., :h, :h].abs().sum() > 0 and erased[..., :h, :h].abs().sum() == 0
+    torch.testing.assert_close(erased[..., h:, :], plain[..., h:, :])
+    torch.testing.assert_close(erased[..., :h, h:], plain[..., :h, h:])
+
+
 @pytest.mark.parametrize(("overrides", "wanted"), [
-    ([], False), (["model.flow_weight=1.0"], True), (["model.oracle=flow"], True), (["model.oracle=true"], False),
+    ([], False), (["model.flow_weight=1.0"], True), (["model.oracle=flow"], True), (["model.oracle=flow_erase"], True), (["model.oracle=true"], False),
 ])
 def test_batches_carry_the_world_motion_only_when_something_reads_it(overrides, wanted, tmp_path):
     """motion_flow costs ~5 ms a sample: built only for flow supervision and the flow oracle."""
@@ -183,7 +208,7 @@ def test_batches_carry_the_world_motion_only_when_something_reads_it(overrides, 
 
 
 @pytest.mark.parametrize(("oracle", "label"), [
-    ("false", ""), ("true", "+oracle(current)"), ("flow", "+oracle(flow)"), ("0.25", "+oracle(current x0.25)"),
+    ("false", ""), ("true", "+oracle(current)"), ("flow", "+oracle(flow)"), ("flow_erase", "+oracle(flow_erase)"), ("0.25", "+oracle(current x0.25)"),
 ])
 def test_reports_name_each_oracle_mode(oracle, label, tmp_path):
     """A fractional oracle's runs are told apart in reports (one row per fraction)."""

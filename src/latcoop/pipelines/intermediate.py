@@ -60,11 +60,14 @@ class IntermediatePipeline(Pipeline):
                 estimate = Compensated(feature=targets["feature"], attention=None)
                 if targets["attention"] is not None:
                     attention = targets["attention"]
-            elif self.oracle == "flow":  # the stale map moved by the world's own motion, nothing else
+            elif self.oracle in ("flow", "flow_erase"):  # the stale map moved by the world's own motion
                 if batch.motion_flow is None:
-                    raise ConfigError("model.oracle=flow needs data that knows each car's motion (the synthetic world).")
-                flow, _ = target_flow(batch.motion_flow[mask], (h, w), self.range_m)
-                estimate = Compensated(feature=sample_flow(received[:, -1], flow))
+                    raise ConfigError(f"model.oracle={self.oracle} needs data that knows each car's motion (the synthetic world).")
+                flow, known = target_flow(batch.motion_flow[mask], (h, w), self.range_m)
+                moved = sample_flow(received[:, -1], flow)
+                if self.oracle == "flow_erase":  # and the cells a moved car vacated emptied (no ghost)
+                    moved = moved * (known >= 0.5)
+                estimate = Compensated(feature=moved)
             neighbours = neighbours.index_put((mask,), estimate.feature)
             if estimate.attention is not None:
                 attention = ego.new_zeros(b, j, 1, h, w).index_put((mask,), estimate.attention)
@@ -117,16 +120,18 @@ def split_of(batch: CollabBatch) -> str:
 
 def oracle_mode(oracle: Union[bool, str, float, None]) -> Union[str, float, None]:
     """``model.oracle``: false (none), true or ``target`` (the supervision target), ``flow`` (the
-    stale map moved along the world's true motion), or a number s in (0, 1): the stale map moved a
+    stale map moved along the world's true motion), ``flow_erase`` (the same with the cells a moved
+    car vacated set to zero), or a number s in (0, 1): the stale map moved a
     fraction s of the way to the target, ``stale + s (target - stale)`` (how good an estimate must
     be, in feature space, for the detector to use it: its skill is 1 - (1 - s)^2)."""
-    modes = {False: None, None: None, True: "target", "target": "target", "flow": "flow"}
+    modes = {False: None, None: None, True: "target", "target": "target", "flow": "flow", "flow_erase": "flow_erase"}
     if isinstance(oracle, (bool, str)) or oracle is None:
         if oracle in modes:
             return modes[oracle]
     elif is_number(oracle) and 0 < oracle < 1:
         return float(oracle)
     raise ConfigError(
-        f"model.oracle={oracle!r}: use false, true (the supervision target), flow (the world's true motion) "
+        f"model.oracle={oracle!r}: use false, true (the supervision target), flow (the world's true motion), "
+        "flow_erase (the same, vacated cells emptied) "
         "or a number between 0 and 1 (that fraction of the way from the stale map to the target)."
     )

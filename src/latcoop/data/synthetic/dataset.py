@@ -32,14 +32,17 @@ from latcoop.data.pose_error.none import NoPoseError
 from latcoop.data.resumable import sample_key
 from latcoop.data.world.boxes import relative_pose
 from latcoop.data.world.config import WorldConfig
+from latcoop.data.world.extrapolate import extrapolate_boxes
 from latcoop.data.world.scene import moved_grid
 from latcoop.data.world.voxels import unpack
 from latcoop.errors import ConfigError, DataError
 
 # What the compensator's feature target shows (data.supervision): ``current``, each neighbour's
 # true grid at t from its pose at t; ``motion``, its newest received grid re-rendered with the
-# traffic of t (same pose and sensor noise), so that it differs from the stale one only where cars moved.
-SUPERVISION = ("current", "motion")
+# traffic of t (same pose and sensor noise), so that it differs from the stale one only where cars moved;
+# ``extrapolated``, the same against the traffic each car's motion in the k received frames predicts
+# for t (data/world/extrapolate.py): a bound on what any compensator can know, for ``model.oracle``.
+SUPERVISION = ("current", "motion", "extrapolated")
 
 
 class SyntheticCollabDataset(Dataset):
@@ -117,12 +120,13 @@ class SyntheticCollabDataset(Dataset):
         current_bev = unpack(scene["bev"][neighbours, t], grid)
         current_pose = relative_pose(scene["agent_pose"][neighbours, t].astype(np.float64), ego_pose)
         current_key = first_key + neighbours * num_frames + t
-        if self.supervision == "motion":
-            # the newest received frame re-rendered with the traffic of t: it differs from the stale
-            # message only where cars moved (the part a compensator can predict)
+        if self.supervision != "current":
+            # the newest received frame re-rendered with the traffic of t (or with the traffic its
+            # history predicts for t): it differs from the stale message only where cars moved
             late = np.flatnonzero(delivered & (tau > 0))
             for j in late:  # data loading, not a forward pass: one sweep per late link
-                current_bev[j] = moved_grid(scene, self.world, int(neighbours[j]), int(frames[j, -1]), t)
+                cars = t if self.supervision == "motion" else extrapolate_boxes(scene["car_boxes"][frames[j]], int(tau[j]))
+                current_bev[j] = moved_grid(scene, self.world, int(neighbours[j]), int(frames[j, -1]), cars)
             # supervision: the true pose of the newest received frame
             newest = scene["agent_pose"][neighbours[late], frames[late, -1]].astype(np.float64)
             current_pose[late] = relative_pose(newest, ego_pose)

@@ -36,16 +36,18 @@ def _stage_rng(seed: int, stage: int, *extra: int) -> np.random.Generator:
 
 
 def sweep(
-    scene: dict[str, np.ndarray], cfg: WorldConfig, agent: int, t: int, noise: bool = True, cars_at: int | None = None
+    scene: dict[str, np.ndarray], cfg: WorldConfig, agent: int, t: int, noise: bool = True,
+    cars_at: int | np.ndarray | None = None,
 ) -> Sweep:
     """Agent ``agent``'s sweep at frame ``t`` in world coordinates (hit ids index cars, then buildings).
 
     The agent's own car is not cast against (the sensor sits on its roof). ``cars_at``: cast from
     the pose (and with the range noise) of frame ``t`` against the cars of frame ``cars_at``: what
-    the agent would have seen had the traffic already moved on.
+    the agent would have seen had the traffic already moved on; or boxes [N, 5] of every car to cast
+    against instead (e.g. extrapolated ones).
     """
-    cars_t = t if cars_at is None else cars_at
-    cars = np.column_stack([scene["car_boxes"][cars_t], scene["car_height"]]).astype(np.float64)
+    boxes_now = scene["car_boxes"][t if cars_at is None else cars_at] if np.ndim(cars_at) == 0 else cars_at
+    cars = np.column_stack([boxes_now, scene["car_height"]]).astype(np.float64)
     n_cars = len(cars)
     keep = np.flatnonzero(np.arange(n_cars) != scene["agent_car"][agent])
     boxes = np.concatenate([cars[keep], scene["buildings"].astype(np.float64)])
@@ -92,7 +94,9 @@ def _grid(scene: dict[str, np.ndarray], cfg: WorldConfig, agent: int, t: int, re
     return occupancy(local, cfg.grid)
 
 
-def moved_grid(scene: dict[str, np.ndarray], cfg: WorldConfig, agent: int, t: int, cars_at: int) -> np.ndarray:
+def moved_grid(
+    scene: dict[str, np.ndarray], cfg: WorldConfig, agent: int, t: int, cars_at: int | np.ndarray
+) -> np.ndarray:
     """Occupancy [Z, H, W] in the agent's frame at ``t`` of its sweep from ``t`` against the cars of
-    ``cars_at``: the agent's grid of frame t, changed only where the traffic moved between the two."""
+    frame ``cars_at`` (or boxes [N, 5]): the agent's grid of frame t, changed only where the traffic moved."""
     return _grid(scene, cfg, agent, t, sweep(scene, cfg, agent, t, cars_at=cars_at))
