@@ -95,7 +95,7 @@ ROUNDS = {
     # Round "extrapolated" (2026-12-21, evening): what can be known from the history, on the same
     # DiscoNet as round direct. Oracles: the motion target, the traffic extrapolated from the k
     # received frames (data.supervision=extrapolated), the true flow with and without erasing the
-    # vacated cells; and `direct` trained towards the extrapolated target, two-stage and end to end.
+    # vacated cells, and both a cell wider; and `direct` trained towards the extrapolated target, two-stage and end to end.
     # Round direct's sweeps are linked into this round's eval folder (the same runs, one table).
     "extrapolated": {
         "out": "docs/results/compensation_extrapolated",
@@ -176,6 +176,7 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
             ("test-disconet_oracle_extrapolated", sweep("disconet_oracle_extrapolated", last["disconet"], "1,3,5,7,10", f"model.oracle=true {extrap} ")),
             ("test-disconet_oracle_flow", sweep("disconet_oracle_flow", last["disconet"], "1,5,10", "model.oracle=flow ")),
             ("test-disconet_oracle_flow_erase", sweep("disconet_oracle_flow_erase", last["disconet"], "1,5,10", "model.oracle=flow_erase ")),
+            ("test-disconet_oracle_flow_wide", sweep("disconet_oracle_flow_wide", last["disconet"], "1,5,10", "model.oracle=flow_wide ")),
             ("test-disconet_direct_extrap", sweep("disconet_direct_extrap", last["direct_extrap"], "0,1,3,5,7,10", "tag=extrap ")),
             ("test-disconet_direct_extrap_e2e", sweep("disconet_direct_extrap_e2e", last["direct_extrap_e2e"], "0,1,3,5,7,10", "tag=e2e_extrap ")),
         ]

@@ -38,7 +38,8 @@ distill_weight: 1.0
 # i.e. what a perfect compensator would send; `latcoop test ... model.oracle=true data.supervision=motion`
 # gives the ceiling of any compensator that moves the traffic of the newest received map.
 # `model.oracle=flow` instead moves the stale map along the world's true motion (synthetic data):
-# the ceiling of a perfect flow with nothing else; `flow_erase` the same with vacated cells emptied.
+# the ceiling of a perfect flow with nothing else; `flow_erase` the same with vacated cells emptied,
+# `flow_wide` both one feature cell wider (a car's feature spreads over the cells around it).
 # A number s in (0, 1): the stale map moved a fraction s of the way to the target (skill 1 - (1 - s)^2):
 # how good an estimate the detector needs.
 oracle: false

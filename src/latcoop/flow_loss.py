@@ -9,8 +9,11 @@ directly, everywhere at once.
 
 from __future__ import annotations
 
+import torch
 import torch.nn.functional as F
 from torch import Tensor
+
+from latcoop.geometry.warp import sample_flow
 
 
 def target_flow(motion_flow: Tensor, size: tuple[int, int], range_m: float) -> tuple[Tensor, Tensor]:
@@ -41,3 +44,29 @@ def flow_loss(flow: Tensor, motion_flow: Tensor, range_m: float, static_weight: 
     if static.any():
         loss = loss + static_weight * error[static].mean()
     return loss
+
+
+def moved_by_true_motion(stale: Tensor, motion_flow: Tensor, range_m: float, mode: str = "flow") -> Tensor:
+    """The stale map [E, C, h, w] moved along the world's own motion (``model.oracle``'s flow modes).
+
+    ``flow``: each cell a moved car covers at t reads where its content was; ``flow_erase``: also
+    the cells only the car's old footprint covers are emptied (no ghost); ``flow_wide``: both one
+    feature cell wider, since the encoder spreads a car over the cells around it (a cell next to a
+    moved car's footprint moves with the car's mean flow there, and one next to its old footprint
+    that no new footprint reaches is emptied).
+    """
+    flow, known = target_flow(motion_flow, tuple(stale.shape[-2:]), range_m)
+    keep = None
+    if mode == "flow_erase":
+        keep = known >= 0.5
+    elif mode == "flow_wide":
+        covered = (flow.abs().sum(1, keepdim=True) > 0).to(flow.dtype)  # cells a moved car covers at t
+        near = F.avg_pool2d(covered, 3, 1, 1, count_include_pad=False)
+        around = F.avg_pool2d(flow * covered, 3, 1, 1, count_include_pad=False) / near.clamp_min(1e-6)
+        flow = torch.where((covered == 0) & (near > 0), around, flow)
+        vacated = F.max_pool2d((known < 0.5).to(flow.dtype), 3, 1, 1)
+        keep = (vacated == 0) | (near > 0)
+    elif mode != "flow":
+        raise ValueError(f"unknown flow oracle {mode!r}")
+    moved = sample_flow(stale, flow)
+    return moved if keep is None else moved * keep

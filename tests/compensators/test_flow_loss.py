@@ -36,3 +36,24 @@ def test_loss_is_zero_for_the_true_flow_and_grows_with_the_error():
     torch.testing.assert_close(flow_loss(static_wrong, motion, 16.0, 0.5), torch.tensor(0.5 / 14))
     zero = torch.zeros_like(target)
     assert flow_loss(zero, motion, 16.0, 0.5) > moved_error  # no flow at all is worse
+
+
+def test_the_flow_oracles_move_a_car_and_what_they_leave_behind():
+    """A car feature (1 on its cell, 0.5 on the eight around it) that moved one cell to the right:
+    ``flow`` copies the car cell and leaves a ghost, ``flow_erase`` empties the old cell but leaves
+    the old halo, ``flow_wide`` moves the car with its halo: exactly the stale map shifted."""
+    from latcoop.flow_loss import moved_by_true_motion
+
+    stale = torch.zeros(1, 1, 8, 8)
+    stale[..., 2:5, 2:5] = 0.5
+    stale[..., 3, 3] = 1.0
+    motion = torch.zeros(1, 3, 8, 8)  # grid = feature cells of 1 m (range 4 m)
+    motion[:, 2] = 1.0
+    motion[:, 0, 3, 4] = -1.0  # the content of cell (3, 4) was one cell to the left
+    motion[:, 2, 3, 3] = 0.0  # the old footprint: vacated
+    flow = moved_by_true_motion(stale, motion, 4.0, "flow")
+    assert flow[0, 0, 3, 4] == 1.0 and flow[0, 0, 3, 3] == 1.0  # the car and its ghost
+    erased = moved_by_true_motion(stale, motion, 4.0, "flow_erase")
+    assert erased[0, 0, 3, 4] == 1.0 and erased[0, 0, 3, 3] == 0.0 and erased[0, 0, 3, 2] == 0.5
+    wide = moved_by_true_motion(stale, motion, 4.0, "flow_wide")
+    torch.testing.assert_close(wide, torch.roll(stale, 1, dims=-1))

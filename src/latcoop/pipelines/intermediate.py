@@ -10,8 +10,8 @@ import torch.nn.functional as F
 from torch import Tensor
 
 from latcoop.errors import ConfigError, is_number
-from latcoop.flow_loss import target_flow
-from latcoop.geometry.warp import sample_flow, warp_to_ego
+from latcoop.flow_loss import moved_by_true_motion
+from latcoop.geometry.warp import warp_to_ego
 from latcoop.pipelines.base import Pipeline
 from latcoop.types import CollabBatch, Compensated
 
@@ -60,14 +60,10 @@ class IntermediatePipeline(Pipeline):
                 estimate = Compensated(feature=targets["feature"], attention=None)
                 if targets["attention"] is not None:
                     attention = targets["attention"]
-            elif self.oracle in ("flow", "flow_erase"):  # the stale map moved by the world's own motion
+            elif self.oracle in FLOW_ORACLES:  # the stale map moved by the world's own motion
                 if batch.motion_flow is None:
                     raise ConfigError(f"model.oracle={self.oracle} needs data that knows each car's motion (the synthetic world).")
-                flow, known = target_flow(batch.motion_flow[mask], (h, w), self.range_m)
-                moved = sample_flow(received[:, -1], flow)
-                if self.oracle == "flow_erase":  # and the cells a moved car vacated emptied (no ghost)
-                    moved = moved * (known >= 0.5)
-                estimate = Compensated(feature=moved)
+                estimate = Compensated(feature=moved_by_true_motion(received[:, -1], batch.motion_flow[mask], self.range_m, self.oracle))
             neighbours = neighbours.index_put((mask,), estimate.feature)
             if estimate.attention is not None:
                 attention = ego.new_zeros(b, j, 1, h, w).index_put((mask,), estimate.attention)
@@ -118,13 +114,16 @@ def split_of(batch: CollabBatch) -> str:
     return str(split[0]) if split else ""
 
 
+FLOW_ORACLES = ("flow", "flow_erase", "flow_wide")  # latcoop.flow_loss.moved_by_true_motion's modes
+
+
 def oracle_mode(oracle: Union[bool, str, float, None]) -> Union[str, float, None]:
     """``model.oracle``: false (none), true or ``target`` (the supervision target), ``flow`` (the
     stale map moved along the world's true motion), ``flow_erase`` (the same with the cells a moved
-    car vacated set to zero), or a number s in (0, 1): the stale map moved a
+    car vacated set to zero), ``flow_wide`` (both one feature cell wider), or a number s in (0, 1): the stale map moved a
     fraction s of the way to the target, ``stale + s (target - stale)`` (how good an estimate must
     be, in feature space, for the detector to use it: its skill is 1 - (1 - s)^2)."""
-    modes = {False: None, None: None, True: "target", "target": "target", "flow": "flow", "flow_erase": "flow_erase"}
+    modes = {False: None, None: None, True: "target", "target": "target", **{m: m for m in FLOW_ORACLES}}
     if isinstance(oracle, (bool, str)) or oracle is None:
         if oracle in modes:
             return modes[oracle]
@@ -132,6 +131,6 @@ def oracle_mode(oracle: Union[bool, str, float, None]) -> Union[str, float, None
         return float(oracle)
     raise ConfigError(
         f"model.oracle={oracle!r}: use false, true (the supervision target), flow (the world's true motion), "
-        "flow_erase (the same, vacated cells emptied) "
+        "flow_erase (the same, vacated cells emptied), flow_wide (both a cell wider) "
         "or a number between 0 and 1 (that fraction of the way from the stale map to the target)."
     )
