@@ -95,17 +95,19 @@ ROUNDS = {
     # Round "extrapolated" (2026-12-21, evening): what can be known from the history, on the same
     # DiscoNet as round direct. Oracles: the motion target, the traffic extrapolated from the k
     # received frames (data.supervision=extrapolated), the true flow with and without erasing the
-    # vacated cells, and both a cell wider; and `direct` trained towards the extrapolated target, two-stage and end to end.
-    # Round direct's sweeps are linked into this round's eval folder (the same runs, one table).
+    # vacated cells, both a cell wider, and the received grid moved before encoding; and `direct` trained towards the extrapolated target, two-stage and end to end
+    # (and end to end with twice the budget).
+    # Round direct's sweeps are copied into this round's eval folder (the same runs, one table).
     "extrapolated": {
         "out": "docs/results/compensation_extrapolated",
         "eval": "r6/eval",
-        "linked": {name: "r5/eval/" + name for name in (
+        "copied": {name: "r5/eval/" + name for name in (
             "disconet", "disconet_e2e", "disconet_syncnet", "disconet_syncnet_e2e", "disconet_direct", "disconet_direct_e2e")},
         "folders": {
             "disconet": "benchmark/train/disconet",
             "direct_extrap": "r6/direct_extrap",
             "direct_extrap_e2e": "r6/direct_extrap_e2e",
+            "direct_extrap_e2e_800": "r6/direct_extrap_e2e_800",
         },
     },
 }
@@ -164,21 +166,27 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
         ]
     if round_name == "extrapolated":
         extrap = "data.supervision=extrapolated"
-        linked = [(f"test-{name} (round direct's sweep, linked)", f"ln -s {runs / path} {evaluate / name}")
-                  for name, path in spec["linked"].items()]
+        copied = [(f"test-{name} (round direct's sweep, copied)", f"cp -r {runs / path} {evaluate / name}")
+                  for name, path in spec["copied"].items()]
         return [
             train_disconet,
             ("train-direct_extrap", f"latcoop fit method=disconet_direct {stage2} {extrap} hydra.run.dir={folder['direct_extrap']}"),
             ("train-direct_extrap_e2e", f"latcoop fit method=disconet_direct {stage2} {END_TO_END} {extrap} "
              f"hydra.run.dir={folder['direct_extrap_e2e']}"),
-            *linked,
+            ("train-direct_extrap_e2e_800 (twice the budget)", f"latcoop fit method=disconet_direct {stage2} {END_TO_END} {extrap} "
+             f"trainer.max_epochs=16 'model.lr_milestones=[12]' hydra.run.dir={folder['direct_extrap_e2e_800']}"),
+            *copied,
             ("test-disconet_oracle_motion", sweep("disconet_oracle_motion", last["disconet"], "1,3,5,7,10", "model.oracle=true data.supervision=motion ")),
             ("test-disconet_oracle_extrapolated", sweep("disconet_oracle_extrapolated", last["disconet"], "1,3,5,7,10", f"model.oracle=true {extrap} ")),
             ("test-disconet_oracle_flow", sweep("disconet_oracle_flow", last["disconet"], "1,5,10", "model.oracle=flow ")),
             ("test-disconet_oracle_flow_erase", sweep("disconet_oracle_flow_erase", last["disconet"], "1,5,10", "model.oracle=flow_erase ")),
             ("test-disconet_oracle_flow_wide", sweep("disconet_oracle_flow_wide", last["disconet"], "1,5,10", "model.oracle=flow_wide ")),
+            ("test-disconet_oracle_grid_flow", sweep("disconet_oracle_grid_flow", last["disconet"], "1,5,10", "model.oracle=grid_flow ")),
+            ("test-disconet_oracle_grid", sweep("disconet_oracle_grid", last["disconet"], "1,5,10", "model.oracle=grid ")),
             ("test-disconet_direct_extrap", sweep("disconet_direct_extrap", last["direct_extrap"], "0,1,3,5,7,10", "tag=extrap ")),
             ("test-disconet_direct_extrap_e2e", sweep("disconet_direct_extrap_e2e", last["direct_extrap_e2e"], "0,1,3,5,7,10", "tag=e2e_extrap ")),
+            ("test-disconet_direct_extrap_e2e_800", sweep("disconet_direct_extrap_e2e_800", last["direct_extrap_e2e_800"], "0,1,3,5,7,10",
+                                                          "tag=e2e_extrap_800 ")),
         ]
     if round_name == "motion":
         corr = "compensator.correlation=2"

@@ -21,7 +21,7 @@ from latcoop.checkpoints import load_checkpoint, stored_config
 from latcoop.detector import CollaborativeDetector
 from latcoop.errors import ConfigError
 from latcoop.message_size import message_bytes
-from latcoop.pipelines.intermediate import FLOW_ORACLES
+from latcoop.pipelines.intermediate import MOTION_ORACLES
 
 COMPONENT_GROUPS = ("encoder", "compensator", "fuser", "head")
 log = logging.getLogger("latcoop")
@@ -125,7 +125,7 @@ def build_datamodule(cfg: DictConfig) -> L.LightningDataModule:
         )
     # the world's motion per cell costs ~5 ms a sample: only flow supervision and the flow oracle read it
     model = cfg.get("model") or {}
-    if _takes("data", data_name, "motion_flow") and (float(model.get("flow_weight") or 0) > 0 or model.get("oracle") in FLOW_ORACLES):
+    if _takes("data", data_name, "motion_flow") and (float(model.get("flow_weight") or 0) > 0 or model.get("oracle") in MOTION_ORACLES):
         extra["motion_flow"] = True
     return registry.build("data", plain(cfg.data), **extra)
 

@@ -70,3 +70,11 @@ def moved_by_true_motion(stale: Tensor, motion_flow: Tensor, range_m: float, mod
         raise ValueError(f"unknown flow oracle {mode!r}")
     moved = sample_flow(stale, flow)
     return moved if keep is None else moved * keep
+
+
+def grid_moved_by_true_motion(grid: Tensor, motion_flow: Tensor, range_m: float) -> Tensor:
+    """A grid [E, Z, H, W] in the ego's frame at t with every moved car's cells read from where they
+    were (``motion_flow`` [E, 3, H, W] at the grid's resolution) and the cells only an old footprint
+    covers emptied: the traffic moved before encoding, not after (``model.oracle=grid_flow``)."""
+    cell_m = 2 * range_m / grid.shape[-1]
+    return sample_flow(grid, motion_flow[:, :2] / cell_m) * motion_flow[:, 2:3]

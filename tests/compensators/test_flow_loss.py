@@ -57,3 +57,22 @@ def test_the_flow_oracles_move_a_car_and_what_they_leave_behind():
     assert erased[0, 0, 3, 4] == 1.0 and erased[0, 0, 3, 3] == 0.0 and erased[0, 0, 3, 2] == 0.5
     wide = moved_by_true_motion(stale, motion, 4.0, "flow_wide")
     torch.testing.assert_close(wide, torch.roll(stale, 1, dims=-1))
+
+
+def test_the_grid_oracle_moves_occupied_cells_and_empties_what_they_left():
+    """grid_flow's grid: a car's occupied cells read from where they were (2 m to the left, two grid
+    cells of 1 m); the cells of its old footprint that the new one does not cover are empty."""
+    from latcoop.flow_loss import grid_moved_by_true_motion
+
+    grid = torch.zeros(1, 2, 8, 8)
+    grid[:, :, 3:5, 2:4] = 1.0  # the car at t - tau: rows 3-4, columns 2-3
+    grid[:, 0, 7, 7] = 1.0  # a static return elsewhere
+    motion = torch.zeros(1, 3, 8, 8)
+    motion[:, 2] = 1.0
+    motion[:, 0, 3:5, 4:6] = -2.0  # at t the car covers columns 4-5; its content came from 2 m left
+    motion[:, 2, 3:5, 2:4] = 0.0  # the old footprint, vacated
+    moved = grid_moved_by_true_motion(grid, motion, range_m=4.0)
+    expected = torch.zeros_like(grid)
+    expected[:, :, 3:5, 4:6] = 1.0
+    expected[:, 0, 7, 7] = 1.0
+    torch.testing.assert_close(moved, expected)
