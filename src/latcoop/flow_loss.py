@@ -75,6 +75,7 @@ def moved_by_true_motion(stale: Tensor, motion_flow: Tensor, range_m: float, mod
 def grid_moved_by_true_motion(grid: Tensor, motion_flow: Tensor, range_m: float) -> Tensor:
     """A grid [E, Z, H, W] in the ego's frame at t with every moved car's cells read from where they
     were (``motion_flow`` [E, 3, H, W] at the grid's resolution) and the cells only an old footprint
-    covers emptied: the traffic moved before encoding, not after (``model.oracle=grid_flow``)."""
+    covers emptied: the traffic moved before encoding, not after (``model.oracle=grid_flow``).
+    Nearest-cell reads: occupancy stays 0 or 1, as the encoder knows it."""
     cell_m = 2 * range_m / grid.shape[-1]
-    return sample_flow(grid, motion_flow[:, :2] / cell_m) * motion_flow[:, 2:3]
+    return sample_flow(grid, motion_flow[:, :2] / cell_m, mode="nearest") * motion_flow[:, 2:3]

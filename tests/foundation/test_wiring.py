@@ -212,7 +212,7 @@ def test_the_grid_oracles_fuse_the_newest_received_grid_encoded_again_from_the_e
     with torch.no_grad():
         stale = model(batch)["stale"]
         mask = batch.neighbour_mask
-        grid = warp_to_ego(batch.history_bev[:, :, -1][mask], batch.history_pose[:, :, -1][mask], model.range_m)
+        grid = warp_to_ego(batch.history_bev[:, :, -1][mask], batch.history_pose[:, :, -1][mask], model.range_m, mode="nearest")
         expected = model.encoder(grid).feature
     handle.remove()
     torch.testing.assert_close(seen[-1][mask], expected)

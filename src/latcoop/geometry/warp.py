@@ -57,8 +57,9 @@ def warp_to_ego(maps: Tensor, pose: Tensor, range_m: float, mode: str = "bilinea
     return F.grid_sample(maps, grid, mode=mode, padding_mode="zeros", align_corners=False)
 
 
-def sample_flow(maps: Tensor, flow: Tensor, padding: str = "zeros") -> Tensor:
-    """``maps`` [n, c, h, w] read at p + flow(p) (``flow`` [n, 2, h, w] in cells, x then y), bilinear.
+def sample_flow(maps: Tensor, flow: Tensor, padding: str = "zeros", mode: str = "bilinear") -> Tensor:
+    """``maps`` [n, c, h, w] read at p + flow(p) (``flow`` [n, 2, h, w] in cells, x then y),
+    bilinear (or ``mode="nearest"``, e.g. for occupancy).
 
     Zeros outside the map for features (nothing is known there); ``border`` for a flow field.
     """
@@ -72,4 +73,4 @@ def sample_flow(maps: Tensor, flow: Tensor, padding: str = "zeros") -> Tensor:
     x = (2 * (xs + flow[:, 0]) + 1) / w - 1
     y = (2 * (ys + flow[:, 1]) + 1) / h - 1
     grid = torch.stack([x, y], dim=-1)
-    return F.grid_sample(maps, grid, mode="bilinear", padding_mode=padding, align_corners=False)
+    return F.grid_sample(maps, grid, mode=mode, padding_mode=padding, align_corners=False)

@@ -64,7 +64,7 @@ class IntermediatePipeline(Pipeline):
                 if batch.motion_flow is None and self.oracle in MOTION_ORACLES:
                     raise ConfigError(f"model.oracle={self.oracle} needs data that knows each car's motion (the synthetic world).")
                 if self.oracle in GRID_ORACLES:  # the newest received grid seen from the ego's now, encoded again
-                    grid = warp_to_ego(history[:, -1], poses.view(e, k, 3)[:, -1], self.range_m)
+                    grid = warp_to_ego(history[:, -1], poses.view(e, k, 3)[:, -1], self.range_m, mode="nearest")
                     if self.oracle == "grid_flow":
                         grid = grid_moved_by_true_motion(grid, batch.motion_flow[mask], self.range_m)
                     moved = self.encoder(grid).feature
