@@ -182,7 +182,6 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
             ("test-disconet_oracle_flow_erase", sweep("disconet_oracle_flow_erase", last["disconet"], "1,5,10", "model.oracle=flow_erase ")),
             ("test-disconet_oracle_flow_wide", sweep("disconet_oracle_flow_wide", last["disconet"], "1,5,10", "model.oracle=flow_wide ")),
             ("test-disconet_oracle_grid_flow", sweep("disconet_oracle_grid_flow", last["disconet"], "1,5,10", "model.oracle=grid_flow ")),
-            ("test-disconet_oracle_grid", sweep("disconet_oracle_grid", last["disconet"], "1,5,10", "model.oracle=grid ")),
             ("test-disconet_direct_extrap", sweep("disconet_direct_extrap", last["direct_extrap"], "0,1,3,5,7,10", "tag=extrap ")),
             ("test-disconet_direct_extrap_e2e", sweep("disconet_direct_extrap_e2e", last["direct_extrap_e2e"], "0,1,3,5,7,10", "tag=e2e_extrap ")),
             ("test-disconet_direct_extrap_e2e_800", sweep("disconet_direct_extrap_e2e_800", last["direct_extrap_e2e_800"], "0,1,3,5,7,10",

@@ -40,7 +40,7 @@ distill_weight: 1.0
 # `model.oracle=flow` instead moves the stale map along the world's true motion (synthetic data):
 # the ceiling of a perfect flow with nothing else; `flow_erase` the same with vacated cells emptied,
 # `flow_wide` both one feature cell wider (a car's feature spreads over the cells around it).
-# `grid_flow`: the newest received grid warped to the ego's now, its cars moved, then encoded; `grid`: no move.
+# `grid_flow`: the newest received grid with its cars moved along that motion, then encoded.
 # A number s in (0, 1): the stale map moved a fraction s of the way to the target (skill 1 - (1 - s)^2):
 # how good an estimate the detector needs.
 oracle: false

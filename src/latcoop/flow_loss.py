@@ -13,7 +13,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
-from latcoop.geometry.warp import sample_flow
+from latcoop.geometry.warp import sample_flow, warp_to_ego
 
 
 def target_flow(motion_flow: Tensor, size: tuple[int, int], range_m: float) -> tuple[Tensor, Tensor]:
@@ -72,10 +72,23 @@ def moved_by_true_motion(stale: Tensor, motion_flow: Tensor, range_m: float, mod
     return moved if keep is None else moved * keep
 
 
+def flow_in_sender_frame(motion_flow: Tensor, pose: Tensor, range_m: float) -> Tensor:
+    """``motion_flow`` [E, 3, H, W] in the ego's frame at t -> the same in each sender's frame
+    (``pose`` [E, 3]: the sender's frame in the ego's, as ``warp_to_ego`` takes it), nearest cell;
+    cells beyond the ego's grid are static and known."""
+    x, y, yaw = pose.unbind(-1)
+    c, s = torch.cos(yaw)[:, None, None], torch.sin(yaw)[:, None, None]
+    inverse = torch.stack([-(torch.cos(yaw) * x + torch.sin(yaw) * y), torch.sin(yaw) * x - torch.cos(yaw) * y, -yaw], -1)
+    fields = torch.cat([motion_flow[:, :2], 1 - motion_flow[:, 2:3]], 1)  # unknown, so that outside reads known
+    fields = warp_to_ego(fields, inverse, range_m, mode="nearest")
+    vx, vy = fields[:, 0], fields[:, 1]  # vectors turn with the frame: R(-yaw) v
+    return torch.cat([torch.stack([c * vx + s * vy, -s * vx + c * vy], 1), 1 - fields[:, 2:3]], 1)
+
+
 def grid_moved_by_true_motion(grid: Tensor, motion_flow: Tensor, range_m: float) -> Tensor:
-    """A grid [E, Z, H, W] in the ego's frame at t with every moved car's cells read from where they
-    were (``motion_flow`` [E, 3, H, W] at the grid's resolution) and the cells only an old footprint
-    covers emptied: the traffic moved before encoding, not after (``model.oracle=grid_flow``).
+    """A grid [E, Z, H, W] with every moved car's cells read from where they were (``motion_flow``
+    [E, 3, H, W] in the grid's frame and resolution) and the cells only an old footprint covers
+    emptied: the traffic moved before encoding, not after (``model.oracle=grid_flow``).
     Nearest-cell reads: occupancy stays 0 or 1, as the encoder knows it."""
     cell_m = 2 * range_m / grid.shape[-1]
     return sample_flow(grid, motion_flow[:, :2] / cell_m, mode="nearest") * motion_flow[:, 2:3]

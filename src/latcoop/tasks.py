@@ -30,7 +30,7 @@ from latcoop.errors import ConfigError
 from latcoop.io import atomic_write_text
 from latcoop.message_size import message_bytes
 from latcoop.pictures.predictions import write_predictions
-from latcoop.pipelines.intermediate import NAMED_ORACLES, oracle_mode
+from latcoop.pipelines.intermediate import MOTION_ORACLES, oracle_mode
 
 log = logging.getLogger("latcoop")
 
@@ -222,7 +222,7 @@ def describe(cfg: DictConfig) -> str:
     distilled = "+kd" if cfg.model.get("teacher") else ""
     mode = oracle_mode(cfg.model.get("oracle"))
     fraction = f" x{mode:g}" if isinstance(mode, float) else ""  # part of the way to the target
-    oracle = "" if not mode else f"+oracle({mode})" if mode in NAMED_ORACLES else f"+oracle({cfg.data.get('supervision', 'current')}{fraction})"
+    oracle = "" if not mode else f"+oracle({mode})" if mode in MOTION_ORACLES else f"+oracle({cfg.data.get('supervision', 'current')}{fraction})"
     tag = f" [{cfg.tag}]" if cfg.get("tag") else ""
     return f"{cfg.encoder.name}/{cfg.fuser.name}+{cfg.compensator.name}/{cfg.head.name}{distilled}{oracle}{tag}"
 

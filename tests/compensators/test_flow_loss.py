@@ -76,3 +76,22 @@ def test_the_grid_oracle_moves_occupied_cells_and_empties_what_they_left():
     expected[:, :, 3:5, 4:6] = 1.0
     expected[:, 0, 7, 7] = 1.0
     torch.testing.assert_close(moved, expected)
+
+
+def test_the_motion_seen_from_a_sender_moves_with_its_frame():
+    """flow_in_sender_frame: a sender 2 m to the ego's right (1 m cells) sees the ego's cell (3, 5)
+    at its own (3, 3); turned by 90 degrees, the ego's +x motion is the sender's -y. Outside the ego's
+    grid everything is static and known."""
+    from latcoop.flow_loss import flow_in_sender_frame
+
+    motion = torch.zeros(1, 3, 8, 8)
+    motion[:, 2] = 1.0
+    motion[:, 0, 3, 5] = 1.5
+    motion[:, 2, 3, 6] = 0.0  # a vacated cell
+    shifted = flow_in_sender_frame(motion, torch.tensor([[2.0, 0.0, 0.0]]), range_m=4.0)
+    assert shifted[0, 0, 3, 3] == 1.5 and shifted[0, 0].abs().sum() == 1.5
+    assert shifted[0, 2, 3, 4] == 0 and shifted[0, 2, :, 6:].eq(1).all()  # beyond the ego's grid: known
+    turned = flow_in_sender_frame(motion, torch.tensor([[0.0, 0.0, torch.pi / 2]]), range_m=4.0)
+    at = turned[0, :2].abs().sum(0).nonzero()
+    assert len(at) == 1
+    torch.testing.assert_close(turned[0, :2, at[0, 0], at[0, 1]], torch.tensor([0.0, -1.5]), atol=1e-5, rtol=0)

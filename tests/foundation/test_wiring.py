@@ -198,33 +198,32 @@ def test_the_erasing_flow_oracle_also_empties_the_cells_a_moved_car_vacated(tmp_
     torch.testing.assert_close(erased[..., :h, h:], plain[..., :h, h:])
 
 
-def test_the_grid_oracles_fuse_the_newest_received_grid_encoded_again_from_the_ego_frame(tmp_path):
-    """model.oracle=grid: the fuser receives the encoder's map of the newest received grid warped to
-    the ego's now (not the warped map); grid_flow refuses data without motion in one line."""
-    from latcoop.geometry.warp import warp_to_ego
-
+def test_the_grid_oracle_with_no_motion_is_the_stale_map_and_moves_cars_before_encoding(tmp_path):
+    """model.oracle=grid_flow: with no car moved the fuser receives exactly the stale map (the grid
+    encoded and warped as the message was); a moved block changes it; no motion data: one line."""
     overrides = [*BASE, "fuser=disconet", "compensator=none", "channel=fixed", "channel.tau=2"]
     batch = first_batch(compose_config(overrides, tmp_path))
     torch.manual_seed(0)
-    model = build_model(compose_config([*overrides, "model.oracle=grid"], tmp_path)).eval()
+    model = build_model(compose_config([*overrides, "model.oracle=grid_flow"], tmp_path)).eval()
+    with pytest.raises(ConfigError, match="oracle=grid_flow needs data that knows"):
+        model(batch)
+    (b, j), grid = batch.neighbour_mask.shape, batch.history_bev.shape[-1]
+    batch.motion_flow = torch.zeros(b, j, 3, grid, grid)
+    batch.motion_flow[:, :, 2] = 1.0
     seen = []
     handle = model.fuser.register_forward_hook(lambda _m, args, _o: seen.append(args[1].clone()))
     with torch.no_grad():
         stale = model(batch)["stale"]
-        mask = batch.neighbour_mask
-        grid = warp_to_ego(batch.history_bev[:, :, -1][mask], batch.history_pose[:, :, -1][mask], model.range_m, mode="nearest")
-        expected = model.encoder(grid).feature
-    handle.remove()
-    torch.testing.assert_close(seen[-1][mask], expected)
-    assert not torch.allclose(expected, stale)  # encoding after warping is not warping after encoding
-    model = build_model(compose_config([*overrides, "model.oracle=grid_flow"], tmp_path)).eval()
-    with pytest.raises(ConfigError, match="oracle=grid_flow needs data that knows"):
+        batch.motion_flow[:, :, 0, grid // 4 : grid // 2, grid // 4 : grid // 2] = 3.0  # a block came from 3 m away
         model(batch)
+    handle.remove()
+    mask = batch.neighbour_mask
+    torch.testing.assert_close(seen[0][mask], stale)
+    assert not torch.allclose(seen[-1][mask], stale)
 
 
 @pytest.mark.parametrize(("overrides", "wanted"), [
-    ([], False), (["model.flow_weight=1.0"], True), (["model.oracle=flow"], True), (["model.oracle=flow_erase"], True), (["model.oracle=grid_flow"], True),
-    (["model.oracle=grid"], False), (["model.oracle=true"], False),
+    ([], False), (["model.flow_weight=1.0"], True), (["model.oracle=flow"], True), (["model.oracle=flow_erase"], True), (["model.oracle=grid_flow"], True), (["model.oracle=true"], False),
 ])
 def test_batches_carry_the_world_motion_only_when_something_reads_it(overrides, wanted, tmp_path):
     """motion_flow costs ~5 ms a sample: built only for flow supervision and the flow oracle."""

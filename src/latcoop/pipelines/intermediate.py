@@ -10,7 +10,7 @@ import torch.nn.functional as F
 from torch import Tensor
 
 from latcoop.errors import ConfigError, is_number
-from latcoop.flow_loss import grid_moved_by_true_motion, moved_by_true_motion
+from latcoop.flow_loss import flow_in_sender_frame, grid_moved_by_true_motion, moved_by_true_motion
 from latcoop.geometry.warp import warp_to_ego
 from latcoop.pipelines.base import Pipeline
 from latcoop.types import CollabBatch, Compensated
@@ -60,14 +60,14 @@ class IntermediatePipeline(Pipeline):
                 estimate = Compensated(feature=targets["feature"], attention=None)
                 if targets["attention"] is not None:
                     attention = targets["attention"]
-            elif self.oracle in NAMED_ORACLES:  # the stale map (or grid) moved by the world's own motion
-                if batch.motion_flow is None and self.oracle in MOTION_ORACLES:
+            elif self.oracle in MOTION_ORACLES:  # the stale map (or grid) moved by the world's own motion
+                if batch.motion_flow is None:
                     raise ConfigError(f"model.oracle={self.oracle} needs data that knows each car's motion (the synthetic world).")
-                if self.oracle in GRID_ORACLES:  # the newest received grid seen from the ego's now, encoded again
-                    grid = warp_to_ego(history[:, -1], poses.view(e, k, 3)[:, -1], self.range_m, mode="nearest")
-                    if self.oracle == "grid_flow":
-                        grid = grid_moved_by_true_motion(grid, batch.motion_flow[mask], self.range_m)
-                    moved = self.encoder(grid).feature
+                if self.oracle == "grid_flow":  # the newest received grid, its cars moved in the sender's frame, encoded
+                    newest = poses.view(e, k, 3)[:, -1]
+                    flow = flow_in_sender_frame(batch.motion_flow[mask], newest, self.range_m)
+                    grid = grid_moved_by_true_motion(history[:, -1], flow, self.range_m)
+                    moved = warp_to_ego(self.encoder(grid).feature, newest, self.range_m)
                 else:
                     moved = moved_by_true_motion(received[:, -1], batch.motion_flow[mask], self.range_m, self.oracle)
                 estimate = Compensated(feature=moved)
@@ -121,23 +121,20 @@ def split_of(batch: CollabBatch) -> str:
     return str(split[0]) if split else ""
 
 
-# Oracles named by a word (oracle_mode): the stale map moved by the world's true motion
-# (latcoop.flow_loss.moved_by_true_motion's modes), and the newest received grid warped to the ego's
-# now and encoded again, as it is (grid) or with its cars moved first (grid_flow).
-GRID_ORACLES = ("grid", "grid_flow")
-MOTION_ORACLES = ("flow", "flow_erase", "flow_wide", "grid_flow")  # these read batch.motion_flow
-NAMED_ORACLES = ("flow", "flow_erase", "flow_wide", *GRID_ORACLES)
+# Oracles named by a word (oracle_mode), all reading batch.motion_flow: the stale map moved by the
+# world's true motion (latcoop.flow_loss.moved_by_true_motion's modes), and the newest received grid
+# with its cars moved before it is encoded (grid_flow).
+MOTION_ORACLES = ("flow", "flow_erase", "flow_wide", "grid_flow")
 
 
 def oracle_mode(oracle: Union[bool, str, float, None]) -> Union[str, float, None]:
     """``model.oracle``: false (none), true or ``target`` (the supervision target), ``flow`` (the
     stale map moved along the world's true motion), ``flow_erase`` (the same with the cells a moved
     car vacated set to zero), ``flow_wide`` (both one feature cell wider),
-    ``grid`` (the newest received grid warped to the ego's now and encoded again), ``grid_flow`` (the
-    same with its moved cars moved first), or a number s in (0, 1): the stale map moved a
+    ``grid_flow`` (the newest received grid with its cars moved along that motion, then encoded), or a number s in (0, 1): the stale map moved a
     fraction s of the way to the target, ``stale + s (target - stale)`` (how good an estimate must
     be, in feature space, for the detector to use it: its skill is 1 - (1 - s)^2)."""
-    modes = {False: None, None: None, True: "target", "target": "target", **{m: m for m in NAMED_ORACLES}}
+    modes = {False: None, None: None, True: "target", "target": "target", **{m: m for m in MOTION_ORACLES}}
     if isinstance(oracle, (bool, str)) or oracle is None:
         if oracle in modes:
             return modes[oracle]
@@ -145,7 +142,7 @@ def oracle_mode(oracle: Union[bool, str, float, None]) -> Union[str, float, None
         return float(oracle)
     raise ConfigError(
         f"model.oracle={oracle!r}: use false, true (the supervision target), flow (the world's true motion), "
-        "flow_erase (the same, vacated cells emptied), flow_wide (both a cell wider), grid (the received grid "
-        "re-encoded), grid_flow (its cars moved first) "
+        "flow_erase (the same, vacated cells emptied), flow_wide (both a cell wider), "
+        "grid_flow (the received grid's cars moved before encoding) "
         "or a number between 0 and 1 (that fraction of the way from the stale map to the target)."
     )
