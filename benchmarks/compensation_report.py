@@ -96,7 +96,7 @@ ROUNDS = {
     # DiscoNet as round direct. Oracles: the motion target, the traffic extrapolated from the k
     # received frames (data.supervision=extrapolated), the true flow with and without erasing the
     # vacated cells, both a cell wider, and the received grid moved before encoding; and `direct` trained towards the extrapolated target, two-stage and end to end
-    # (and end to end with twice the budget).
+    # (and end to end with twice the budget, beside DiscoNet fine-tuned as long without a compensator).
     # Round direct's sweeps are copied into this round's eval folder (the same runs, one table).
     "extrapolated": {
         "out": "docs/results/compensation_extrapolated",
@@ -108,6 +108,7 @@ ROUNDS = {
             "direct_extrap": "r6/direct_extrap",
             "direct_extrap_e2e": "r6/direct_extrap_e2e",
             "direct_extrap_e2e_800": "r6/direct_extrap_e2e_800",
+            "disconet_e2e_800": "r6/disconet_e2e_800",
         },
     },
 }
@@ -115,6 +116,7 @@ ROUNDS = {
 # The methods whose loss under latency a recovery is measured against (report.py's method names).
 BASE = "bev_unet/disconet+none/anchor"
 E2E_BASE = f"{BASE} [e2e]"
+E2E_BASE_800 = f"{BASE} [e2e_800]"  # the same, twice the steps (round extrapolated)
 # The end-to-end stage 2: encoder frozen, fuser and head fine-tuned at a tenth of the lr.
 END_TO_END = "model.freeze=[encoder] model.init_lr_scale=0.1"
 
@@ -175,6 +177,9 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
              f"hydra.run.dir={folder['direct_extrap_e2e']}"),
             ("train-direct_extrap_e2e_800 (twice the budget)", f"latcoop fit method=disconet_direct {stage2} {END_TO_END} {extrap} "
              f"trainer.max_epochs=16 'model.lr_milestones=[12]' hydra.run.dir={folder['direct_extrap_e2e_800']}"),
+            ("train-disconet_e2e_800 (its fair baseline: the same fine-tuning, no compensator)",
+             f"latcoop fit method=disconet {stage2} {END_TO_END} trainer.max_epochs=16 'model.lr_milestones=[12]' "
+             f"hydra.run.dir={folder['disconet_e2e_800']}"),
             *copied,
             ("test-disconet_oracle_motion", sweep("disconet_oracle_motion", last["disconet"], "1,3,5,7,10", "model.oracle=true data.supervision=motion ")),
             ("test-disconet_oracle_extrapolated", sweep("disconet_oracle_extrapolated", last["disconet"], "1,3,5,7,10", f"model.oracle=true {extrap} ")),
@@ -186,6 +191,7 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
             ("test-disconet_direct_extrap_e2e", sweep("disconet_direct_extrap_e2e", last["direct_extrap_e2e"], "0,1,3,5,7,10", "tag=e2e_extrap ")),
             ("test-disconet_direct_extrap_e2e_800", sweep("disconet_direct_extrap_e2e_800", last["direct_extrap_e2e_800"], "0,1,3,5,7,10",
                                                           "tag=e2e_extrap_800 ")),
+            ("test-disconet_e2e_800", sweep("disconet_e2e_800", last["disconet_e2e_800"], "0,1,3,5,7,10", "tag=e2e_800 ")),
         ]
     if round_name == "motion":
         corr = "compensator.correlation=2"
@@ -279,6 +285,8 @@ def main(argv: list[str] | None = None) -> int:
         recovery_table(rows),
         *([f"Recovery against DiscoNet fine-tuned the same way with no compensator (`{E2E_BASE}`), the fair baseline "
            "of an end-to-end stage 2:", "", recovery_table(rows, E2E_BASE)] if args.round in ("e2e", "direct", "extrapolated") else []),
+        *([f"Recovery against DiscoNet fine-tuned for 800 steps with no compensator (`{E2E_BASE_800}`), the fair baseline "
+           "of the 800-step end-to-end run:", "", recovery_table(rows, E2E_BASE_800)] if args.round == "extrapolated" else []),
         "Full table (AP@0.3/0.5/0.7, skill, confidence M, AP by distance): [report.md](report.md), [report.csv](report.csv).",
         "",
         "## Stage-2 learning curves (validation: 6 batches at the training latency, every 50 steps)",
