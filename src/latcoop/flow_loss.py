@@ -77,8 +77,9 @@ def flow_in_sender_frame(motion_flow: Tensor, pose: Tensor, range_m: float) -> T
     (``pose`` [E, 3]: the sender's frame in the ego's, as ``warp_to_ego`` takes it), nearest cell;
     cells beyond the ego's grid are static and known."""
     x, y, yaw = pose.unbind(-1)
-    c, s = torch.cos(yaw)[:, None, None], torch.sin(yaw)[:, None, None]
-    inverse = torch.stack([-(torch.cos(yaw) * x + torch.sin(yaw) * y), torch.sin(yaw) * x - torch.cos(yaw) * y, -yaw], -1)
+    cos, sin = torch.cos(yaw), torch.sin(yaw)
+    inverse = torch.stack([-(cos * x + sin * y), sin * x - cos * y, -yaw], -1)  # the ego's frame in the sender's
+    c, s = cos[:, None, None], sin[:, None, None]
     fields = torch.cat([motion_flow[:, :2], 1 - motion_flow[:, 2:3]], 1)  # unknown, so that outside reads known
     fields = warp_to_ego(fields, inverse, range_m, mode="nearest")
     vx, vy = fields[:, 0], fields[:, 1]  # vectors turn with the frame: R(-yaw) v

@@ -130,9 +130,9 @@ MOTION_ORACLES = ("flow", "flow_erase", "flow_wide", "grid_flow")
 def oracle_mode(oracle: Union[bool, str, float, None]) -> Union[str, float, None]:
     """``model.oracle``: false (none), true or ``target`` (the supervision target), ``flow`` (the
     stale map moved along the world's true motion), ``flow_erase`` (the same with the cells a moved
-    car vacated set to zero), ``flow_wide`` (both one feature cell wider),
-    ``grid_flow`` (the newest received grid with its cars moved along that motion, then encoded), or a number s in (0, 1): the stale map moved a
-    fraction s of the way to the target, ``stale + s (target - stale)`` (how good an estimate must
+    car vacated set to zero), ``flow_wide`` (both one feature cell wider), ``grid_flow`` (the newest
+    received grid with its cars moved along that motion, then encoded), or a number s in (0, 1): the
+    stale map moved a fraction s of the way to the target, ``stale + s (target - stale)`` (how good an estimate must
     be, in feature space, for the detector to use it: its skill is 1 - (1 - s)^2)."""
     modes = {False: None, None: None, True: "target", "target": "target", **{m: m for m in MOTION_ORACLES}}
     if isinstance(oracle, (bool, str)) or oracle is None:
