@@ -109,6 +109,7 @@ ROUNDS = {
             "direct_extrap_e2e": "r6/direct_extrap_e2e",
             "direct_extrap_e2e_800": "r6/direct_extrap_e2e_800",
             "disconet_e2e_800": "r6/disconet_e2e_800",
+            "syncnet_extrap_e2e_800": "r6/syncnet_extrap_e2e_800",
         },
     },
 }
@@ -180,6 +181,8 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
             ("train-disconet_e2e_800 (its fair baseline: the same fine-tuning, no compensator)",
              f"latcoop fit method=disconet {stage2} {END_TO_END} trainer.max_epochs=16 'model.lr_milestones=[12]' "
              f"hydra.run.dir={folder['disconet_e2e_800']}"),
+            ("train-syncnet_extrap_e2e_800 (SyncNet by the same recipe)", f"latcoop fit method=disconet_syncnet {stage2} {END_TO_END} {extrap} "
+             f"trainer.max_epochs=16 'model.lr_milestones=[12]' hydra.run.dir={folder['syncnet_extrap_e2e_800']}"),
             *copied,
             ("test-disconet_oracle_motion", sweep("disconet_oracle_motion", last["disconet"], "1,3,5,7,10", "model.oracle=true data.supervision=motion ")),
             ("test-disconet_oracle_extrapolated", sweep("disconet_oracle_extrapolated", last["disconet"], "1,3,5,7,10", f"model.oracle=true {extrap} ")),
@@ -192,6 +195,8 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
             ("test-disconet_direct_extrap_e2e_800", sweep("disconet_direct_extrap_e2e_800", last["direct_extrap_e2e_800"], "0,1,3,5,7,10",
                                                           "tag=e2e_extrap_800 ")),
             ("test-disconet_e2e_800", sweep("disconet_e2e_800", last["disconet_e2e_800"], "0,1,3,5,7,10", "tag=e2e_800 ")),
+            ("test-disconet_syncnet_extrap_e2e_800", sweep("disconet_syncnet_extrap_e2e_800", last["syncnet_extrap_e2e_800"], "0,1,3,5,7,10",
+                                                           "tag=e2e_extrap_800 ")),
         ]
     if round_name == "motion":
         corr = "compensator.correlation=2"
