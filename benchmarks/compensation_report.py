@@ -95,8 +95,9 @@ ROUNDS = {
     # Round "extrapolated" (2026-12-21, evening): what can be known from the history, on the same
     # DiscoNet as round direct. Oracles: the motion target, the traffic extrapolated from the k
     # received frames (data.supervision=extrapolated), the true flow with and without erasing the
-    # vacated cells, both a cell wider, and the received grid moved before encoding; and `direct` trained towards the extrapolated target, two-stage and end to end
-    # (and end to end with twice the budget, beside DiscoNet fine-tuned as long without a compensator).
+    # vacated cells, both a cell wider, and the received grid moved before encoding; `direct` trained
+    # towards the extrapolated target, two-stage and end to end (and end to end with twice the budget,
+    # beside DiscoNet fine-tuned as long without a compensator, and SyncNet by the same recipe).
     # Round direct's sweeps are copied into this round's eval folder (the same runs, one table).
     "extrapolated": {
         "out": "docs/results/compensation_extrapolated",

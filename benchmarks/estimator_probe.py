@@ -35,7 +35,7 @@ from latcoop.skill import REGIONS, squared_errors
 from latcoop.types import Compensated
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
-STATIC_WEIGHT = 0.5  # model.static_weight of conf/model/default.yaml
+STATIC_WEIGHT = float(preset("model", "default")["static_weight"])  # the stage-2 loss of conf/model/default.yaml
 
 
 def dump(init: str, out: Path, batches: dict[str, int], overrides: list[str]) -> None:
