@@ -170,6 +170,7 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
         ]
     if round_name == "extrapolated":
         extrap = "data.supervision=extrapolated"
+        twice = "trainer.max_epochs=16 'model.lr_milestones=[12]'"  # 800 steps, the lr dropped after 600
         copied = [(f"test-{name} (round direct's sweep, copied)", f"cp -r {runs / path} {evaluate / name}")
                   for name, path in spec["copied"].items()]
         return [
@@ -178,12 +179,12 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
             ("train-direct_extrap_e2e", f"latcoop fit method=disconet_direct {stage2} {END_TO_END} {extrap} "
              f"hydra.run.dir={folder['direct_extrap_e2e']}"),
             ("train-direct_extrap_e2e_800 (twice the budget)", f"latcoop fit method=disconet_direct {stage2} {END_TO_END} {extrap} "
-             f"trainer.max_epochs=16 'model.lr_milestones=[12]' hydra.run.dir={folder['direct_extrap_e2e_800']}"),
+             f"{twice} hydra.run.dir={folder['direct_extrap_e2e_800']}"),
             ("train-disconet_e2e_800 (its fair baseline: the same fine-tuning, no compensator)",
-             f"latcoop fit method=disconet {stage2} {END_TO_END} trainer.max_epochs=16 'model.lr_milestones=[12]' "
+             f"latcoop fit method=disconet {stage2} {END_TO_END} {twice} "
              f"hydra.run.dir={folder['disconet_e2e_800']}"),
             ("train-syncnet_extrap_e2e_800 (SyncNet by the same recipe)", f"latcoop fit method=disconet_syncnet {stage2} {END_TO_END} {extrap} "
-             f"trainer.max_epochs=16 'model.lr_milestones=[12]' hydra.run.dir={folder['syncnet_extrap_e2e_800']}"),
+             f"{twice} hydra.run.dir={folder['syncnet_extrap_e2e_800']}"),
             *copied,
             ("test-disconet_oracle_motion", sweep("disconet_oracle_motion", last["disconet"], "1,3,5,7,10", "model.oracle=true data.supervision=motion ")),
             ("test-disconet_oracle_extrapolated", sweep("disconet_oracle_extrapolated", last["disconet"], "1,3,5,7,10", f"model.oracle=true {extrap} ")),
