@@ -23,6 +23,7 @@ from latcoop.components.compensators.fase import FeatureAttentionSymbioticEstima
 from latcoop.components.compensators.kalman import KalmanCompensator
 from latcoop.components.compensators.none import NoCompensation
 from latcoop.components.compensators.syncnet import SyncNet
+from latcoop.components.compensators.syncnet_direct import SyncNetDirect
 from latcoop.components.compensators.ve import VanillaEstimation
 from latcoop.latency import FRAME_S
 
@@ -39,6 +40,7 @@ FEATURE = {
     "fase": FeatureAttentionSymbioticEstimation,
     "syncnet": SyncNet,
     "direct": DirectEstimation,  # its own defaults (no conv-LSTM sizes)
+    "syncnet_direct": SyncNetDirect,  # direct's defaults
 }
 
 
@@ -83,7 +85,7 @@ def measure(
     rows = []
     with torch.no_grad():
         for name, cls in FEATURE.items():
-            extra = {} if name in ("none", "direct") else sizes
+            extra = {} if name in ("none", "direct", "syncnet_direct") else sizes
             module = cls(channels=channels, history=k, **extra).to(device).eval()
             params = sum(p.numel() for p in module.parameters())
             seconds = _timed(lambda m=module: m(history, latency, ego, attention_fn), repeats, device)

@@ -59,6 +59,8 @@ class DirectEstimation(nn.Module):
 
     level = "feature"
     passthrough = False
+    component_name = "direct"  # the registered name, for error messages
+    symbiotic = False  # True (syncnet_direct): also reads the k received attention maps and estimates W
 
     def __init__(
         self,
@@ -81,7 +83,7 @@ class DirectEstimation(nn.Module):
             raise ConfigError(f"compensator.max_flow={max_flow}: it must be positive (cells per frame).")
         self.channels, self.history, self.max_tau, self.max_flow = channels, history, float(max_tau), float(max_flow)
         self.ego, self.erase = bool(ego), bool(erase)
-        inputs = channels * (2 * history - 1) + 1 + (channels if self.ego else 0)
+        inputs = channels * (2 * history - 1) + 1 + (channels if self.ego else 0) + (history if self.symbiotic else 0)
         widths = [width * (level + 2) // 2 for level in range(levels + 1)]
         self.inputs = _block(inputs, width)
         self.down = nn.ModuleList(_block(widths[i], widths[i + 1], stride=2) for i in range(levels))
@@ -89,8 +91,9 @@ class DirectEstimation(nn.Module):
             nn.Sequential(nn.Conv2d(widths[i + 1] + widths[i], widths[i], 3, padding=1), nn.ReLU(inplace=True))
             for i in range(levels)
         )
-        # change (C) | velocity (2) | erase gate (1), zero at the start: the estimate is the stale map
-        self.out = nn.Conv2d(width, channels + 3, 1)
+        # change (C) | velocity (2) | erase gate (1) (| attention change (1)), zero at the start: the
+        # estimate is the stale map
+        self.out = nn.Conv2d(width, channels + 3 + (1 if self.symbiotic else 0), 1)
         nn.init.zeros_(self.out.weight)
         nn.init.zeros_(self.out.bias)
 
@@ -98,10 +101,20 @@ class DirectEstimation(nn.Module):
         self, history: Tensor, tau: Tensor, ego: Tensor, attention_fn: Optional[AttentionFn] = None
     ) -> Compensated:
         """history [E,k,C,h,w] (warped to the ego's now, oldest first), tau [E], ego [E,C,h,w]."""
-        check_feature_inputs("direct", history, tau, ego, self.channels, self.history)
+        check_feature_inputs(self.component_name, history, tau, ego, self.channels, self.history)
         newest = history[:, -1]
         if not history.shape[0] or int(tau.max()) == 0:
             return Compensated(feature=newest)
+        feature, _, flow = self._estimate(history, tau, ego)
+        late = (tau > 0).view(-1, 1, 1, 1)
+        return Compensated(feature=torch.where(late, feature, newest), flow=torch.where(late, flow, 0.0))
+
+    def _estimate(
+        self, history: Tensor, tau: Tensor, ego: Tensor, received_attention: Optional[Tensor] = None
+    ) -> tuple[Tensor, Optional[Tensor], Tensor]:
+        """The estimated feature (and, ``symbiotic``, attention from ``received_attention`` [E,k,1,h,w])
+        and the backward flow ``tau * v`` of every link, tau = 0 included (callers keep the newest there)."""
+        newest = history[:, -1]
         frames = tau.to(newest.dtype).view(-1, 1, 1, 1)
         parts = [
             history.flatten(1, 2),
@@ -110,15 +123,19 @@ class DirectEstimation(nn.Module):
         ]
         if self.ego:
             parts.append(ego)
+        if self.symbiotic:
+            parts.append(received_attention.flatten(1, 2))
         out = self.out(self._unet(torch.cat(parts, dim=1)))
         c = self.channels
-        change, velocity, gate = out[:, :c], out[:, c : c + 2], out[:, c + 2 :]
+        change, velocity, gate = out[:, :c], out[:, c : c + 2], out[:, c + 2 : c + 3]
         flow = self.max_flow * torch.tanh(velocity) * frames
         moved = sample_flow(newest, flow)
         if self.erase:
             moved = moved * (1.0 - gate.clamp(0.0, 1.0))
-        late = frames > 0
-        return Compensated(feature=torch.where(late, moved + change, newest), flow=torch.where(late, flow, 0.0))
+        attention = None
+        if self.symbiotic:  # the attention moves with the traffic, plus its own change (not erased: W is a weight)
+            attention = sample_flow(received_attention[:, -1], flow) + out[:, c + 3 :]
+        return moved + change, attention, flow
 
     def _unet(self, x: Tensor) -> Tensor:
         skips = [self.inputs(x)]

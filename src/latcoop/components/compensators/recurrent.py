@@ -56,6 +56,7 @@ from torch import Tensor, nn
 
 from latcoop.components.compensators.correlation import local_correlation
 from latcoop.components.compensators.inputs import check_feature_inputs
+from latcoop.components.compensators.inputs import received_attention as received_attention_of
 from latcoop.components.compensators.pyramid_lstm import LSTMState, PyramidConvLSTMCell
 from latcoop.components.compensators.time_modulation import TimeModulation
 from latcoop.errors import ConfigError
@@ -198,11 +199,7 @@ class RecurrentCompensator(nn.Module):
             return Compensated(
                 feature=newest, attention=attention_fn(ego, newest) if with_attention else None
             )
-        received_attention = None
-        if with_attention:
-            # W(t) = f_attention(F_i(t0), F_j(t)) for every received frame, in one call.
-            ego_k = ego.unsqueeze(1).expand(E, k, C, h, w).reshape(E * k, C, h, w)
-            received_attention = attention_fn(ego_k, history.reshape(E * k, C, h, w)).reshape(E, k, 1, h, w)
+        received_attention = received_attention_of(attention_fn, ego, history) if with_attention else None
         newest_attention = received_attention[:, -1] if with_attention else None
 
         feature, attention, flow = self._roll_out(history, received_attention, tau, max_tau)
