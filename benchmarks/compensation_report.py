@@ -3,7 +3,8 @@ ceiling (round ``warp``); SyncNet with a cost volume and with flow supervision (
 SyncNet trained end to end with the fuser and head, beside DiscoNet fine-tuned the same way
 (round ``e2e``); the one-pass U-Net compensator ``direct``, two-stage and end to end (round
 ``direct``, 2026-12-21); what the history can tell, as oracles, and ``direct`` trained towards the
-traffic extrapolated from it (round ``extrapolated``, 2026-12-21 evening).
+traffic extrapolated from it (round ``extrapolated``, 2026-12-21 evening); SyncNet's estimation
+and time modulation around ``direct``'s one pass (round ``syncnet_direct``, 2026-12-21 night).
 
 Runs nothing itself: it lists the exact commands that made the runs (run them first, one or two at
 a time), then writes ``<out>/report.md`` (``latcoop report`` of the evaluations), the recovery and
@@ -113,6 +114,23 @@ ROUNDS = {
             "syncnet_extrap_e2e_800": "r6/syncnet_extrap_e2e_800",
         },
     },
+    # Round "syncnet_direct" (2026-12-21, night): SyncNet's symbiotic estimation and time modulation
+    # around direct's one-pass U-Net (compensator=syncnet_direct), with and without time modulation,
+    # by round extrapolated's best recipe (end to end, extrapolated target, 800 steps). Round
+    # extrapolated's sweeps of the same recipe are copied in.
+    "syncnet_direct": {
+        "out": "docs/results/compensation_syncnet_direct",
+        "eval": "r7/eval",
+        "copied": {name: "r6/eval/" + name for name in (
+            "disconet", "disconet_e2e_800", "disconet_direct_extrap_e2e_800", "disconet_syncnet_extrap_e2e_800")},
+        "folders": {
+            "disconet": "benchmark/train/disconet",
+            "direct_extrap_e2e_800": "r6/direct_extrap_e2e_800",
+            "syncnet_extrap_e2e_800": "r6/syncnet_extrap_e2e_800",
+            "syncnet_direct_extrap_e2e_800": "r7/syncnet_direct_extrap_e2e_800",
+            "syncnet_direct_notm_extrap_e2e_800": "r7/syncnet_direct_notm_extrap_e2e_800",
+        },
+    },
 }
 
 # The methods whose loss under latency a recovery is measured against (report.py's method names).
@@ -168,11 +186,28 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
             ("test-disconet_direct", sweep("disconet_direct", last["direct"], "0,1,3,5,7,10")),
             ("test-disconet_direct_e2e", sweep("disconet_direct_e2e", last["direct_e2e"], "0,1,3,5,7,10", "tag=e2e ")),
         ]
+    extrap = "data.supervision=extrapolated"
+    twice = "trainer.max_epochs=16 'model.lr_milestones=[12]'"  # 800 steps, the lr dropped after 600
+    copied = [(f"test-{name} (round {'direct' if round_name == 'extrapolated' else 'extrapolated'}'s sweep, copied)",
+               f"cp -r {runs / path} {evaluate / name}") for name, path in spec.get("copied", {}).items()]
+    if round_name == "syncnet_direct":
+        recipe = f"{stage2} {END_TO_END} {extrap} {twice}"
+        return [
+            train_disconet,
+            # the two runs of round extrapolated this round compares with, as they were made there
+            *[(f"{name} (round extrapolated)", command) for name, command in commands(runs, "extrapolated")
+              if name.split()[0] in ("train-direct_extrap_e2e_800", "train-syncnet_extrap_e2e_800")],
+            ("train-syncnet_direct_extrap_e2e_800", f"latcoop fit method=disconet_syncnet_direct {recipe} "
+             f"hydra.run.dir={folder['syncnet_direct_extrap_e2e_800']}"),
+            ("train-syncnet_direct_notm_extrap_e2e_800 (no time modulation)", f"latcoop fit method=disconet_syncnet_direct "
+             f"compensator.time_modulation=false {recipe} hydra.run.dir={folder['syncnet_direct_notm_extrap_e2e_800']}"),
+            *copied,
+            ("test-disconet_syncnet_direct_extrap_e2e_800", sweep("disconet_syncnet_direct_extrap_e2e_800", last["syncnet_direct_extrap_e2e_800"],
+                                                                  "0,1,3,5,7,10", "tag=e2e_extrap_800 ")),
+            ("test-disconet_syncnet_direct_notm_extrap_e2e_800", sweep("disconet_syncnet_direct_notm_extrap_e2e_800",
+                                                                       last["syncnet_direct_notm_extrap_e2e_800"], "0,1,3,5,7,10", "tag=e2e_extrap_800_notm ")),
+        ]
     if round_name == "extrapolated":
-        extrap = "data.supervision=extrapolated"
-        twice = "trainer.max_epochs=16 'model.lr_milestones=[12]'"  # 800 steps, the lr dropped after 600
-        copied = [(f"test-{name} (round direct's sweep, copied)", f"cp -r {runs / path} {evaluate / name}")
-                  for name, path in spec["copied"].items()]
         return [
             train_disconet,
             ("train-direct_extrap", f"latcoop fit method=disconet_direct {stage2} {extrap} hydra.run.dir={folder['direct_extrap']}"),
@@ -293,7 +328,7 @@ def main(argv: list[str] | None = None) -> int:
         *([f"Recovery against DiscoNet fine-tuned the same way with no compensator (`{E2E_BASE}`), the fair baseline "
            "of an end-to-end stage 2:", "", recovery_table(rows, E2E_BASE)] if args.round in ("e2e", "direct", "extrapolated") else []),
         *([f"Recovery against DiscoNet fine-tuned for 800 steps with no compensator (`{E2E_BASE_800}`), the fair baseline "
-           "of the 800-step end-to-end run:", "", recovery_table(rows, E2E_BASE_800)] if args.round == "extrapolated" else []),
+           "of the 800-step end-to-end run:", "", recovery_table(rows, E2E_BASE_800)] if args.round in ("extrapolated", "syncnet_direct") else []),
         "Full table (AP@0.3/0.5/0.7, skill, confidence M, AP by distance): [report.md](report.md), [report.csv](report.csv).",
         "",
         "## Stage-2 learning curves (validation: 6 batches at the training latency, every 50 steps)",
