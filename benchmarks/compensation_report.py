@@ -116,7 +116,8 @@ ROUNDS = {
     },
     # Round "syncnet_direct" (2026-12-21, night): SyncNet's symbiotic estimation and time modulation
     # around direct's one-pass U-Net (compensator=syncnet_direct), with and without time modulation,
-    # by round extrapolated's best recipe (end to end, extrapolated target, 800 steps). Round
+    # by round extrapolated's best recipe (end to end, extrapolated target, 800 steps), and again with
+    # another seed (started once the first run's validation curve was in, before its test sweep). Round
     # extrapolated's sweeps of the same recipe are copied in.
     "syncnet_direct": {
         "out": "docs/results/compensation_syncnet_direct",
@@ -129,6 +130,7 @@ ROUNDS = {
             "syncnet_extrap_e2e_800": "r6/syncnet_extrap_e2e_800",
             "syncnet_direct_extrap_e2e_800": "r7/syncnet_direct_extrap_e2e_800",
             "syncnet_direct_notm_extrap_e2e_800": "r7/syncnet_direct_notm_extrap_e2e_800",
+            "syncnet_direct_seed43_extrap_e2e_800": "r7/syncnet_direct_seed43_extrap_e2e_800",
         },
     },
 }
@@ -201,11 +203,16 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
              f"hydra.run.dir={folder['syncnet_direct_extrap_e2e_800']}"),
             ("train-syncnet_direct_notm_extrap_e2e_800 (no time modulation)", f"latcoop fit method=disconet_syncnet_direct "
              f"compensator.time_modulation=false {recipe} hydra.run.dir={folder['syncnet_direct_notm_extrap_e2e_800']}"),
+            ("train-syncnet_direct_seed43_extrap_e2e_800 (another seed)", f"latcoop fit method=disconet_syncnet_direct {recipe} "
+             f"seed=43 hydra.run.dir={folder['syncnet_direct_seed43_extrap_e2e_800']}"),
             *copied,
             ("test-disconet_syncnet_direct_extrap_e2e_800", sweep("disconet_syncnet_direct_extrap_e2e_800", last["syncnet_direct_extrap_e2e_800"],
                                                                   "0,1,3,5,7,10", "tag=e2e_extrap_800 ")),
             ("test-disconet_syncnet_direct_notm_extrap_e2e_800", sweep("disconet_syncnet_direct_notm_extrap_e2e_800",
                                                                        last["syncnet_direct_notm_extrap_e2e_800"], "0,1,3,5,7,10", "tag=e2e_extrap_800_notm ")),
+            ("test-disconet_syncnet_direct_seed43_extrap_e2e_800", sweep("disconet_syncnet_direct_seed43_extrap_e2e_800",
+                                                                         last["syncnet_direct_seed43_extrap_e2e_800"], "0,1,3,5,7,10",
+                                                                         "tag=e2e_extrap_800_seed43 ")),
         ]
     if round_name == "extrapolated":
         return [
