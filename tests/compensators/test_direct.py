@@ -3,7 +3,7 @@
 import pytest
 import torch
 from test_learning import K as BLOB_K
-from test_learning import moving_blobs
+from test_learning import fit_and_score
 
 from latcoop.components.compensators.direct import DirectEstimation
 from latcoop.components.compensators.none import NoCompensation
@@ -111,17 +111,5 @@ def test_bad_shapes_are_data_errors(make_inputs):
 def test_learns_to_move_the_blob():
     """A blob moving 1 cell per frame (test_learning's world): 100 steps beat none by half."""
     torch.manual_seed(0)
-    generator = torch.Generator().manual_seed(0)
-    model = DirectEstimation(channels=1, history=BLOB_K, width=8, levels=2, ego=False)
-    optimiser = torch.optim.Adam(model.parameters(), lr=1e-2)
-    for _ in range(100):
-        history, tau, target = moving_blobs(32, generator)
-        loss = (model(history, tau, torch.zeros_like(target)).feature - target).square().mean()
-        optimiser.zero_grad()
-        loss.backward()
-        optimiser.step()
-    history, tau, target = moving_blobs(256, torch.Generator().manual_seed(1))
-    with torch.no_grad():
-        mse = (model(history, tau, torch.zeros_like(target)).feature - target).square().mean().item()
-    mse_none = (history[:, -1] - target).square().mean().item()
+    mse, mse_none = fit_and_score(DirectEstimation(channels=1, history=BLOB_K, width=8, levels=2, ego=False))
     assert mse < 0.5 * mse_none, (mse, mse_none)

@@ -25,24 +25,34 @@ def moving_blobs(n: int, generator: torch.Generator):
     return maps[:, :K], tau, maps[:, K]
 
 
-@pytest.mark.parametrize("residual, warp", [(True, False), (False, False), (True, True)])
-def test_ve_learns_to_move_the_blob(residual, warp):
+def fit_and_score(model: torch.nn.Module, steps: int = 100, estimate_loss: bool = False) -> tuple[float, float]:
+    """Train ``model`` on moving blobs (Adam, lr 1e-2, batches of 32), then (its MSE, none's MSE) on
+    256 fresh blobs. ``estimate_loss``: also the auxiliary loss on the estimate before time modulation."""
     torch.manual_seed(0)
     generator = torch.Generator().manual_seed(0)
-    model = VanillaEstimation(
-        channels=1, history=K, hidden=8, scales=2, residual=residual, frame_differences=residual, warp=warp
-    )
     optimiser = torch.optim.Adam(model.parameters(), lr=1e-2)
-    for _ in range(100):
+    for _ in range(steps):
         history, tau, target = moving_blobs(32, generator)
-        ego = torch.zeros_like(target)
-        loss = (model(history, tau, ego).feature - target).square().mean()
+        out = model(history, tau, torch.zeros_like(target))
+        loss = (out.feature - target).square().mean()
+        if estimate_loss:
+            loss = loss + (out.estimate - target).square().mean()
         optimiser.zero_grad()
         loss.backward()
         optimiser.step()
     history, tau, target = moving_blobs(256, torch.Generator().manual_seed(1))
     ego = torch.zeros_like(target)
     with torch.no_grad():
-        mse_ve = (model(history, tau, ego).feature - target).square().mean().item()
+        mse = (model(history, tau, ego).feature - target).square().mean().item()
         mse_none = (NoCompensation(1, K)(history, tau, ego).feature - target).square().mean().item()
+    return mse, mse_none
+
+
+@pytest.mark.parametrize("residual, warp", [(True, False), (False, False), (True, True)])
+def test_ve_learns_to_move_the_blob(residual, warp):
+    torch.manual_seed(0)
+    model = VanillaEstimation(
+        channels=1, history=K, hidden=8, scales=2, residual=residual, frame_differences=residual, warp=warp
+    )
+    mse_ve, mse_none = fit_and_score(model)
     assert mse_ve < 0.5 * mse_none, (mse_ve, mse_none)

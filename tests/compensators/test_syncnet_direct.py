@@ -3,7 +3,7 @@
 import pytest
 import torch
 from test_learning import K as BLOB_K
-from test_learning import moving_blobs
+from test_learning import fit_and_score
 
 from latcoop.components.compensators.none import NoCompensation
 from latcoop.components.compensators.syncnet_direct import SyncNetDirect
@@ -134,21 +134,9 @@ def test_bad_shapes_name_the_component(make_inputs):
 
 
 def test_learns_to_move_the_blob():
-    """test_learning's blob moving 1 cell per frame: 100 steps beat none by half, time modulation on."""
+    """test_learning's blob moving 1 cell per frame: 100 steps beat none by half, time modulation on
+    (with the auxiliary loss on the estimate, as the detector's)."""
     torch.manual_seed(0)
-    generator = torch.Generator().manual_seed(0)
     model = SyncNetDirect(channels=1, history=BLOB_K, width=8, levels=2, ego=False, modulation_hidden=4)
-    optimiser = torch.optim.Adam(model.parameters(), lr=1e-2)
-    for _ in range(100):
-        history, tau, target = moving_blobs(32, generator)
-        out = model(history, tau, torch.zeros_like(target))
-        # the feature loss on the output and the auxiliary one on the estimate, as the detector's
-        loss = (out.feature - target).square().mean() + (out.estimate - target).square().mean()
-        optimiser.zero_grad()
-        loss.backward()
-        optimiser.step()
-    history, tau, target = moving_blobs(256, torch.Generator().manual_seed(1))
-    with torch.no_grad():
-        mse = (model(history, tau, torch.zeros_like(target)).feature - target).square().mean().item()
-    mse_none = (history[:, -1] - target).square().mean().item()
+    mse, mse_none = fit_and_score(model, estimate_loss=True)
     assert mse < 0.5 * mse_none, (mse, mse_none)
