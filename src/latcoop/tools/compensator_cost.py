@@ -22,6 +22,7 @@ from latcoop.components.compensators.direct import DirectEstimation
 from latcoop.components.compensators.fase import FeatureAttentionSymbioticEstimation
 from latcoop.components.compensators.kalman import KalmanCompensator
 from latcoop.components.compensators.none import NoCompensation
+from latcoop.components.compensators.recurrent import RecurrentCompensator
 from latcoop.components.compensators.syncnet import SyncNet
 from latcoop.components.compensators.syncnet_direct import SyncNetDirect
 from latcoop.components.compensators.ve import VanillaEstimation
@@ -39,8 +40,8 @@ FEATURE = {
     "ve": VanillaEstimation,
     "fase": FeatureAttentionSymbioticEstimation,
     "syncnet": SyncNet,
-    "direct": DirectEstimation,  # its own defaults (no conv-LSTM sizes)
-    "syncnet_direct": SyncNetDirect,  # direct's defaults
+    "direct": DirectEstimation,
+    "syncnet_direct": SyncNetDirect,
 }
 
 
@@ -85,7 +86,7 @@ def measure(
     rows = []
     with torch.no_grad():
         for name, cls in FEATURE.items():
-            extra = {} if name in ("none", "direct", "syncnet_direct") else sizes
+            extra = sizes if issubclass(cls, RecurrentCompensator) else {}  # the conv-LSTM sizes; the rest keep their defaults
             module = cls(channels=channels, history=k, **extra).to(device).eval()
             params = sum(p.numel() for p in module.parameters())
             seconds = _timed(lambda m=module: m(history, latency, ego, attention_fn), repeats, device)

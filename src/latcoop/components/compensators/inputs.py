@@ -9,7 +9,7 @@ from latcoop.errors import DataError
 from latcoop.types import AttentionFn
 
 
-def received_attention(attention_fn: AttentionFn, ego: Tensor, history: Tensor) -> Tensor:
+def frame_attention(attention_fn: AttentionFn, ego: Tensor, history: Tensor) -> Tensor:
     """W(t) = attention_fn(F_i(t0), F_j(t)) for every received frame, in one call: [E, k, 1, h, w]."""
     E, k, C, h, w = history.shape
     ego_k = ego.unsqueeze(1).expand(E, k, C, h, w).reshape(E * k, C, h, w)

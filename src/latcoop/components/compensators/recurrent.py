@@ -55,8 +55,7 @@ import torch
 from torch import Tensor, nn
 
 from latcoop.components.compensators.correlation import local_correlation
-from latcoop.components.compensators.inputs import check_feature_inputs
-from latcoop.components.compensators.inputs import received_attention as received_attention_of
+from latcoop.components.compensators.inputs import check_feature_inputs, frame_attention
 from latcoop.components.compensators.pyramid_lstm import LSTMState, PyramidConvLSTMCell
 from latcoop.components.compensators.time_modulation import TimeModulation
 from latcoop.errors import ConfigError
@@ -191,7 +190,7 @@ class RecurrentCompensator(nn.Module):
     ) -> Compensated:
         """history [E,k,C,h,w] (warped to the ego's now, oldest first), tau [E], ego [E,C,h,w]."""
         check_feature_inputs(self.component_name, history, tau, ego, self.channels, self.history)
-        E, k, C, h, w = history.shape
+        E = history.shape[0]
         newest = history[:, -1]
         with_attention = self.symbiotic and attention_fn is not None
         max_tau = int(tau.max()) if E else 0
@@ -199,7 +198,7 @@ class RecurrentCompensator(nn.Module):
             return Compensated(
                 feature=newest, attention=attention_fn(ego, newest) if with_attention else None
             )
-        received_attention = received_attention_of(attention_fn, ego, history) if with_attention else None
+        received_attention = frame_attention(attention_fn, ego, history) if with_attention else None
         newest_attention = received_attention[:, -1] if with_attention else None
 
         feature, attention, flow = self._roll_out(history, received_attention, tau, max_tau)

@@ -18,7 +18,7 @@ import torch
 from torch import Tensor
 
 from latcoop.components.compensators.direct import DirectEstimation
-from latcoop.components.compensators.inputs import check_feature_inputs, received_attention
+from latcoop.components.compensators.inputs import check_feature_inputs, frame_attention
 from latcoop.components.compensators.time_modulation import TimeModulation
 from latcoop.latency import MAX_TAU
 from latcoop.registry import register
@@ -72,7 +72,7 @@ class SyncNetDirect(DirectEstimation):
             return Compensated(feature=newest, attention=attention_fn(ego, newest) if with_attention else None)
         E, k, _, h, w = history.shape
         received = (
-            received_attention(attention_fn, ego, history) if with_attention else newest.new_zeros(E, k, 1, h, w)
+            frame_attention(attention_fn, ego, history) if with_attention else newest.new_zeros(E, k, 1, h, w)
         )
         estimate, attention, flow = self._estimate(history, tau, ego, received)
         feature, confidence = estimate, None
