@@ -139,9 +139,8 @@ class CollaborativeDetector(L.LightningModule):
         if estimate is not None and not self.compensator.passthrough:  # latcoop.skill
             targets = self._targets(batch, out)
             true, moving = targets["feature"], targets["moving"]
-            confidence = estimate.confidence.flatten(1).mean(1) if estimate.confidence is not None else None
             self.skill[stage].update(batch.tau[batch.neighbour_mask], squared_errors(estimate.feature.detach(), true, moving),
-                                     squared_errors(out["stale"], true, moving), confidence)
+                                     squared_errors(out["stale"], true, moving), estimate.confidence, moving)
 
     def validation_step(self, batch: CollabBatch, batch_idx: int) -> None:
         self._evaluate(batch, "val")

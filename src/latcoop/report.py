@@ -29,6 +29,7 @@ from latcoop.io import atomic_write, atomic_write_text
 
 AP_KEYS = ("ap@0.3", "ap@0.5", "ap@0.7")
 SKILL_KEYS = ("skill_moving", "skill_static", "confidence")
+REGION_CONFIDENCE_KEYS = ("confidence_moving", "confidence_static")  # report.csv only
 # Protocol parts that must agree for numbers to be comparable (the latency model may differ: it is the x axis).
 SHARED_PROTOCOL = ("metric", "range_m", "gt_rule", "data", "history", "world")
 
@@ -118,7 +119,7 @@ def collect(folder: Path, mixed: bool = False) -> list[dict[str, Any]]:
             "bytes_per_message": size,
             "pose_error_m": pose_error_m(protocol.get("pose_error")),
             **{key: metrics.get(f"{stage}/{key}", float("nan")) for key in AP_KEYS},
-            **{key: metrics.get(f"{stage}/{key}", float("nan")) for key in SKILL_KEYS},
+            **{key: metrics.get(f"{stage}/{key}", float("nan")) for key in SKILL_KEYS + REGION_CONFIDENCE_KEYS},
             # AP@0.5 by distance from the ego (test runs with metric.distance_bins): "ap@0.5/0-10m", ...
             **{k.split("/", 1)[1]: v for k, v in metrics.items() if k.startswith(f"{stage}/ap@0.5/")},
             "split": stage,

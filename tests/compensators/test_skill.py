@@ -19,13 +19,15 @@ def _links(seed: int, e: int = 6):
 def test_skill_per_tau_and_region_matches_a_direct_computation():
     metric = FeatureSkill()
     estimate, stale, target, moving, tau = _links(0)
+    confidence = torch.rand(len(tau), 1, 5, 5, generator=torch.Generator().manual_seed(5))
     half = 3  # two updates: sums accumulate across batches
     for part in (slice(0, half), slice(half, None)):
         metric.update(
             tau[part],
             squared_errors(estimate[part], target[part], moving[part]),
             squared_errors(stale[part], target[part], moving[part]),
-            torch.full((len(tau[part]),), 0.25),
+            confidence[part],
+            moving[part],
         )
     out = metric.compute()
 
@@ -39,7 +41,26 @@ def test_skill_per_tau_and_region_matches_a_direct_computation():
         assert out[f"skill_{region}"].item() == pytest.approx(direct(tau > 0, region), rel=1e-5)
         for t in (1, 3):
             assert out[f"skill_{region}@tau{t}"].item() == pytest.approx(direct(tau == t, region), rel=1e-5)
-    assert "skill_all@tau0" not in out and out["confidence"].item() == pytest.approx(0.25)
+    assert "skill_all@tau0" not in out
+
+    def mean_confidence(rows, region):  # M averaged over the region's cells of these links
+        w = {"all": torch.ones_like(moving), "moving": moving, "static": 1 - moving}[region][rows]
+        return ((confidence[rows] * w).sum() / w.sum()).item()
+
+    for suffix, region in (("", "all"), ("_moving", "moving"), ("_static", "static")):
+        assert out[f"confidence{suffix}"].item() == pytest.approx(mean_confidence(tau > 0, region), rel=1e-5)
+        for t in (1, 3):
+            assert out[f"confidence{suffix}@tau{t}"].item() == pytest.approx(mean_confidence(tau == t, region), rel=1e-5)
+    assert "confidence@tau0" not in out
+
+
+def test_confidence_without_known_motion_has_only_an_overall_mean():
+    estimate, stale, target, _, tau = _links(3)
+    metric = FeatureSkill()
+    confidence = torch.full((len(tau), 1, 5, 5), 0.25)
+    metric.update(tau, squared_errors(estimate, target, None), squared_errors(stale, target, None), confidence)
+    out = metric.compute()
+    assert out["confidence"].item() == pytest.approx(0.25) and torch.isnan(out["confidence_moving"])
 
 
 def test_stale_estimate_has_zero_skill_and_the_target_one():
