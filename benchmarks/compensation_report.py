@@ -328,6 +328,18 @@ def recovery_table(rows: list[dict], base: str = BASE) -> str:
     return "\n".join(lines) + "\n"
 
 
+def confidence_table(rows: list[dict]) -> str:
+    """Time modulation's mean confidence M on all, moving and static cells per method and tau
+    (runs evaluated before M was split by region are left out)."""
+    rows = [r for r in rows if r.get("confidence_moving") == r.get("confidence_moving") and r["latency"] > 0]
+    if not rows:
+        return ""
+    lines = ["| method | tau | M (all cells) | M (moving cells) | M (static cells) |", "|---|---:|---:|---:|---:|"]
+    lines += [f"| {r['method']} | {r['latency']:g} | {r['confidence']:.3f} | {r['confidence_moving']:.3f} | {r['confidence_static']:.3f} |"
+              for r in sorted(rows, key=lambda r: (r["method"], r["latency"]))]
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--runs", type=Path, default=Path("runs"), help="the runs root (LATCOOP_RUNS)")
@@ -362,6 +374,8 @@ def main(argv: list[str] | None = None) -> int:
            "of the 800-step end-to-end run:", "", recovery_table(rows, E2E_BASE_800)] if args.round in ("extrapolated", "syncnet_direct") else []),
         "Full table (AP@0.3/0.5/0.7, skill, confidence M, AP by distance): [report.md](report.md), [report.csv](report.csv).",
         "",
+        *(["## Time modulation's confidence M by region (0: keep the stale map, 1: take the estimate)", "", confidence]
+          if (confidence := confidence_table(rows)) else []),
         "## Stage-2 learning curves (validation: 6 batches at the training latency, every 50 steps)",
         "",
         curves["markdown"] or "(no curves found)",
