@@ -5,7 +5,7 @@ SyncNet trained end to end with the fuser and head, beside DiscoNet fine-tuned t
 ``direct``, 2026-12-21); what the history can tell, as oracles, and ``direct`` trained towards the
 traffic extrapolated from it (round ``extrapolated``, 2026-12-21 evening); SyncNet's estimation
 and time modulation around ``direct``'s one pass (round ``syncnet_direct``, 2026-12-21 night); the
-same SyncNet trained twice as long, till its validation curve flattens (round ``budget``, 2026-12-22).
+same SyncNet trained by two CPU processes on a retrained DiscoNet (round ``ddp``, 2026-12-22).
 
 Runs nothing itself: it lists the exact commands that made the runs (run them first, one or two at
 a time), then writes ``<out>/report.md`` (``latcoop report`` of the evaluations), the recovery and
@@ -134,16 +134,17 @@ ROUNDS = {
             "syncnet_direct_seed43_extrap_e2e_800": "r7/syncnet_direct_seed43_extrap_e2e_800",
         },
     },
-    # Round "budget" (2026-12-22): round syncnet_direct's SyncNet (seed 42) by the same recipe with
-    # twice the steps (1600, the lr dropped after 1200), as its validation skill still rose at 800.
-    # DiscoNet was retrained from a fresh clone by the same command and swept again: round
-    # syncnet_direct's runs are not on this machine, so its rows are quoted from its report.
-    "budget": {
-        "out": "docs/results/compensation_budget",
+    # Round "ddp" (2026-12-22): round syncnet_direct's SyncNet (seed 42) by the same recipe and
+    # budget, trained by two CPU processes (trainer=ddp_cpu, 4 samples each: the same global batch
+    # of 8; BatchNorm over each process's 4) on DiscoNet retrained from a fresh clone by the same
+    # command, and evaluated the same way (a DDP test gathers every sample: the AP of one process).
+    # Round syncnet_direct's runs are not on this machine, so its rows are quoted from its report.
+    "ddp": {
+        "out": "docs/results/compensation_ddp",
         "eval": "r8/eval",
         "folders": {
             "disconet": "benchmark/train/disconet",
-            "syncnet_direct_extrap_e2e_1600": "r8/syncnet_direct_extrap_e2e_1600",
+            "syncnet_direct_extrap_e2e_800_ddp": "r8/syncnet_direct_extrap_e2e_800_ddp",
         },
     },
 }
@@ -205,16 +206,17 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
     twice = "trainer.max_epochs=16 'model.lr_milestones=[12]'"  # 800 steps, the lr dropped after 600
     copied = [(f"test-{name} (round {'direct' if round_name == 'extrapolated' else 'extrapolated'}'s sweep, copied)",
                f"cp -r {runs / path} {evaluate / name}") for name, path in spec.get("copied", {}).items()]
-    if round_name == "budget":
-        recipe = f"{stage2} {END_TO_END} {extrap} trainer.max_epochs=32 'model.lr_milestones=[24]'"
+    if round_name == "ddp":
+        ddp = "trainer=ddp_cpu"
+        recipe = f"{stage2} {END_TO_END} {extrap} trainer.max_epochs=16 'model.lr_milestones=[12]' {ddp} data.batch_size=4"
         return [
             train_disconet,
-            ("train-syncnet_direct_extrap_e2e_1600", f"latcoop fit method=disconet_syncnet_direct {recipe} "
-             f"hydra.run.dir={folder['syncnet_direct_extrap_e2e_1600']}"),
+            ("train-syncnet_direct_extrap_e2e_800_ddp", f"latcoop fit method=disconet_syncnet_direct {recipe} "
+             f"hydra.run.dir={folder['syncnet_direct_extrap_e2e_800_ddp']}"),
             ("test-disconet", sweep("disconet", last["disconet"], "0,1,3,5,7,10")),
-            ("test-disconet_syncnet_direct_extrap_e2e_1600", sweep("disconet_syncnet_direct_extrap_e2e_1600",
-                                                                   last["syncnet_direct_extrap_e2e_1600"], "0,1,3,5,7,10",
-                                                                   "tag=e2e_extrap_1600 ")),
+            ("test-disconet_syncnet_direct_extrap_e2e_800_ddp", sweep("disconet_syncnet_direct_extrap_e2e_800_ddp",
+                                                                      last["syncnet_direct_extrap_e2e_800_ddp"], "0,1,3,5,7,10",
+                                                                      f"tag=e2e_extrap_800_ddp {ddp} ")),
         ]
     if round_name == "syncnet_direct":
         recipe = f"{stage2} {END_TO_END} {extrap} {twice}"

@@ -18,9 +18,11 @@ TRAINING_TOLERANCE = 0.05  # absolute, on AP in [0, 1]; and relative on the test
 
 
 @pytest.mark.slow
-def test_ddp_fit_matches_single_process_and_its_test_ap_is_exact(isolated_runs):
+def test_ddp_fit_matches_single_process_and_its_test_ap_is_exact(isolated_runs, capfd):
     # 2 ranks x 2 samples per step see the samples 1 process sees with 4 per step (interleaved shards).
     assert main(["fit", *TINY, "trainer=ddp_cpu", "data.batch_size=2"]) == 0
+    # the spawned rank 0 prints the progress lines (it does not inherit Hydra's logging), once
+    assert capfd.readouterr().err.count("epoch 1 validation") == 1
     (ddp,) = results(isolated_runs)
     assert main(["fit", *TINY, "trainer=cpu", "data.batch_size=4"]) == 0
     single = results(isolated_runs)[-1]

@@ -12,11 +12,30 @@ from lightning.pytorch.callbacks import Callback, RichProgressBar
 log = logging.getLogger("latcoop")
 
 
+def ensure_handler(logger: logging.Logger) -> bool:
+    """Give ``logger`` a stderr handler at INFO if nothing would print its records; True if added.
+
+    A process started by ``ddp_spawn`` (e.g. ``trainer=ddp_cpu``) does not inherit the logging that
+    Hydra set up in the launching process, so without this its progress lines are silently dropped
+    (they reach the console, not the run folder's cli.log)."""
+    if logger.hasHandlers():
+        return False
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("[%(asctime)s][%(name)s][%(levelname)s] - %(message)s"))
+    logger.addHandler(handler)
+    logger.setLevel(logging.INFO)
+    return True
+
+
 class EpochLog(Callback):
     """Logs the epoch's metrics as one line, for runs without a terminal."""
 
     def __init__(self) -> None:
         self._start = time.perf_counter()
+
+    def setup(self, trainer: L.Trainer, module: L.LightningModule, stage: str) -> None:
+        if trainer.is_global_zero:  # one process prints, as in a single-process run
+            ensure_handler(log)
 
     def on_train_epoch_start(self, trainer: L.Trainer, module: L.LightningModule) -> None:
         self._start = time.perf_counter()
