@@ -18,7 +18,8 @@ from typing import Any
 from latcoop.io import atomic_write_text
 from latcoop.report import save_figure
 
-COLUMNS = ("val/skill_moving", "val/skill_static", "val/skill_all", "val/confidence", "val/ap@0.5")
+COLUMNS = ("val/skill_moving", "val/skill_static", "val/skill_all", "val/confidence", "val/confidence_moving",
+           "val/confidence_static", "val/ap@0.5")
 
 
 def read_curve(run: Path) -> list[dict[str, float]]:
@@ -38,14 +39,15 @@ def read_curve(run: Path) -> list[dict[str, float]]:
 
 
 def markdown(curves: dict[str, list[dict[str, float]]]) -> str:
-    """One row per validation of every run: step, skill on moving / static / all cells, M, AP@0.5."""
+    """One row per validation of every run: step, skill on moving / static / all cells, M on all /
+    moving / static cells, AP@0.5."""
     lines = [
-        "| run | step | skill (moving) | skill (static) | skill (all) | confidence M | val AP@0.5 |",
-        "|---|---:|---:|---:|---:|---:|---:|",
+        "| run | step | skill (moving) | skill (static) | skill (all) | confidence M | M (moving) | M (static) | val AP@0.5 |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for name, points in curves.items():
         for p in points:
-            cells = [f"{p[k]:.3f}" if not math.isnan(p[k]) else "" for k in COLUMNS[:4]]
+            cells = [f"{p[k]:.3f}" if not math.isnan(p[k]) else "" for k in COLUMNS[:-1]]
             lines.append(f"| {name} | {int(p['step'])} | {' | '.join(cells)} | {100 * p['val/ap@0.5']:.1f} |")
     return "\n".join(lines) + "\n"
 
