@@ -137,7 +137,8 @@ ROUNDS = {
     # Round "ddp" (2026-12-22): round syncnet_direct's SyncNet (seed 42) by the same recipe and
     # budget, trained by two CPU processes (trainer=ddp_cpu, 4 samples each: the same global batch
     # of 8; BatchNorm over each process's 4) on DiscoNet retrained from a fresh clone by the same
-    # command, and evaluated the same way (a DDP test gathers every sample: the AP of one process).
+    # command, and evaluated the same way (a DDP test gathers every sample: the AP of one process)
+    # at the target latencies only (tau = 0, 5, 10), for the session's time.
     # Round syncnet_direct's runs are not on this machine, so its rows are quoted from its report.
     "ddp": {
         "out": "docs/results/compensation_ddp",
@@ -215,7 +216,7 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
              f"hydra.run.dir={folder['syncnet_direct_extrap_e2e_800_ddp']}"),
             ("test-disconet", sweep("disconet", last["disconet"], "0,1,3,5,7,10")),
             ("test-disconet_syncnet_direct_extrap_e2e_800_ddp", sweep("disconet_syncnet_direct_extrap_e2e_800_ddp",
-                                                                      last["syncnet_direct_extrap_e2e_800_ddp"], "0,1,3,5,7,10",
+                                                                      last["syncnet_direct_extrap_e2e_800_ddp"], "0,5,10",
                                                                       f"tag=e2e_extrap_800_ddp {ddp} ")),
         ]
     if round_name == "syncnet_direct":
