@@ -209,7 +209,7 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
                f"cp -r {runs / path} {evaluate / name}") for name, path in spec.get("copied", {}).items()]
     if round_name == "ddp":
         ddp = "trainer=ddp_cpu"
-        recipe = f"{stage2} {END_TO_END} {extrap} trainer.max_epochs=16 'model.lr_milestones=[12]' {ddp} data.batch_size=4"
+        recipe = f"{stage2} {END_TO_END} {extrap} {twice} {ddp} data.batch_size=4"
         return [
             train_disconet,
             ("train-syncnet_direct_extrap_e2e_800_ddp", f"latcoop fit method=disconet_syncnet_direct {recipe} "

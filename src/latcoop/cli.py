@@ -29,6 +29,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Optional
 
+from latcoop.console import console_handler
 from latcoop.errors import LatcoopError
 from latcoop.registry import unknown_choice_message
 
@@ -284,8 +285,7 @@ def data_command(rest: list[str]) -> int:
         first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         raise LatcoopError(f"{first} Check the override's spelling (`latcoop config` prints every key).") from None
     # outside a Hydra job nothing would print latcoop's progress lines: a console handler for this command
-    handler, level = logging.StreamHandler(sys.stderr), log.level
-    handler.setFormatter(logging.Formatter("[%(asctime)s][latcoop] %(message)s", "%H:%M:%S"))
+    handler, level = console_handler(), log.level
     log.addHandler(handler)
     log.setLevel(logging.INFO)
     try:

@@ -106,4 +106,3 @@ class FeatureSkill(Metric):
                 for t in torch.nonzero(self.confidence_cells[late, 0] > 0).flatten().tolist():
                     out[f"{name}@tau{t + 1}"] = per_tau[t + 1, r].float()
         return out
-

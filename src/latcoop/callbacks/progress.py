@@ -9,6 +9,8 @@ import time
 import lightning as L
 from lightning.pytorch.callbacks import Callback, RichProgressBar
 
+from latcoop.console import console_handler
+
 log = logging.getLogger("latcoop")
 
 
@@ -20,9 +22,7 @@ def ensure_handler(logger: logging.Logger) -> bool:
     (they reach the console, not the run folder's cli.log)."""
     if logger.hasHandlers():
         return False
-    handler = logging.StreamHandler(sys.stderr)
-    handler.setFormatter(logging.Formatter("[%(asctime)s][%(name)s][%(levelname)s] - %(message)s"))
-    logger.addHandler(handler)
+    logger.addHandler(console_handler())
     logger.setLevel(logging.INFO)
     return True
 
