@@ -5,7 +5,8 @@ SyncNet trained end to end with the fuser and head, beside DiscoNet fine-tuned t
 ``direct``, 2026-12-21); what the history can tell, as oracles, and ``direct`` trained towards the
 traffic extrapolated from it (round ``extrapolated``, 2026-12-21 evening); SyncNet's estimation
 and time modulation around ``direct``'s one pass (round ``syncnet_direct``, 2026-12-21 night); the
-same SyncNet trained by two CPU processes on a retrained DiscoNet (round ``ddp``, 2026-12-22).
+same SyncNet trained by two CPU processes on a retrained DiscoNet (round ``ddp``, 2026-12-22);
+SyncNet plugged, unchanged, into V2VNet and the attention fuser (round ``plugin``, 2026-12-22).
 
 Runs nothing itself: it lists the exact commands that made the runs (run them first, one or two at
 a time), then writes ``<out>/report.md`` (``latcoop report`` of the evaluations), the recovery and
@@ -104,6 +105,7 @@ ROUNDS = {
     "extrapolated": {
         "out": "docs/results/compensation_extrapolated",
         "eval": "r6/eval",
+        "copied_round": "direct",
         "copied": {name: "r5/eval/" + name for name in (
             "disconet", "disconet_e2e", "disconet_syncnet", "disconet_syncnet_e2e", "disconet_direct", "disconet_direct_e2e")},
         "folders": {
@@ -123,6 +125,7 @@ ROUNDS = {
     "syncnet_direct": {
         "out": "docs/results/compensation_syncnet_direct",
         "eval": "r7/eval",
+        "copied_round": "extrapolated",
         "copied": {name: "r6/eval/" + name for name in (
             "disconet", "disconet_e2e_800", "disconet_direct_extrap_e2e_800", "disconet_syncnet_extrap_e2e_800")},
         "folders": {
@@ -148,7 +151,29 @@ ROUNDS = {
             "syncnet_direct_extrap_e2e_800_ddp": "r8/syncnet_direct_extrap_e2e_800_ddp",
         },
     },
+    # Round "plugin" (2026-12-22): the paper's plug-in claim. V2VNet and the attention fuser trained
+    # as the benchmark trains its detectors, then SyncNet (the benchmark's form, compensator=syncnet)
+    # trained on each frozen detector by the benchmark's two-stage recipe (400 steps), and on round
+    # ddp's DiscoNet the same way: does one compensator, unchanged, win back what latency costs other
+    # fusers? DiscoNet's own sweep is round ddp's (the same checkpoint and command), copied in.
+    "plugin": {
+        "out": "docs/results/compensation_plugin",
+        "eval": "r9/eval",
+        "copied_round": "ddp",
+        "copied": {"disconet": "r8/eval/disconet"},
+        "folders": {
+            "disconet": "benchmark/train/disconet",
+            "attention": "r9/attention",
+            "v2vnet": "r9/v2vnet",
+            "attention_syncnet": "r9/attention_syncnet",
+            "v2vnet_syncnet": "r9/v2vnet_syncnet",
+            "disconet_syncnet": "r9/disconet_syncnet",
+        },
+    },
 }
+
+# The fusers round plugin trains and plugs SyncNet into, beside DiscoNet (the benchmark's own).
+PLUGIN_FUSERS = ("attention", "v2vnet")
 
 # The methods whose loss under latency a recovery is measured against (report.py's method names).
 BASE = "bev_unet/disconet+none/anchor"
@@ -205,8 +230,20 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
         ]
     extrap = "data.supervision=extrapolated"
     twice = "trainer.max_epochs=16 'model.lr_milestones=[12]'"  # 800 steps, the lr dropped after 600
-    copied = [(f"test-{name} (round {'direct' if round_name == 'extrapolated' else 'extrapolated'}'s sweep, copied)",
+    copied = [(f"test-{name} (round {spec['copied_round']}'s sweep, copied)",
                f"cp -r {runs / path} {evaluate / name}") for name, path in spec.get("copied", {}).items()]
+    if round_name == "plugin":
+        detectors = [(f"train-{fuser}", f"latcoop fit method={fuser} {DETECTOR} hydra.run.dir={folder[fuser]}")
+                     for fuser in PLUGIN_FUSERS]
+        two_stage = [(f"train-{fuser}_syncnet", f"latcoop fit method={fuser}_syncnet model=two_stage "
+                      f"model.init_from={last[fuser]} {TRAIN} hydra.run.dir={folder[fuser + '_syncnet']}")
+                     for fuser in (*PLUGIN_FUSERS, "disconet")]
+        sweeps = [entry for fuser in PLUGIN_FUSERS for entry in (
+            (f"test-{fuser}", sweep(fuser, last[fuser], "0,5,10")),
+            # at tau = 0 every compensator passes the received map through (tested), so no sweep there
+            (f"test-{fuser}_syncnet", sweep(f"{fuser}_syncnet", last[f"{fuser}_syncnet"], "5,10")))]
+        return [train_disconet, *detectors, *two_stage, *copied, *sweeps,
+                ("test-disconet_syncnet", sweep("disconet_syncnet", last["disconet_syncnet"], "5,10"))]
     if round_name == "ddp":
         ddp = "trainer=ddp_cpu"
         recipe = f"{stage2} {END_TO_END} {extrap} {twice} {ddp} data.batch_size=4"
@@ -360,7 +397,8 @@ def main(argv: list[str] | None = None) -> int:
     evaluate = args.runs / spec["eval"]
     write_report(evaluate, args.out)
     rows = collect(evaluate)
-    curves = learning_curves({n: args.runs / path for n, path in spec["folders"].items() if n != "disconet"}, args.out)
+    detectors = {"disconet", *(PLUGIN_FUSERS if args.round == "plugin" else ())}  # trained without a stage 2
+    curves = learning_curves({n: args.runs / path for n, path in spec["folders"].items() if n not in detectors}, args.out)
     walls = {r["run"]: json.loads((evaluate / r["run"] / "results.json").read_text()).get("wall_s") for r in rows}
     text = [
         f"# Compensation round `{args.round}` (generated by benchmarks/compensation_report.py --round {args.round})",
@@ -368,9 +406,12 @@ def main(argv: list[str] | None = None) -> int:
         f"Written {time.strftime('%Y-%m-%d %H:%M')} on {platform.node()} ({platform.machine()}); the runs ran two to four at a "
         "time on this 2-core machine (1 thread each), so wall times are indicative only.",
         "",
-        "## AP@0.5 on the test split, fixed tau on every link (recovery of DiscoNet's loss in brackets, s = skill on moving cells)",
+        "## AP@0.5 on the test split, fixed tau on every link (recovery of "
+        f"{'each fuser' if args.round == 'plugin' else 'DiscoNet'}'s loss in brackets, s = skill on moving cells)",
         "",
-        recovery_table(rows),
+        *([recovery_table(rows)] if args.round != "plugin" else
+          [recovery_table([r for r in rows if r["method"].startswith(f"bev_unet/{fuser}+")], f"bev_unet/{fuser}+none/anchor")
+           for fuser in ("disconet", *PLUGIN_FUSERS)]),
         *([f"Recovery against DiscoNet fine-tuned the same way with no compensator (`{E2E_BASE}`), the fair baseline "
            "of an end-to-end stage 2:", "", recovery_table(rows, E2E_BASE)] if args.round in ("e2e", "direct", "extrapolated") else []),
         *([f"Recovery against DiscoNet fine-tuned for 800 steps with no compensator (`{E2E_BASE_800}`), the fair baseline "
