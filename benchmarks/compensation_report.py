@@ -235,13 +235,17 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
     if round_name == "plugin":
         detectors = [(f"train-{fuser}", f"latcoop fit method={fuser} {DETECTOR} hydra.run.dir={folder[fuser]}")
                      for fuser in PLUGIN_FUSERS]
+        # V2VNet's stage 2 ran on two processes (4 samples each, the same global batch of 8) and its
+        # sweeps at the target latency only, to fit the session: V2VNet is 3.5x slower than DiscoNet
+        ddp = {"attention": "", "disconet": "", "v2vnet": " trainer=ddp_cpu data.batch_size=4"}
+        taus = {"attention": ("0,5,10", "5,10"), "v2vnet": ("0,5", "5")}
         two_stage = [(f"train-{fuser}_syncnet", f"latcoop fit method={fuser}_syncnet model=two_stage "
-                      f"model.init_from={last[fuser]} {TRAIN} hydra.run.dir={folder[fuser + '_syncnet']}")
+                      f"model.init_from={last[fuser]} {TRAIN}{ddp[fuser]} hydra.run.dir={folder[fuser + '_syncnet']}")
                      for fuser in (*PLUGIN_FUSERS, "disconet")]
         sweeps = [entry for fuser in PLUGIN_FUSERS for entry in (
-            (f"test-{fuser}", sweep(fuser, last[fuser], "0,5,10")),
+            (f"test-{fuser}", sweep(fuser, last[fuser], taus[fuser][0])),
             # at tau = 0 every compensator passes the received map through (tested), so no sweep there
-            (f"test-{fuser}_syncnet", sweep(f"{fuser}_syncnet", last[f"{fuser}_syncnet"], "5,10")))]
+            (f"test-{fuser}_syncnet", sweep(f"{fuser}_syncnet", last[f"{fuser}_syncnet"], taus[fuser][1])))]
         return [train_disconet, *detectors, *two_stage, *copied, *sweeps,
                 ("test-disconet_syncnet", sweep("disconet_syncnet", last["disconet_syncnet"], "5,10"))]
     if round_name == "ddp":
