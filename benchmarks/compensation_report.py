@@ -415,7 +415,7 @@ def main(argv: list[str] | None = None) -> int:
         "",
         *([recovery_table(rows)] if args.round != "plugin" else
           [recovery_table([r for r in rows if r["method"].startswith(f"bev_unet/{fuser}+")], f"bev_unet/{fuser}+none/anchor")
-           for fuser in ("disconet", *PLUGIN_FUSERS)]),
+           for fuser in ("disconet", *PLUGIN_FUSERS) if any(r["method"].startswith(f"bev_unet/{fuser}+") for r in rows)]),
         *([f"Recovery against DiscoNet fine-tuned the same way with no compensator (`{E2E_BASE}`), the fair baseline "
            "of an end-to-end stage 2:", "", recovery_table(rows, E2E_BASE)] if args.round in ("e2e", "direct", "extrapolated") else []),
         *([f"Recovery against DiscoNet fine-tuned for 800 steps with no compensator (`{E2E_BASE_800}`), the fair baseline "
