@@ -236,7 +236,7 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
         detectors = [(f"train-{fuser}", f"latcoop fit method={fuser} {DETECTOR} hydra.run.dir={folder[fuser]}")
                      for fuser in PLUGIN_FUSERS]
         # V2VNet's stage 2 ran on two processes (4 samples each, the same global batch of 8) and its
-        # sweeps at the target latency only, to fit the session: V2VNet is 3.5x slower than DiscoNet
+        # sweeps at the target latency only, to fit the session: V2VNet trains 3.5x slower than the attention fuser
         ddp = {"attention": "", "disconet": "", "v2vnet": " trainer=ddp_cpu data.batch_size=4"}
         taus = {"attention": ("0,5,10", "5,10"), "v2vnet": ("0,5", "5")}
         two_stage = [(f"train-{fuser}_syncnet", f"latcoop fit method={fuser}_syncnet model=two_stage "
