@@ -372,6 +372,16 @@ def recovery_table(rows: list[dict], base: str = BASE) -> str:
     return "\n".join(lines) + "\n"
 
 
+def per_fuser_tables(rows: list[dict]) -> list[str]:
+    """Round plugin's recovery tables: one per fuser with runs, against that fuser without a compensator."""
+    tables = []
+    for fuser in ("disconet", *PLUGIN_FUSERS):
+        own = [r for r in rows if r["method"].startswith(f"bev_unet/{fuser}+")]
+        if own:
+            tables.append(recovery_table(own, f"bev_unet/{fuser}+none/anchor"))
+    return tables
+
+
 def confidence_table(rows: list[dict]) -> str:
     """Time modulation's mean confidence M on all, moving and static cells per method and tau
     (runs evaluated before M was split by region are left out)."""
@@ -413,9 +423,7 @@ def main(argv: list[str] | None = None) -> int:
         "## AP@0.5 on the test split, fixed tau on every link (recovery of "
         f"{'each fuser' if args.round == 'plugin' else 'DiscoNet'}'s loss in brackets, s = skill on moving cells)",
         "",
-        *([recovery_table(rows)] if args.round != "plugin" else
-          [recovery_table([r for r in rows if r["method"].startswith(f"bev_unet/{fuser}+")], f"bev_unet/{fuser}+none/anchor")
-           for fuser in ("disconet", *PLUGIN_FUSERS) if any(r["method"].startswith(f"bev_unet/{fuser}+") for r in rows)]),
+        *(per_fuser_tables(rows) if args.round == "plugin" else [recovery_table(rows)]),
         *([f"Recovery against DiscoNet fine-tuned the same way with no compensator (`{E2E_BASE}`), the fair baseline "
            "of an end-to-end stage 2:", "", recovery_table(rows, E2E_BASE)] if args.round in ("e2e", "direct", "extrapolated") else []),
         *([f"Recovery against DiscoNet fine-tuned for 800 steps with no compensator (`{E2E_BASE_800}`), the fair baseline "
