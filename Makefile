@@ -7,6 +7,9 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 COMPILED := $(VENV)/.compiled
 RUNS   ?= $(or $(LATCOOP_RUNS),runs)
+# The default suite runs in this many processes (pytest-xdist; a file's tests stay in one process,
+# so its module fixtures are built once). TEST_JOBS=0 runs it in this process, as plain `pytest` does.
+TEST_JOBS ?= 2
 
 .DEFAULT_GOAL := help
 .PHONY: help install demo test test-slow lint benchmark benchmark-quick benchmark-fusers benchmark-coarse benchmark-long benchmark-robustness benchmark-bandwidth bench-cost world-stats clean
@@ -68,8 +71,8 @@ bench-cost: $(COMPILED) ## Parameters and forward time per ego frame of every co
 world-stats: $(COMPILED) ## Who sees what and how far cars move in the default world -> docs/results/world_stats.json (docs/world.md)
 	$(BIN)/python -m latcoop.tools.world_stats --preset default --split test --json docs/results/world_stats.json
 
-test: $(COMPILED) ## Run the default test suite (slow tests excluded)
-	$(BIN)/python -m pytest -q
+test: $(COMPILED) ## Run the default test suite (slow tests excluded) in TEST_JOBS=2 processes
+	$(BIN)/python -m pytest -q $(if $(filter-out 0,$(TEST_JOBS)),-n $(TEST_JOBS) --dist loadfile)
 
 test-slow: $(COMPILED) ## Run only the slow tests
 	$(BIN)/python -m pytest -q -m slow

@@ -4,6 +4,7 @@ build, not a reader. Training commands are composed (as `latcoop config` would),
 from __future__ import annotations
 
 import sys
+from functools import cache
 from pathlib import Path
 
 import pytest
@@ -40,14 +41,21 @@ def _overrides(args: list[str], multirun: bool, options: tuple[str, ...] = ()) -
 
 
 def _compose(overrides: list[str]) -> None:
+    _compose_once(tuple(overrides))
+
+
+# Many commands share their overrides (a training beside its sweep, the same recipe on several
+# pages); a Hydra composition takes about a second, so each distinct list is composed once.
+@cache
+def _compose_once(overrides: tuple[str, ...]) -> None:
     from hydra import compose, initialize_config_module
 
     from latcoop.searchpath import register_search_path
 
-    check_choices(overrides)
+    check_choices(list(overrides))
     register_search_path()
     with initialize_config_module("latcoop.conf", version_base="1.3"):
-        compose("config", overrides=overrides)
+        compose("config", overrides=list(overrides))
 
 
 def test_the_docs_hold_commands():
