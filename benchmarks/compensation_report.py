@@ -250,6 +250,9 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
         ]
     extrap = "data.supervision=extrapolated"
     twice = "trainer.max_epochs=16 'model.lr_milestones=[12]'"  # 800 steps, the lr dropped after 600
+    thrice = "trainer.max_epochs=24 'model.lr_milestones=[18]'"  # 1200 steps, the lr dropped after 900
+    ddp = "trainer=ddp_cpu"
+    two_processes = f"{ddp} data.batch_size=4"  # the same global batch of 8
     copied = [(f"test-{name} (round {spec['copied_round']}'s sweep, copied)",
                f"cp -r {runs / path} {evaluate / name}") for name, path in spec.get("copied", {}).items()]
     if round_name == "plugin":
@@ -269,8 +272,7 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
         return [train_disconet, *detectors, *two_stage, *copied, *sweeps,
                 ("test-disconet_syncnet", sweep("disconet_syncnet", last["disconet_syncnet"], "5,10"))]
     if round_name == "ddp":
-        ddp = "trainer=ddp_cpu"
-        recipe = f"{stage2} {END_TO_END} {extrap} {twice} {ddp} data.batch_size=4"
+        recipe = f"{stage2} {END_TO_END} {extrap} {twice} {two_processes}"
         return [
             train_disconet,
             ("train-syncnet_direct_extrap_e2e_800_ddp", f"latcoop fit method=disconet_syncnet_direct {recipe} "
@@ -281,14 +283,14 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
                                                                       f"tag=e2e_extrap_800_ddp {ddp} ")),
         ]
     if round_name == "ddp_long":
-        ddp = "trainer=ddp_cpu"
-        longer = f"{stage2} {END_TO_END} {extrap} trainer.max_epochs=24 'model.lr_milestones=[18]' {ddp} data.batch_size=4"
+        budget = f"{thrice} {two_processes}"
         per_seed = []
         # seed 43 was decided before any test sweep of seed 42 (a second sample of the recipe)
-        for seed, name in ((42, "syncnet_direct_extrap_e2e_1200_ddp"), (43, "syncnet_direct_seed43_extrap_e2e_1200_ddp")):
-            tag = f"tag=e2e_extrap_1200_ddp{'' if seed == 42 else '_seed43'} {ddp} "
+        for name, suffix, seed in (("syncnet_direct_extrap_e2e_1200_ddp", "", ""),
+                                   ("syncnet_direct_seed43_extrap_e2e_1200_ddp", "_seed43", " seed=43")):
+            tag = f"tag=e2e_extrap_1200_ddp{suffix} {ddp} "
             per_seed += [
-                (f"train-{name}", f"latcoop fit method=disconet_syncnet_direct {longer}{'' if seed == 42 else ' seed=43'} "
+                (f"train-{name}", f"latcoop fit method=disconet_syncnet_direct {stage2} {END_TO_END} {extrap} {budget}{seed} "
                  f"hydra.run.dir={folder[name]}"),
                 (f"test-disconet_{name} (the target latencies)", sweep(f"disconet_{name}", last[name], "5,10", tag)),
                 (f"test-disconet_{name}", sweep(f"disconet_{name}", last[name], "0,1,3,7", tag)),
@@ -296,7 +298,7 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
         # the fair baseline: the same fine-tuning under latency, no compensator (so no feature target)
         baseline = [
             ("train-disconet_e2e_1200_ddp (the same fine-tuning, no compensator)",
-             f"latcoop fit method=disconet {longer.replace(f'{extrap} ', '')} hydra.run.dir={folder['disconet_e2e_1200_ddp']}"),
+             f"latcoop fit method=disconet {stage2} {END_TO_END} {budget} hydra.run.dir={folder['disconet_e2e_1200_ddp']}"),
             ("test-disconet_e2e_1200_ddp", sweep("disconet_e2e_1200_ddp", last["disconet_e2e_1200_ddp"], "0,1,3,5,7,10",
                                                  f"tag=e2e_1200_ddp {ddp} ")),
         ]
