@@ -8,12 +8,19 @@ and time modulation around ``direct``'s one pass (round ``syncnet_direct``, 2026
 same SyncNet trained by two CPU processes on a retrained DiscoNet (round ``ddp``, 2026-12-22);
 SyncNet plugged, unchanged, into V2VNet and the attention fuser (round ``plugin``, 2026-12-22).
 
-Runs nothing itself: it lists the exact commands that made the runs (run them first, one or two at
-a time), then writes ``<out>/report.md`` (``latcoop report`` of the evaluations), the recovery and
-skill tables computed from those results, and the stage-2 learning curves (``stage2_curve.png``).
+It lists the exact commands that made a round's runs; with ``--run`` it first runs those not
+finished yet (``latcoop.benchmark_runner``, as ``make benchmark`` runs its steps: each once the
+trainings it reads have finished, a step whose outputs exist reused, each logged under
+``<runs>/logs/<round>/``). Then it writes ``<out>/report.md`` (``latcoop report`` of the
+evaluations), the recovery and skill tables computed from those results, and the stage-2
+learning curves (``stage2_curve.png``).
 
     python benchmarks/compensation_report.py --runs runs --round motion
+    python benchmarks/compensation_report.py --runs runs --round ddp_long --run    (run what is missing, then report)
     python benchmarks/compensation_report.py --runs runs --round motion --plan     (the commands only)
+
+A round's steps ran to completion under ``--run``; the few marked "stopped after" in a name were
+stopped by hand when they ran.
 """
 
 from __future__ import annotations
@@ -21,12 +28,15 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import re
 import shlex
+import shutil
 import time
 from pathlib import Path
 
 from latcoop.benchmark_presets import COMMON, COMPENSATOR
 from latcoop.benchmark_presets import DETECTOR as BENCH_DETECTOR
+from latcoop.benchmark_runner import run_plan
 from latcoop.io import atomic_write_text
 from latcoop.learning_curve import learning_curves
 from latcoop.report import collect, write_report
@@ -438,12 +448,30 @@ def confidence_table(rows: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def run(plan: list[tuple[str, str]], logs: Path, jobs: int) -> None:
+    """Run a round's steps not finished yet: its copies of other rounds' sweeps first (they read no
+    step of this round), then its ``latcoop`` commands by the benchmark's runner."""
+    steps = []
+    for name, command in plan:
+        words = shlex.split(command)
+        if words[:2] == ["cp", "-r"]:
+            source, target = map(Path, words[2:])
+            if not target.exists():
+                shutil.copytree(source, target)
+        else:
+            # a file name of the step's name: "test-x (the target latencies)" -> test-x_the_target_latencies
+            steps.append((re.sub(r"[^\w.=-]+", "_", name).strip("_"), words[1:]))
+    run_plan(lambda: steps, logs, jobs)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--runs", type=Path, default=Path("runs"), help="the runs root (LATCOOP_RUNS)")
     parser.add_argument("--round", choices=sorted(ROUNDS), default="motion", help="which round's runs")
     parser.add_argument("--out", type=Path, default=None, help="default: the round's folder under docs/results/")
     parser.add_argument("--plan", action="store_true", help="print the commands and stop")
+    parser.add_argument("--run", action="store_true", help="first run the round's steps not finished yet")
+    parser.add_argument("--jobs", type=int, default=1, help="with --run: steps side by side (threads: cores / jobs)")
     args = parser.parse_args(argv)
     spec = ROUNDS[args.round]
     args.out = args.out or Path(spec["out"])
@@ -451,6 +479,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.plan:
         print("\n".join(f"{name}\t{command}" for name, command in plan))
         return 0
+    if args.run:
+        run(plan, args.runs / "logs" / args.round, args.jobs)
     args.out.mkdir(parents=True, exist_ok=True)
     evaluate = args.runs / spec["eval"]
     write_report(evaluate, args.out)

@@ -3,6 +3,7 @@ each once the trainings whose checkpoints it reads have finished; a step whose o
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import shlex
@@ -13,6 +14,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Optional
 
+import yaml
+
 
 def arg_value(args: list[str], key: str) -> str | None:
     """The value of ``key=...`` among a step's arguments (None: not given)."""
@@ -22,21 +25,64 @@ def arg_value(args: list[str], key: str) -> str | None:
 def finished(args: list[str]) -> bool:
     """A step whose outputs already exist, so that a rerun (after an interruption, or after deleting
     one sweep's folder to re-evaluate it) reuses it: a training run folder with its results.json,
-    or a sweep folder with one results.json per swept latency (or link rate)."""
+    or, for a sweep, one finished job per point of the sweep (see ``sweep_jobs``)."""
     if args[0] == "fit":
         folder = arg_value(args, "hydra.run.dir")
         return folder is not None and (Path(folder) / "results.json").is_file()
+    jobs = sweep_jobs(args)
+    return jobs is not None and all(folder is not None for folder in jobs.values())
+
+
+def sweep_jobs(args: list[str]) -> Optional[dict[frozenset[str], Optional[Path]]]:
+    """Each point of a sweep step (its overrides, one value per swept key) and the job folder under
+    its ``hydra.sweep.dir`` that finished it (None: not yet); None for a step that is not a sweep.
+
+    A job folder counts only if its results.json exists and Hydra's record of its overrides
+    (``.hydra/overrides.yaml``) equals the point's, so two sweeps that share a folder (one sweep
+    split into two commands, e.g. the target latencies first) are told apart, and a job of an
+    earlier command with other overrides is never taken for this one's.
+    """
     folder = arg_value(args, "hydra.sweep.dir")
-    swept = arg_value(args, "channel.tau") or arg_value(args, "channel.rate_mbit_s")
-    if folder is None or swept is None:
-        return False
-    return len(list(Path(folder).rglob("results.json"))) == len(swept.split(","))
+    if folder is None:
+        return None
+    points = [frozenset(point) for point in itertools.product(*(
+        [f"{key}={value}" for value in _sweep_values(value)]
+        for key, _, value in (a.partition("=") for a in args[1:] if "=" in a and not a.startswith(("hydra.", "task=")))
+    ))]
+    done: dict[frozenset[str], Path] = {}
+    for results in sorted(Path(folder).glob("*/results.json")):
+        record = results.parent / ".hydra" / "overrides.yaml"
+        if record.is_file():
+            overrides = yaml.safe_load(record.read_text()) or []
+            done.setdefault(frozenset(o for o in overrides if not o.startswith("task=")), results.parent)
+    return {point: done.get(point) for point in points}
+
+
+def _sweep_values(value: str) -> list[str]:
+    """The values of one override of a ``-m`` command: split at commas outside brackets and quotes
+    (``channel.tau=0,5`` sweeps two values; ``encoder.widths=[8,16,32]`` is one list)."""
+    values, depth, quote, start = [], 0, None, 0
+    for i, char in enumerate(value):
+        if quote:
+            quote = None if char == quote else quote
+        elif char in "'\"":
+            quote = char
+        elif char in "[{(":
+            depth += 1
+        elif char in "]})":
+            depth -= 1
+        elif char == "," and depth == 0:
+            values.append(value[start:i])
+            start = i + 1
+    return [*values, value[start:]]
 
 
 def recorded_wall(args: list[str]) -> float:
-    """Wall seconds a finished step took when it ran (from its results.json files)."""
-    folder = arg_value(args, "hydra.run.dir") or arg_value(args, "hydra.sweep.dir")
-    return sum(json.loads(p.read_text()).get("wall_s", 0.0) for p in Path(folder).rglob("results.json"))
+    """Wall seconds a finished step took when it ran (from its results.json files; a sweep's jobs only)."""
+    if args[0] == "fit":
+        return json.loads((Path(arg_value(args, "hydra.run.dir")) / "results.json").read_text()).get("wall_s", 0.0)
+    jobs = (sweep_jobs(args) or {}).values()
+    return sum(json.loads((job / "results.json").read_text()).get("wall_s", 0.0) for job in jobs if job is not None)
 
 
 def needs(args: list[str]) -> list[Path]:
@@ -53,11 +99,21 @@ def start_step(name: str, args: list[str], logs: Path, threads: Optional[int]) -
     """Start one latcoop command in a child process logging to ``<logs>/<name>.log``; returns it and its start time."""
     logs.mkdir(parents=True, exist_ok=True)
     env = dict(os.environ)
-    if threads:  # steps side by side share the cores
+    if threads:  # steps side by side (and a step's DDP processes) share the cores
         env.update(OMP_NUM_THREADS=str(threads), MKL_NUM_THREADS=str(threads))
     with (logs / f"{name}.log").open("w") as out:
         child = subprocess.Popen([sys.executable, "-m", "latcoop.cli", *args], stdout=out, stderr=subprocess.STDOUT, env=env)
     return child, time.perf_counter()
+
+
+def step_threads(args: list[str], jobs: int) -> Optional[int]:
+    """Threads of each process of a step (None: torch's default) when ``jobs`` steps share the cores
+    and a ``trainer=ddp_cpu`` step's own processes (``trainer.devices``, 2 by default) share its part:
+    more threads than cores slow every process down. An ``OMP_NUM_THREADS`` set by the caller wins."""
+    processes = int(arg_value(args, "trainer.devices") or 2) if arg_value(args, "trainer") == "ddp_cpu" else 1
+    if "OMP_NUM_THREADS" in os.environ or jobs * processes == 1:
+        return None
+    return max(1, (os.cpu_count() or 1) // (jobs * processes))
 
 
 def run_plan(make_plan: Callable[[], list[tuple[str, list[str]]]], logs: Path, jobs: int) -> tuple[dict[str, float], set[str]]:
@@ -65,7 +121,6 @@ def run_plan(make_plan: Callable[[], list[tuple[str, list[str]]]], logs: Path, j
     it reads from have finished. The plan is made again after every step (a preset's later steps may
     depend on earlier results). Returns the steps' wall times and the names of the reused ones.
     A failed step stops the benchmark (the others running are stopped too)."""
-    threads = None if jobs == 1 or "OMP_NUM_THREADS" in os.environ else max(1, (os.cpu_count() or 1) // jobs)
     walls: dict[str, float] = {}
     reused: set[str] = set()
     running: dict[str, tuple[subprocess.Popen, float]] = {}
@@ -79,7 +134,7 @@ def run_plan(make_plan: Callable[[], list[tuple[str, list[str]]]], logs: Path, j
         waiting = [(n, a) for n, a in plan if n not in walls and n not in running]
         for name, args in [step for step in waiting if ready(step[1])][: jobs - len(running)]:
             print(f"[{len(walls) + len(running) + 1}/{len(plan)}] {name}: latcoop {shlex.join(args)}", flush=True)
-            running[name] = start_step(name, args, logs, threads)
+            running[name] = start_step(name, args, logs, step_threads(args, jobs))
         if not running:
             if waiting:
                 raise SystemExit(f"benchmark steps {', '.join(n for n, _ in waiting)} read checkpoints that no step makes "

@@ -4,6 +4,8 @@ finished steps are recognised for reuse."""
 from __future__ import annotations
 
 import json
+import os
+from pathlib import Path
 
 import pytest
 from hydra import compose, initialize_config_module
@@ -11,7 +13,7 @@ from hydra.core.global_hydra import GlobalHydra
 
 from latcoop.benchmark import steps
 from latcoop.benchmark_presets import PRESETS, Preset
-from latcoop.benchmark_runner import finished
+from latcoop.benchmark_runner import finished, recorded_wall, step_threads, sweep_jobs
 from latcoop.searchpath import register_search_path
 
 
@@ -58,19 +60,63 @@ def test_distillation_needs_the_early_fusion_teacher(tmp_path):
               tmp_path, tmp_path / "eval")
 
 
+def _job(sweep: Path, name: str, overrides: list[str], wall: float = 1.0) -> None:
+    """One finished job of a ``latcoop test -m`` sweep as Hydra and latcoop leave it."""
+    (sweep / name / ".hydra").mkdir(parents=True)
+    (sweep / name / ".hydra" / "overrides.yaml").write_text("".join(f"- {o}\n" for o in [*overrides, "task=test"]))
+    (sweep / name / "results.json").write_text(json.dumps({"wall_s": wall}))
+
+
 def test_finished_steps_are_recognised(tmp_path):
     fit = ["fit", "method=single", f"hydra.run.dir={tmp_path / 'train'}"]
     sweep = ["test", "-m", "channel=fixed", "channel.tau=0,5", f"hydra.sweep.dir={tmp_path / 'eval'}"]
     assert not finished(fit) and not finished(sweep)
     (tmp_path / "train").mkdir()
     (tmp_path / "train" / "results.json").write_text(json.dumps({"wall_s": 1.0}))
-    (tmp_path / "eval" / "0").mkdir(parents=True)
-    (tmp_path / "eval" / "0" / "results.json").write_text("{}")
+    _job(tmp_path / "eval", "0_channel.tau=0", ["channel=fixed", "channel.tau=0"])
     assert finished(fit)
     assert not finished(sweep)  # one of two latencies done: the sweep runs again
-    (tmp_path / "eval" / "1").mkdir()
-    (tmp_path / "eval" / "1" / "results.json").write_text("{}")
-    assert finished(sweep)
+    _job(tmp_path / "eval", "1_channel.tau=5", ["channel=fixed", "channel.tau=5"], wall=2.0)
+    assert finished(sweep) and recorded_wall(sweep) == 3.0 and recorded_wall(fit) == 1.0
+
+
+def test_a_sweep_split_in_two_commands_over_one_folder_is_finished_by_its_own_jobs(tmp_path):
+    evaluate = tmp_path / "eval"
+    first = ["test", "-m", "ckpt_path=/c.ckpt", "channel=fixed", "channel.tau=5,10", f"hydra.sweep.dir={evaluate}"]
+    rest = [*first[:4], "channel.tau=0,1,3,7", first[5]]
+    _job(evaluate, "0_channel.tau=5", ["ckpt_path=/c.ckpt", "channel=fixed", "channel.tau=5"], wall=5.0)
+    _job(evaluate, "1_channel.tau=10", ["ckpt_path=/c.ckpt", "channel=fixed", "channel.tau=10"], wall=10.0)
+    # four results in the folder, as many as the rest sweeps, yet none of them is one of its points
+    _job(evaluate, "9_channel.tau=0,other", ["ckpt_path=/other.ckpt", "channel=fixed", "channel.tau=0"])
+    _job(evaluate, "8_channel.tau=1,other", ["ckpt_path=/c.ckpt", "channel=fixed", "channel.tau=1", "seed=43"])
+    (evaluate / "7_no_record").mkdir()
+    (evaluate / "7_no_record" / "results.json").write_text("{}")  # no .hydra record: not a job of this sweep
+    assert finished(first) and recorded_wall(first) == 15.0
+    assert not finished(rest)
+    for job, tau in enumerate((0, 1, 3, 7)):
+        _job(evaluate, f"{job}_channel.tau={tau}", ["ckpt_path=/c.ckpt", "channel=fixed", f"channel.tau={tau}"])
+    assert finished(rest) and finished(first)
+
+
+def test_a_sweep_is_the_product_of_its_swept_keys_and_a_bracketed_list_is_one_value(tmp_path):
+    step = ["test", "-m", "model.oracle=0.25,0.5", "channel.tau=1,5", "encoder.widths=[8,16,32]", "tag='a,b'",
+            f"hydra.sweep.dir={tmp_path}"]
+    points = sweep_jobs(step)
+    assert len(points) == 4 and all(job is None for job in points.values())
+    assert frozenset(["model.oracle=0.5", "channel.tau=1", "encoder.widths=[8,16,32]", "tag='a,b'"]) in points
+    assert sweep_jobs(["test", "channel.tau=1"]) is None and not finished(["test", "channel.tau=1"])  # no sweep folder
+
+
+def test_ddp_steps_get_one_core_per_process(monkeypatch):
+    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    monkeypatch.setattr(os, "cpu_count", lambda: 4)
+    assert step_threads(["fit"], jobs=1) is None  # alone: torch's default
+    assert step_threads(["fit"], jobs=2) == 2
+    assert step_threads(["fit", "trainer=ddp_cpu"], jobs=1) == 2
+    assert step_threads(["fit", "trainer=ddp_cpu", "trainer.devices=4"], jobs=1) == 1
+    assert step_threads(["fit", "trainer=ddp_cpu"], jobs=4) == 1
+    monkeypatch.setenv("OMP_NUM_THREADS", "3")
+    assert step_threads(["fit", "trainer=ddp_cpu"], jobs=1) is None  # the caller's setting wins
 
 
 def test_the_robustness_preset_sweeps_every_method_over_every_pose_error(tmp_path):

@@ -1,0 +1,54 @@
+"""benchmarks/compensation_report.py: a round's plan runs through the benchmark's runner, its
+copies of other rounds' sweeps made once, and every command reused once its outputs exist."""
+
+from __future__ import annotations
+
+import importlib.util
+import shlex
+from pathlib import Path
+
+import pytest
+
+SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "compensation_report.py"
+
+
+@pytest.fixture(scope="module")
+def report():
+    spec = importlib.util.spec_from_file_location("compensation_report", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_run_copies_once_and_hands_the_latcoop_commands_to_the_runner(report, tmp_path, monkeypatch):
+    source = tmp_path / "old" / "disconet"
+    (source / "0_channel.tau=0").mkdir(parents=True)
+    (source / "0_channel.tau=0" / "results.json").write_text("{}")
+    target = tmp_path / "eval" / "disconet"
+    plan = [
+        ("train-x", "latcoop fit method=disconet 'model.lr_milestones=[12]' hydra.run.dir=/r/x"),
+        ("test-disconet (round old's sweep, copied)", f"cp -r {source} {target}"),
+        ("test-x (the target latencies)", "latcoop test -m ckpt_path=/r/x/checkpoints/last.ckpt channel.tau=5,10"),
+    ]
+    handed = []
+    monkeypatch.setattr(report, "run_plan", lambda make_plan, logs, jobs: handed.append((make_plan(), logs, jobs)))
+    report.run(plan, tmp_path / "logs", jobs=2)
+    assert (target / "0_channel.tau=0" / "results.json").is_file()
+    steps, logs, jobs = handed[0]
+    assert logs == tmp_path / "logs" and jobs == 2
+    # the shell's quotes are gone (the runner starts no shell), names are file names
+    assert steps == [
+        ("train-x", ["fit", "method=disconet", "model.lr_milestones=[12]", "hydra.run.dir=/r/x"]),
+        ("test-x_the_target_latencies", ["test", "-m", "ckpt_path=/r/x/checkpoints/last.ckpt", "channel.tau=5,10"]),
+    ]
+    (target / "kept").write_text("")  # a second run leaves an existing copy as it is
+    report.run(plan, tmp_path / "logs", jobs=1)
+    assert (target / "kept").exists()
+
+
+def test_every_rounds_commands_split_into_runner_steps(report, tmp_path):
+    for round_name in report.ROUNDS:
+        for name, command in report.commands(tmp_path, round_name):
+            words = shlex.split(command)
+            assert words[0] in ("latcoop", "cp"), (round_name, name)
+            assert words[0] == "cp" or words[1] in ("fit", "test"), (round_name, name)
