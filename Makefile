@@ -10,6 +10,9 @@ RUNS   ?= $(or $(LATCOOP_RUNS),runs)
 # The default suite runs in this many processes (pytest-xdist; a file's tests stay in one process,
 # so its module fixtures are built once). TEST_JOBS=0 runs it in this process, as plain `pytest` does.
 TEST_JOBS ?= 2
+# `make benchmark` runs this many steps side by side (each at cores / BENCH_JOBS threads): on the CPU a
+# second thread barely speeds one process up (docs/scaling.md), a second process doubles the work done.
+BENCH_JOBS ?= 2
 
 .DEFAULT_GOAL := help
 .PHONY: help install demo test test-slow lint benchmark benchmark-quick benchmark-fusers benchmark-coarse benchmark-long benchmark-robustness benchmark-bandwidth bench-cost world-stats clean
@@ -43,7 +46,7 @@ demo: $(STAMP) ## Train DiscoNet, then SyncNet on it; test DiscoNet at latency 0
 	$(BIN)/python -m latcoop.tools.demo --runs $(RUNS)
 
 benchmark: $(COMPILED) ## The paper's comparison on the default world -> docs/results/ (its steps sum to 4.8 h on a 2-core machine, run up to four at a time; see docs/results/benchmark.md)
-	$(BIN)/python -m latcoop.benchmark --preset full --out docs/results
+	$(BIN)/python -m latcoop.benchmark --preset full --out docs/results --jobs $(BENCH_JOBS)
 
 benchmark-quick: $(COMPILED) ## A small version of `make benchmark` for iterating -> runs/benchmark-quick-report/ (12 min at 1 thread beside a second run, 2026-12-18)
 	$(BIN)/python -m latcoop.benchmark --preset quick --out $(RUNS)/benchmark-quick-report
