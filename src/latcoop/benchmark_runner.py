@@ -15,6 +15,8 @@ from pathlib import Path
 from typing import Optional
 
 import yaml
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.core.override_parser.types import Override
 
 
 def arg_value(args: list[str], key: str) -> str | None:
@@ -46,35 +48,28 @@ def sweep_jobs(args: list[str]) -> Optional[dict[frozenset[str], Optional[Path]]
     if folder is None:
         return None
     points = [frozenset(point) for point in itertools.product(*(
-        [f"{key}={value}" for value in _sweep_values(value)]
-        for key, _, value in (a.partition("=") for a in args[1:] if "=" in a and not a.startswith(("hydra.", "task=")))
+        _job_overrides(override) for override in OverridesParser.create().parse_overrides(
+            [a for a in args[1:] if "=" in a and not a.startswith(("hydra.", "task="))])
     ))]
     done: dict[frozenset[str], Path] = {}
     for results in sorted(Path(folder).glob("*/results.json")):
         record = results.parent / ".hydra" / "overrides.yaml"
-        if record.is_file():
+        try:
             overrides = yaml.safe_load(record.read_text()) or []
-            done.setdefault(frozenset(o for o in overrides if not o.startswith("task=")), results.parent)
+        except (OSError, yaml.YAMLError):  # no record, or a damaged one: not a job to reuse
+            continue
+        done.setdefault(frozenset(o for o in overrides if not o.startswith("task=")), results.parent)
     return {point: done.get(point) for point in points}
 
 
-def _sweep_values(value: str) -> list[str]:
-    """The values of one override of a ``-m`` command: split at commas outside brackets and quotes
-    (``channel.tau=0,5`` sweeps two values; ``encoder.widths=[8,16,32]`` is one list)."""
-    values, depth, quote, start = [], 0, None, 0
-    for i, char in enumerate(value):
-        if quote:
-            quote = None if char == quote else quote
-        elif char in "'\"":
-            quote = char
-        elif char in "[{(":
-            depth += 1
-        elif char in "]})":
-            depth -= 1
-        elif char == "," and depth == 0:
-            values.append(value[start:i])
-            start = i + 1
-    return [*values, value[start:]]
+def _job_overrides(override: Override) -> list[str]:
+    """One override of a ``-m`` command as its jobs record it, one entry per swept value (written
+    as Hydra's basic sweeper writes them: ``channel.tau=0,5`` -> ``channel.tau=0``, ``channel.tau=5``;
+    ``encoder.widths=[8,16,32]`` is one value)."""
+    key = override.get_key_element()
+    if override.is_sweep_override():
+        return [f"{key}={value}" for value in override.sweep_string_iterator()]
+    return [f"{key}={override.get_value_element_as_str()}"]
 
 
 def recorded_wall(args: list[str]) -> float:

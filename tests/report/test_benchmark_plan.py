@@ -105,6 +105,17 @@ def test_a_sweep_is_the_product_of_its_swept_keys_and_a_bracketed_list_is_one_va
     assert len(points) == 4 and all(job is None for job in points.values())
     assert frozenset(["model.oracle=0.5", "channel.tau=1", "encoder.widths=[8,16,32]", "tag='a,b'"]) in points
     assert sweep_jobs(["test", "channel.tau=1"]) is None and not finished(["test", "channel.tau=1"])  # no sweep folder
+    # values as Hydra's sweeper writes them into each job's record
+    rates = sweep_jobs(["test", "-m", "channel.rate_mbit_s=0.5,1e-3", f"hydra.sweep.dir={tmp_path}"])
+    assert set(rates) == {frozenset(["channel.rate_mbit_s=0.5"]), frozenset(["channel.rate_mbit_s=0.001"])}
+
+
+def test_a_job_with_a_damaged_record_is_run_again(tmp_path):
+    sweep = ["test", "-m", "channel.tau=0", f"hydra.sweep.dir={tmp_path}"]
+    _job(tmp_path, "0_channel.tau=0", ["channel.tau=0"])
+    assert finished(sweep)
+    (tmp_path / "0_channel.tau=0" / ".hydra" / "overrides.yaml").write_text("- [unclosed\n")
+    assert not finished(sweep)
 
 
 def test_ddp_steps_get_one_core_per_process(monkeypatch):
