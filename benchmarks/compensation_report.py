@@ -51,6 +51,10 @@ TRAIN = shlex.join(["channel=exponential", *COMMON, *COMPENSATOR])
 # syncnet folder. Round "motion" (2026-12-17, late morning): the same DiscoNet retrained, SyncNet
 # with the cost volume (and, stopped early, with a moving LSTM state or flow supervision), and the
 # ceiling of a perfect flow alone.
+# Round seeds: the compensators of the ablation and the seeds beside the benchmark's own (42).
+SEED_COMPENSATORS = ("syncnet", "ve", "fase")
+SEEDS = (43, 44)
+
 ROUNDS = {
     "warp": {
         "out": "docs/results/compensation",
@@ -197,6 +201,22 @@ ROUNDS = {
             "disconet_syncnet": "r9/disconet_syncnet",
         },
     },
+    # Round "seeds" (2026-12-22, night): is the ablation order at tau = 5 (SyncNet >= FASE >= VE at
+    # AP@0.7) resolvable? VE, FASE and SyncNet by the benchmark's two-stage recipe on the DiscoNet of
+    # `make benchmark`'s fresh-clone run (its folder moved to runs/bench_fresh), seeds 43 and 44
+    # beside that run's seed 42 (its sweeps copied in), each tested at tau = 5.
+    "seeds": {
+        "out": "docs/results/compensation_seeds",
+        "load": "two runs side by side on this 2-core machine (1 thread each), nothing else running.",
+        "eval": "r11/eval",
+        "copied_round": "bench_fresh",
+        "copied": {f"disconet{suffix}": f"bench_fresh/eval-full/disconet{suffix}" for suffix in ("", *(f"_{c}" for c in SEED_COMPENSATORS))},
+        "folders": {
+            "disconet": "bench_fresh/train/disconet",
+            **{c: f"bench_fresh/train/{c}" for c in SEED_COMPENSATORS},
+            **{f"{c}_seed{seed}": f"r11/{c}_seed{seed}" for seed in SEEDS for c in SEED_COMPENSATORS},
+        },
+    },
 }
 
 # How the runs shared the machine (a round's "load" says otherwise where they did not).
@@ -292,6 +312,12 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
                                                                       last["syncnet_direct_extrap_e2e_800_ddp"], "0,5,10",
                                                                       f"tag=e2e_extrap_800_ddp {ddp} ")),
         ]
+    if round_name == "seeds":
+        trainings = [(f"train-{c}_seed{seed}", f"latcoop fit method=disconet_{c} {stage2} seed={seed} "
+                      f"hydra.run.dir={folder[f'{c}_seed{seed}']}") for seed in SEEDS for c in SEED_COMPENSATORS]
+        sweeps = [(f"test-disconet_{c}_seed{seed}", sweep(f"disconet_{c}_seed{seed}", last[f"{c}_seed{seed}"], "5", f"tag=seed{seed} "))
+                  for seed in SEEDS for c in SEED_COMPENSATORS]
+        return [train_disconet, *trainings, *copied, *sweeps]
     if round_name == "ddp_long":
         budget = f"{thrice} {two_processes}"
         per_seed = []
@@ -448,6 +474,26 @@ def confidence_table(rows: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def seed_table(rows: list[dict], tau: float = 5) -> str:
+    """Per compensator at ``tau``: AP@0.7 and AP@0.5 of each seed (42: the untagged run, else its
+    ``[seedN]`` tag), their mean and range, and the mean skill on moving cells (round seeds)."""
+    lines = ["| compensator | seeds | AP@0.7 per seed | AP@0.7 mean (range) | AP@0.5 per seed | AP@0.5 mean (range) | skill (moving), mean |",
+             "|---|---|---|---:|---|---:|---:|"]
+    for compensator in SEED_COMPENSATORS:
+        runs = sorted((int(r["method"].rsplit("[seed", 1)[1].rstrip("]")) if "[seed" in r["method"] else 42, r)
+                      for r in rows if r["latency"] == tau and f"+{compensator}/" in r["method"])
+        if not runs:
+            continue
+        cells = [", ".join(str(seed) for seed, _ in runs)]
+        for metric in ("ap@0.7", "ap@0.5"):
+            values = [100 * r[metric] for _, r in runs]
+            cells += [" / ".join(f"{v:.1f}" for v in values),
+                      f"{sum(values) / len(values):.1f} ({min(values):.1f}-{max(values):.1f})"]
+        cells.append(f"{sum(r['skill_moving'] for _, r in runs) / len(runs):.3f}")
+        lines.append(f"| {compensator} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def run(plan: list[tuple[str, str]], logs: Path, jobs: int) -> None:
     """Run a round's steps not finished yet: its copies of other rounds' sweeps first (they read no
     step of this round), then its ``latcoop`` commands by the benchmark's runner."""
@@ -501,6 +547,7 @@ def main(argv: list[str] | None = None) -> int:
            "of an end-to-end stage 2:", "", recovery_table(rows, E2E_BASE)] if args.round in ("e2e", "direct", "extrapolated") else []),
         *([f"Recovery against DiscoNet fine-tuned for 800 steps with no compensator (`{E2E_BASE_800}`), the fair baseline "
            "of the 800-step end-to-end run:", "", recovery_table(rows, E2E_BASE_800)] if args.round in ("extrapolated", "syncnet_direct") else []),
+        *(["## The ablation over seeds at tau = 5 (AP in %; skill on moving cells)", "", seed_table(rows)] if args.round == "seeds" else []),
         "Full table (AP@0.3/0.5/0.7, skill, confidence M, AP by distance): [report.md](report.md), [report.csv](report.csv).",
         "",
         *(["## Time modulation's confidence M by region (0: keep the stale map, 1: take the estimate)", "", confidence]

@@ -52,3 +52,21 @@ def test_every_rounds_commands_split_into_runner_steps(report, tmp_path):
             words = shlex.split(command)
             assert words[0] in ("latcoop", "cp"), (round_name, name)
             assert words[0] == "cp" or words[1] in ("fit", "test"), (round_name, name)
+
+
+def test_seed_table_averages_each_compensator_over_its_seeds_at_the_latency(report):
+    def row(method: str, tau: float, ap7: float, ap5: float, skill: float) -> dict:
+        compensator, _, tag = method.partition(" ")  # "syncnet [seed43]": report.py's name of a tagged run
+        return {"method": f"bev_unet/disconet+{compensator}/anchor{' ' + tag if tag else ''}", "latency": tau,
+                "ap@0.7": ap7, "ap@0.5": ap5, "skill_moving": skill}
+
+    rows = [
+        row("syncnet", 5.0, 0.30, 0.60, 0.4), row("syncnet [seed44]", 5.0, 0.34, 0.58, 0.2),
+        row("syncnet [seed43]", 5.0, 0.32, 0.62, 0.3), row("syncnet", 1.0, 0.9, 0.9, 0.9),  # another tau: left out
+        row("ve", 5.0, 0.25, 0.50, 0.1),
+    ]
+    lines = report.seed_table(rows).splitlines()
+    assert len(lines) == 4  # header, rule, syncnet, ve (no FASE run: no row)
+    # seeds in order; mean (32.0) and range of AP@0.7, of AP@0.5 (60.0), mean skill 0.3
+    assert lines[2] == "| syncnet | 42, 43, 44 | 30.0 / 32.0 / 34.0 | 32.0 (30.0-34.0) | 60.0 / 62.0 / 58.0 | 60.0 (58.0-62.0) | 0.300 |"
+    assert lines[3].startswith("| ve | 42 | 25.0 | 25.0 (25.0-25.0) |")
