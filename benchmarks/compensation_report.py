@@ -6,7 +6,8 @@ SyncNet trained end to end with the fuser and head, beside DiscoNet fine-tuned t
 traffic extrapolated from it (round ``extrapolated``, 2026-12-21 evening); SyncNet's estimation
 and time modulation around ``direct``'s one pass (round ``syncnet_direct``, 2026-12-21 night); the
 same SyncNet trained by two CPU processes on a retrained DiscoNet (round ``ddp``, 2026-12-22);
-SyncNet plugged, unchanged, into V2VNet and the attention fuser (round ``plugin``, 2026-12-22).
+SyncNet plugged, unchanged, into V2VNet and the attention fuser (round ``plugin``, 2026-12-22);
+the benchmark's VE, FASE and SyncNet over three seeds (round ``seeds``, 2026-12-22, night).
 
 It lists the exact commands that made a round's runs; with ``--run`` it first runs those not
 finished yet (``latcoop.benchmark_runner``, as ``make benchmark`` runs its steps: each once the
@@ -46,15 +47,15 @@ DETECTOR = shlex.join([*COMMON, *BENCH_DETECTOR])
 TRAIN = shlex.join(["channel=exponential", *COMMON, *COMPENSATOR])
 
 
+# Round seeds: the compensators of the ablation and the seeds beside the benchmark's own (42).
+SEED_COMPENSATORS = ("syncnet", "ve", "fase")
+SEEDS = (43, 44)
+
 # Where each training ran, per round (the folders of the commands below). Round "warp" (2026-12-17,
 # morning): the no-warp SyncNet ran when warp was still off by default, in the benchmark's own
 # syncnet folder. Round "motion" (2026-12-17, late morning): the same DiscoNet retrained, SyncNet
 # with the cost volume (and, stopped early, with a moving LSTM state or flow supervision), and the
 # ceiling of a perfect flow alone.
-# Round seeds: the compensators of the ablation and the seeds beside the benchmark's own (42).
-SEED_COMPENSATORS = ("syncnet", "ve", "fase")
-SEEDS = (43, 44)
-
 ROUNDS = {
     "warp": {
         "out": "docs/results/compensation",
@@ -503,6 +504,9 @@ def run(plan: list[tuple[str, str]], logs: Path, jobs: int) -> None:
         if words[:2] == ["cp", "-r"]:
             source, target = map(Path, words[2:])
             if not target.exists():
+                if not source.is_dir():
+                    raise SystemExit(f"{name}: {source} does not exist; it is made by the round this step names "
+                                     "(run that round first, or restore its runs folder).")
                 shutil.copytree(source, target)
         else:
             # a file name of the step's name: "test-x (the target latencies)" -> test-x_the_target_latencies
@@ -519,6 +523,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--run", action="store_true", help="first run the round's steps not finished yet")
     parser.add_argument("--jobs", type=int, default=1, help="with --run: steps side by side (threads: cores / jobs)")
     args = parser.parse_args(argv)
+    if args.jobs < 1:
+        parser.error(f"--jobs {args.jobs}: at least 1 step must run at a time")
     spec = ROUNDS[args.round]
     args.out = args.out or Path(spec["out"])
     plan = commands(args.runs.resolve(), args.round)

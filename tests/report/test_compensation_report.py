@@ -44,6 +44,9 @@ def test_run_copies_once_and_hands_the_latcoop_commands_to_the_runner(report, tm
     (target / "kept").write_text("")  # a second run leaves an existing copy as it is
     report.run(plan, tmp_path / "logs", jobs=1)
     assert (target / "kept").exists()
+    gone = [("test-y (round old's sweep, copied)", f"cp -r {tmp_path / 'nowhere'} {tmp_path / 'eval' / 'y'}")]
+    with pytest.raises(SystemExit, match="nowhere does not exist"):
+        report.run(gone, tmp_path / "logs", jobs=1)
 
 
 def test_every_rounds_commands_split_into_runner_steps(report, tmp_path):
