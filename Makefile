@@ -11,7 +11,8 @@ RUNS   ?= $(or $(LATCOOP_RUNS),runs)
 # so its module fixtures are built once). TEST_JOBS=0 runs it in this process, as plain `pytest` does.
 TEST_JOBS ?= 2
 # `make benchmark` runs this many steps side by side (each at cores / BENCH_JOBS threads): on the CPU a
-# second thread barely speeds one process up (docs/scaling.md), a second process doubles the work done.
+# second thread speeds one process up by 1.0-1.8x here, less than a second process does (docs/scaling.md,
+# docs/results/findings.md).
 BENCH_JOBS ?= 2
 
 .DEFAULT_GOAL := help
