@@ -47,9 +47,11 @@ DETECTOR = shlex.join([*COMMON, *BENCH_DETECTOR])
 TRAIN = shlex.join(["channel=exponential", *COMMON, *COMPENSATOR])
 
 
-# Round seeds: the compensators of the ablation and the seeds beside the benchmark's own (42).
+# Round seeds: the compensators of the ablation and the seeds beside the benchmark's own (42); and
+# SyncNet without time modulation (tag notm_seed<N>), seeds 42 and 43.
 SEED_COMPENSATORS = ("syncnet", "ve", "fase")
 SEEDS = (43, 44)
+NOTM_SEEDS = (42, 43)
 
 # Where each training ran, per round (the folders of the commands below). Round "warp" (2026-12-17,
 # morning): the no-warp SyncNet ran when warp was still off by default, in the benchmark's own
@@ -216,6 +218,7 @@ ROUNDS = {
             "disconet": "bench_fresh/train/disconet",
             **{c: f"bench_fresh/train/{c}" for c in SEED_COMPENSATORS},
             **{f"{c}_seed{seed}": f"r11/{c}_seed{seed}" for seed in SEEDS for c in SEED_COMPENSATORS},
+            **{f"syncnet_notm_seed{seed}": f"r11/syncnet_notm_seed{seed}" for seed in NOTM_SEEDS},
         },
     },
 }
@@ -318,7 +321,13 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
                       f"hydra.run.dir={folder[f'{c}_seed{seed}']}") for seed in SEEDS for c in SEED_COMPENSATORS]
         sweeps = [(f"test-disconet_{c}_seed{seed}", sweep(f"disconet_{c}_seed{seed}", last[f"{c}_seed{seed}"], "5", f"tag=seed{seed} "))
                   for seed in SEEDS for c in SEED_COMPENSATORS]
-        return [train_disconet, *trainings, *copied, *sweeps]
+        # then: does time modulation's blend with the stale map cost SyncNet its AP@0.7?
+        notm = [entry for seed in NOTM_SEEDS for entry in (
+            (f"train-syncnet_notm_seed{seed}", f"latcoop fit method=disconet_syncnet {stage2} compensator.time_modulation=false "
+             f"seed={seed} hydra.run.dir={folder[f'syncnet_notm_seed{seed}']}"),
+            (f"test-disconet_syncnet_notm_seed{seed}", sweep(f"disconet_syncnet_notm_seed{seed}", last[f"syncnet_notm_seed{seed}"], "5",
+                                                             f"tag=notm_seed{seed} ")))]
+        return [train_disconet, *trainings, *copied, *sweeps, *notm]
     if round_name == "ddp_long":
         budget = f"{thrice} {two_processes}"
         per_seed = []
@@ -476,22 +485,30 @@ def confidence_table(rows: list[dict]) -> str:
 
 
 def seed_table(rows: list[dict], tau: float = 5) -> str:
-    """Per compensator at ``tau``: AP@0.7 and AP@0.5 of each seed (42: the untagged run, else its
-    ``[seedN]`` tag), their mean and range, and the mean skill on moving cells (round seeds)."""
+    """Per compensator (and variant) at ``tau``: AP@0.7 and AP@0.5 of each seed (42: the untagged
+    run, else the seed its ``[<variant>_seedN]`` tag names), their mean and range, and the mean skill
+    on moving cells (round seeds)."""
     lines = ["| compensator | seeds | AP@0.7 per seed | AP@0.7 mean (range) | AP@0.5 per seed | AP@0.5 mean (range) | skill (moving), mean |",
              "|---|---|---|---:|---|---:|---:|"]
-    for compensator in SEED_COMPENSATORS:
-        runs = sorted((int(r["method"].rsplit("[seed", 1)[1].rstrip("]")) if "[seed" in r["method"] else 42, r)
-                      for r in rows if r["latency"] == tau and f"+{compensator}/" in r["method"])
-        if not runs:
+    groups: dict[str, list[tuple[int, dict]]] = {}
+    for r in rows:
+        compensator = next((c for c in SEED_COMPENSATORS if f"+{c}/" in r["method"]), None)
+        if r["latency"] != tau or compensator is None:
             continue
+        tag = r["method"].partition("[")[2].rstrip("]")
+        variant, _, seed = tag.rpartition("seed")
+        name = f"{compensator} ({variant.rstrip('_')})" if variant else compensator
+        groups.setdefault(name, []).append((int(seed) if seed else 42, r))
+    order = {c: i for i, c in enumerate(SEED_COMPENSATORS)}
+    for name, runs in sorted(groups.items(), key=lambda item: (order[item[0].split()[0]], item[0])):
+        runs.sort(key=lambda run: run[0])
         cells = [", ".join(str(seed) for seed, _ in runs)]
         for metric in ("ap@0.7", "ap@0.5"):
             values = [100 * r[metric] for _, r in runs]
             cells += [" / ".join(f"{v:.1f}" for v in values),
                       f"{sum(values) / len(values):.1f} ({min(values):.1f}-{max(values):.1f})"]
         cells.append(f"{sum(r['skill_moving'] for _, r in runs) / len(runs):.3f}")
-        lines.append(f"| {compensator} | " + " | ".join(cells) + " |")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 

@@ -66,10 +66,13 @@ def test_seed_table_averages_each_compensator_over_its_seeds_at_the_latency(repo
     rows = [
         row("syncnet", 5.0, 0.30, 0.60, 0.4), row("syncnet [seed44]", 5.0, 0.34, 0.58, 0.2),
         row("syncnet [seed43]", 5.0, 0.32, 0.62, 0.3), row("syncnet", 1.0, 0.9, 0.9, 0.9),  # another tau: left out
-        row("ve", 5.0, 0.25, 0.50, 0.1),
+        row("ve", 5.0, 0.25, 0.50, 0.1), row("syncnet [notm_seed43]", 5.0, 0.36, 0.64, 0.5),
+        row("syncnet [notm_seed42]", 5.0, 0.40, 0.60, 0.3),
     ]
     lines = report.seed_table(rows).splitlines()
-    assert len(lines) == 4  # header, rule, syncnet, ve (no FASE run: no row)
+    assert len(lines) == 5  # header, rule, syncnet, its variant, ve (no FASE run: no row)
+    assert lines[3] == "| syncnet (notm) | 42, 43 | 40.0 / 36.0 | 38.0 (36.0-40.0) | 60.0 / 64.0 | 62.0 (60.0-64.0) | 0.400 |"
+    lines.pop(3)
     # seeds in order; mean (32.0) and range of AP@0.7, of AP@0.5 (60.0), mean skill 0.3
     assert lines[2] == "| syncnet | 42, 43, 44 | 30.0 / 32.0 / 34.0 | 32.0 (30.0-34.0) | 60.0 / 62.0 / 58.0 | 60.0 (58.0-62.0) | 0.300 |"
     assert lines[3].startswith("| ve | 42 | 25.0 | 25.0 (25.0-25.0) |")
