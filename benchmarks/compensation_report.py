@@ -48,7 +48,8 @@ TRAIN = shlex.join(["channel=exponential", *COMMON, *COMPENSATOR])
 
 
 # Round seeds: the compensators of the ablation and the seeds beside the benchmark's own (42); and
-# SyncNet without time modulation (tag notm_seed<N>), seeds 42 and 43.
+# SyncNet without time modulation (tag notm_seed<N>), seeds 42 and 43 (it came out as FASE's runs of
+# the same seeds to the last digit: without time modulation the config builds FASE exactly).
 SEED_COMPENSATORS = ("syncnet", "ve", "fase")
 SEEDS = (43, 44)
 NOTM_SEEDS = (42, 43)
