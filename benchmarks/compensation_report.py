@@ -47,12 +47,10 @@ DETECTOR = shlex.join([*COMMON, *BENCH_DETECTOR])
 TRAIN = shlex.join(["channel=exponential", *COMMON, *COMPENSATOR])
 
 
-# Round seeds: the compensators of the ablation and the seeds beside the benchmark's own (42); and
-# SyncNet without time modulation (tag notm_seed<N>), seeds 42 and 43 (it came out as FASE's runs of
-# the same seeds to the last digit: without time modulation the config builds FASE exactly).
+# Round seeds: the compensators of the ablation and the seeds beside the benchmark's own (42). (No
+# SyncNet without time modulation: that is FASE exactly, tests/compensators/test_feature_compensators.py.)
 SEED_COMPENSATORS = ("syncnet", "ve", "fase")
 SEEDS = (43, 44)
-NOTM_SEEDS = (42, 43)
 
 # Where each training ran, per round (the folders of the commands below). Round "warp" (2026-12-17,
 # morning): the no-warp SyncNet ran when warp was still off by default, in the benchmark's own
@@ -219,7 +217,6 @@ ROUNDS = {
             "disconet": "bench_fresh/train/disconet",
             **{c: f"bench_fresh/train/{c}" for c in SEED_COMPENSATORS},
             **{f"{c}_seed{seed}": f"r11/{c}_seed{seed}" for seed in SEEDS for c in SEED_COMPENSATORS},
-            **{f"syncnet_notm_seed{seed}": f"r11/syncnet_notm_seed{seed}" for seed in NOTM_SEEDS},
         },
     },
 }
@@ -322,13 +319,7 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
                       f"hydra.run.dir={folder[f'{c}_seed{seed}']}") for seed in SEEDS for c in SEED_COMPENSATORS]
         sweeps = [(f"test-disconet_{c}_seed{seed}", sweep(f"disconet_{c}_seed{seed}", last[f"{c}_seed{seed}"], "5", f"tag=seed{seed} "))
                   for seed in SEEDS for c in SEED_COMPENSATORS]
-        # then: does time modulation's blend with the stale map cost SyncNet its AP@0.7?
-        notm = [entry for seed in NOTM_SEEDS for entry in (
-            (f"train-syncnet_notm_seed{seed}", f"latcoop fit method=disconet_syncnet {stage2} compensator.time_modulation=false "
-             f"seed={seed} hydra.run.dir={folder[f'syncnet_notm_seed{seed}']}"),
-            (f"test-disconet_syncnet_notm_seed{seed}", sweep(f"disconet_syncnet_notm_seed{seed}", last[f"syncnet_notm_seed{seed}"], "5",
-                                                             f"tag=notm_seed{seed} ")))]
-        return [train_disconet, *trainings, *copied, *sweeps, *notm]
+        return [train_disconet, *trainings, *copied, *sweeps]
     if round_name == "ddp_long":
         budget = f"{thrice} {two_processes}"
         per_seed = []
@@ -491,18 +482,16 @@ def seed_table(rows: list[dict], tau: float = 5) -> str:
     on moving cells (round seeds)."""
     lines = ["| compensator | seeds | AP@0.7 per seed | AP@0.7 mean (range) | AP@0.5 per seed | AP@0.5 mean (range) | skill (moving), mean |",
              "|---|---|---|---:|---|---:|---:|"]
-    groups: dict[str, list[tuple[int, dict]]] = {}
+    groups: dict[tuple[int, str], list[tuple[int, dict]]] = {}  # (compensator's place, variant) -> (seed, row)
     for r in rows:
-        compensator = next((c for c in SEED_COMPENSATORS if f"+{c}/" in r["method"]), None)
-        if r["latency"] != tau or compensator is None:
+        place = next((i for i, c in enumerate(SEED_COMPENSATORS) if f"+{c}/" in r["method"]), None)
+        if r["latency"] != tau or place is None:
             continue
-        tag = r["method"].partition("[")[2].rstrip("]")
-        variant, _, seed = tag.rpartition("seed")
-        name = f"{compensator} ({variant.rstrip('_')})" if variant else compensator
-        groups.setdefault(name, []).append((int(seed) if seed else 42, r))
-    order = {c: i for i, c in enumerate(SEED_COMPENSATORS)}
-    for name, runs in sorted(groups.items(), key=lambda item: (order[item[0].split()[0]], item[0])):
+        variant, _, seed = r["method"].partition("[")[2].rstrip("]").rpartition("seed")
+        groups.setdefault((place, variant.rstrip("_")), []).append((int(seed) if seed else 42, r))
+    for (place, variant), runs in sorted(groups.items()):
         runs.sort(key=lambda run: run[0])
+        name = SEED_COMPENSATORS[place] + (f" ({variant})" if variant else "")
         cells = [", ".join(str(seed) for seed, _ in runs)]
         for metric in ("ap@0.7", "ap@0.5"):
             values = [100 * r[metric] for _, r in runs]

@@ -2,6 +2,7 @@
 
     python benchmarks/stage2_speed.py --init runs/benchmark/train/disconet/checkpoints/last.ckpt
     python benchmarks/stage2_speed.py --init ... model.feature_cache_gib=0     # without the feature cache
+    python benchmarks/stage2_speed.py --init ... --split     # also: where the step's time goes
 
 Three training batches of the default world under the exponential channel are each stepped twice;
 the second pass is timed (so the feature cache is warm, as it is after the first epochs of a long
@@ -19,6 +20,7 @@ import torch
 from hydra import compose, initialize_config_dir
 
 from latcoop.build import build_datamodule, build_model
+from latcoop.components.compensators import recurrent
 
 
 def main() -> None:
@@ -26,6 +28,9 @@ def main() -> None:
     parser.add_argument("--init", required=True, help="the trained DiscoNet checkpoint (stage 1)")
     parser.add_argument("--conf", default=str(Path(__file__).resolve().parents[1] / "conf"))
     parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--split", action="store_true",
+                        help="also time the model's forward and backward, the compensator's part of each and, within the "
+                             "compensator's forward, the fuser's attention on every history frame (frame_attention)")
     parser.add_argument("overrides", nargs="*", help="extra config overrides")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
@@ -42,14 +47,23 @@ def main() -> None:
     loader = iter(datamodule.train_dataloader())
     batches = [next(loader) for _ in range(3)]
 
+    parts = Parts(model.compensator) if args.split else None
+
     def step(batch) -> None:
+        begin = time.perf_counter()
         losses = model._losses(batch, model(batch))
+        forward = time.perf_counter()
         optimiser.zero_grad()
         losses["loss"].backward()
+        if parts is not None:
+            parts.add("forward", forward - begin)
+            parts.add("backward", time.perf_counter() - forward)
         optimiser.step()
 
     for batch in batches:
         step(batch)
+    if parts is not None:
+        parts.seconds.clear()
     start = time.perf_counter()
     for batch in batches:
         step(batch)
@@ -63,6 +77,45 @@ def main() -> None:
         f"{link_steps / len(batches) / seconds:.1f} link-steps/s ({args.threads} thread(s); largest tau per batch "
         f"{[int(b.tau.max()) for b in batches]})"
     )
+    if parts is not None:
+        each = {name: total / len(batches) for name, total in parts.seconds.items()}
+        print(f"per step: forward {each['forward']:.2f} s (the compensator {each['compensator forward']:.2f} s, of which "
+              f"frame_attention {each.get('frame_attention', 0.0):.2f} s), backward {each['backward']:.2f} s "
+              f"(the compensator {each.get('compensator backward', 0.0):.2f} s)")
+
+
+class Parts:
+    """Wall seconds of a compensator's forward (hooks), its backward (from the gradient reaching
+    its output to the last of its parameters' gradients) and, in its forward, ``frame_attention``."""
+
+    def __init__(self, compensator: torch.nn.Module) -> None:
+        self.seconds: dict[str, float] = {}
+        self.backward_start = self.backward_end = None
+        compensator.register_forward_pre_hook(lambda *_: setattr(self, "forward_start", time.perf_counter()))
+        compensator.register_forward_hook(self._forward_end)
+        for parameter in compensator.parameters():
+            if parameter.requires_grad:
+                parameter.register_post_accumulate_grad_hook(lambda _: setattr(self, "backward_end", time.perf_counter()))
+        original = recurrent.frame_attention
+
+        def timed(*a, **k):
+            begin = time.perf_counter()
+            out = original(*a, **k)
+            self.add("frame_attention", time.perf_counter() - begin)
+            return out
+
+        recurrent.frame_attention = timed  # the name the recurrent compensators call
+
+    def add(self, name: str, seconds: float) -> None:
+        self.seconds[name] = self.seconds.get(name, 0.0) + seconds
+        if name == "backward" and self.backward_start is not None:  # the step's backward has ended
+            self.add("compensator backward", self.backward_end - self.backward_start)
+            self.backward_start = None
+
+    def _forward_end(self, module, inputs, out) -> None:
+        self.add("compensator forward", time.perf_counter() - self.forward_start)
+        if out.feature.requires_grad:
+            out.feature.register_hook(lambda _: setattr(self, "backward_start", self.backward_start or time.perf_counter()))
 
 
 if __name__ == "__main__":

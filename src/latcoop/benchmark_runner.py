@@ -11,6 +11,8 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable
+from functools import cache
+from importlib import resources
 from pathlib import Path
 from typing import Optional
 
@@ -105,10 +107,16 @@ def step_threads(args: list[str], jobs: int) -> Optional[int]:
     """Threads of each process of a step (None: torch's default) when ``jobs`` steps share the cores
     and a ``trainer=ddp_cpu`` step's own processes (``trainer.devices``, 2 by default) share its part:
     more threads than cores slow every process down. An ``OMP_NUM_THREADS`` set by the caller wins."""
-    processes = int(arg_value(args, "trainer.devices") or 2) if arg_value(args, "trainer") == "ddp_cpu" else 1
+    processes = int(arg_value(args, "trainer.devices") or _ddp_cpu_devices()) if arg_value(args, "trainer") == "ddp_cpu" else 1
     if "OMP_NUM_THREADS" in os.environ or jobs * processes == 1:
         return None
     return max(1, (os.cpu_count() or 1) // (jobs * processes))
+
+
+@cache
+def _ddp_cpu_devices() -> int:
+    """The processes ``trainer=ddp_cpu`` starts (``devices`` of the packaged conf/trainer/ddp_cpu.yaml)."""
+    return int(yaml.safe_load((resources.files("latcoop.conf") / "trainer" / "ddp_cpu.yaml").read_text())["devices"])
 
 
 def run_plan(make_plan: Callable[[], list[tuple[str, list[str]]]], logs: Path, jobs: int) -> tuple[dict[str, float], set[str]]:
@@ -135,10 +143,9 @@ def run_plan(make_plan: Callable[[], list[tuple[str, list[str]]]], logs: Path, j
                 raise SystemExit(f"benchmark steps {', '.join(n for n, _ in waiting)} read checkpoints that no step makes "
                                  f"({', '.join(str(p) for _, a in waiting for p in needs(a))}).")
             return walls, reused
-        done = next((n for n, (child, _) in running.items() if child.poll() is not None), None)
-        if done is None:
+        # wait for a step to end; only then is the plan made (and every step's outputs looked up) again
+        while (done := next((n for n, (child, _) in running.items() if child.poll() is not None), None)) is None:
             time.sleep(1.0)
-            continue
         child, begin = running.pop(done)
         walls[done] = time.perf_counter() - begin
         if child.returncode != 0:

@@ -381,6 +381,20 @@ def test_syncnet_defaults_to_time_modulation_and_fase_not():
     assert build("ve").modulate_feature is None
 
 
+def test_syncnet_without_time_modulation_is_fase_exactly(attention_net, make_inputs):
+    """Table 1's rows E and F differ only by time modulation: without it SyncNet builds FASE's
+    modules from the same initialisation and returns the same estimate (so a `syncnet
+    time_modulation=false` run repeats FASE's run of that seed)."""
+    fase, syncnet = trained_like(build("fase")), trained_like(build("syncnet", time_modulation=False))
+    assert fase.state_dict().keys() == syncnet.state_dict().keys()
+    assert all(torch.equal(fase.state_dict()[k], syncnet.state_dict()[k]) for k in fase.state_dict())
+    history, ego = make_inputs()
+    attention_fn = attention_net(C)
+    a, b = fase(history, TAU, ego, attention_fn), syncnet(history, TAU, ego, attention_fn)
+    assert torch.equal(a.feature, b.feature) and torch.equal(a.attention, b.attention)
+    assert not torch.equal(a.feature, trained_like(build("syncnet"))(history, TAU, ego, attention_fn).feature)
+
+
 def test_parameter_count_is_small():
     """The release's compensator had ~15M parameters; ours at C=64, hidden 64, 3 scales stays ~2M
     in the paper's form and ~2.8M with frame differences (the LSTM reads twice the channels)."""
