@@ -7,7 +7,9 @@ traffic extrapolated from it (round ``extrapolated``, 2026-12-21 evening); SyncN
 and time modulation around ``direct``'s one pass (round ``syncnet_direct``, 2026-12-21 night); the
 same SyncNet trained by two CPU processes on a retrained DiscoNet (round ``ddp``, 2026-12-22);
 SyncNet plugged, unchanged, into V2VNet and the attention fuser (round ``plugin``, 2026-12-22);
-the benchmark's VE, FASE and SyncNet over three seeds (round ``seeds``, 2026-12-22, night).
+the benchmark's VE, FASE and SyncNet over three seeds (round ``seeds``, 2026-12-22, night); FASE
+and SyncNet with a squeeze of their own per branch, over the same seeds (round ``squeeze``,
+2026-12-22, afternoon).
 
 It lists the exact commands that made a round's runs; with ``--run`` it first runs those not
 finished yet (``latcoop.benchmark_runner``, as ``make benchmark`` runs its steps: each once the
@@ -51,6 +53,9 @@ TRAIN = shlex.join(["channel=exponential", *COMMON, *COMPENSATOR])
 # SyncNet without time modulation: that is FASE exactly, tests/compensators/test_feature_compensators.py.)
 SEED_COMPENSATORS = ("syncnet", "ve", "fase")
 SEEDS = (43, 44)
+# Round squeeze: the two-branch compensators, each branch squeezing its input itself, seeds 42-44.
+SQUEEZE_COMPENSATORS = ("syncnet", "fase")
+SQUEEZE = "compensator.shared_squeeze=false"
 
 # Where each training ran, per round (the folders of the commands below). Round "warp" (2026-12-17,
 # morning): the no-warp SyncNet ran when warp was still off by default, in the benchmark's own
@@ -219,6 +224,22 @@ ROUNDS = {
             **{f"{c}_seed{seed}": f"r11/{c}_seed{seed}" for seed in SEEDS for c in SEED_COMPENSATORS},
         },
     },
+    # Round "squeeze" (2026-12-22, afternoon): round seeds found that FASE's attention branch costs
+    # AP@0.7 for every seed. Its two branches read one 16-channel squeeze of e, which the attention
+    # loss shapes too; here each branch has its own (compensator.shared_squeeze=false), FASE and
+    # SyncNet by the same recipe and seeds (42-44), beside round seeds' runs (copied in).
+    "squeeze": {
+        "out": "docs/results/compensation_squeeze",
+        "load": "two runs side by side on this 2-core machine (1 thread each); profiling scripts shared it at times.",
+        "eval": "r12/eval",
+        "copied_round": "seeds",
+        "copied": {f"disconet{suffix}": f"r11/eval/disconet{suffix}" for suffix in (
+            "", *(f"_{c}{seed}" for c in SEED_COMPENSATORS for seed in ("", *(f"_seed{s}" for s in SEEDS))))},
+        "folders": {
+            "disconet": "bench_fresh/train/disconet",
+            **{f"{c}_own_seed{seed}": f"r12/{c}_own_seed{seed}" for seed in (42, *SEEDS) for c in SQUEEZE_COMPENSATORS},
+        },
+    },
 }
 
 # How the runs shared the machine (a round's "load" says otherwise where they did not).
@@ -319,6 +340,13 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
                       f"hydra.run.dir={folder[f'{c}_seed{seed}']}") for seed in SEEDS for c in SEED_COMPENSATORS]
         sweeps = [(f"test-disconet_{c}_seed{seed}", sweep(f"disconet_{c}_seed{seed}", last[f"{c}_seed{seed}"], "5", f"tag=seed{seed} "))
                   for seed in SEEDS for c in SEED_COMPENSATORS]
+        return [train_disconet, *trainings, *copied, *sweeps]
+    if round_name == "squeeze":
+        runs_ = [(c, seed) for seed in (42, *SEEDS) for c in SQUEEZE_COMPENSATORS]
+        trainings = [(f"train-{c}_own_seed{seed}", f"latcoop fit method=disconet_{c} {stage2} {SQUEEZE} seed={seed} "
+                      f"hydra.run.dir={folder[f'{c}_own_seed{seed}']}") for c, seed in runs_]
+        sweeps = [(f"test-disconet_{c}_own_seed{seed}", sweep(f"disconet_{c}_own_seed{seed}", last[f"{c}_own_seed{seed}"], "5",
+                                                             f"tag=own_squeeze_seed{seed} ")) for c, seed in runs_]
         return [train_disconet, *trainings, *copied, *sweeps]
     if round_name == "ddp_long":
         budget = f"{thrice} {two_processes}"
@@ -560,7 +588,7 @@ def main(argv: list[str] | None = None) -> int:
            "of an end-to-end stage 2:", "", recovery_table(rows, E2E_BASE)] if args.round in ("e2e", "direct", "extrapolated") else []),
         *([f"Recovery against DiscoNet fine-tuned for 800 steps with no compensator (`{E2E_BASE_800}`), the fair baseline "
            "of the 800-step end-to-end run:", "", recovery_table(rows, E2E_BASE_800)] if args.round in ("extrapolated", "syncnet_direct") else []),
-        *(["## The ablation over seeds at tau = 5 (AP in %; skill on moving cells)", "", seed_table(rows)] if args.round == "seeds" else []),
+        *(["## The ablation over seeds at tau = 5 (AP in %; skill on moving cells)", "", seed_table(rows)] if args.round in ("seeds", "squeeze") else []),
         "Full table (AP@0.3/0.5/0.7, skill, confidence M, AP by distance): [report.md](report.md), [report.csv](report.csv).",
         "",
         *(["## Time modulation's confidence M by region (0: keep the stale map, 1: take the estimate)", "", confidence]

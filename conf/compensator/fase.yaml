@@ -17,3 +17,4 @@ max_flow: 2.0           # largest flow of one step, cells per frame (tanh bound;
 correlation: 0          # radius (cells) of the cost volume of each frame against the previous one, read by the LSTM; 0 = none
 warp_state: false       # with warp: the roll-out also moves the LSTM states along each step flow, so the memory of a car travels with it
 erase: false            # with warp: a learnt gate (1 at the start) clears the cells a car has left in the moved map
+shared_squeeze: true    # FASE/SyncNet with input_width: both branches read one squeezed input (false: each its own 1x1 squeeze)

@@ -106,6 +106,10 @@ class RecurrentCompensator(nn.Module):
         erase: with ``warp``, the moved map is also multiplied by a learnt gate in [0, 1] (one per
             cell, 1 at the start), so that the cells a car has left can be cleared instead of having
             to be cancelled by the change; false: no gate.
+        shared_squeeze: with ``input_width`` and two branches (FASE, SyncNet), both branches read
+            one squeezed input; false: each branch squeezes ``e`` with its own 1x1 conv, as each of
+            the paper's branches reads ``e`` through its own convolutions (the attention loss then
+            cannot reshape the feature branch's input).
     """
 
     level = "feature"
@@ -132,6 +136,7 @@ class RecurrentCompensator(nn.Module):
         correlation: int = 0,
         warp_state: bool = False,
         erase: bool = False,
+        shared_squeeze: bool = True,
     ) -> None:
         super().__init__()
         for key, value in (
@@ -166,8 +171,11 @@ class RecurrentCompensator(nn.Module):
         in_channels = channels * (2 if self.frame_differences else 1) + (1 if self.symbiotic else 0)
         in_channels += (2 * self.correlation + 1) ** 2 if self.correlation else 0
         self.squeeze: nn.Module = nn.Identity()
+        self.squeeze_attention: Optional[nn.Module] = None  # the attention branch's own (shared_squeeze=false)
         if input_width > 0:
-            self.squeeze = nn.Sequential(nn.Conv2d(in_channels, input_width, 1), nn.ReLU(inplace=True))
+            self.squeeze = _squeeze(in_channels, input_width)
+            if self.symbiotic and not shared_squeeze:
+                self.squeeze_attention = _squeeze(in_channels, input_width)
             in_channels = input_width
         self.cell_feature = PyramidConvLSTMCell(in_channels, hidden, scales, kernel_size)
         self.decode_feature = _decoder(hidden, channels, zero=self.residual or self.warp)
@@ -220,9 +228,9 @@ class RecurrentCompensator(nn.Module):
         )
 
     def _inputs(self, feature: Tensor, previous: Optional[Tensor], attention: Optional[Tensor]) -> Tensor:
-        """The LSTM input e: F (VE), F | W (FASE), F | 0 (FASE beside a fuser without attention),
-        with F - F_prev after F when ``frame_differences`` and the cost volume of F against F_prev
-        when ``correlation`` (both zero without a previous frame)."""
+        """The LSTM input e before the squeeze: F (VE), F | W (FASE), F | 0 (FASE beside a fuser
+        without attention), with F - F_prev after F when ``frame_differences`` and the cost volume of
+        F against F_prev when ``correlation`` (both zero without a previous frame)."""
         parts = [feature]
         if self.frame_differences:
             parts.append(feature - previous if previous is not None else torch.zeros_like(feature))
@@ -236,7 +244,7 @@ class RecurrentCompensator(nn.Module):
             if attention is None:
                 attention = feature.new_zeros(feature.shape[0], 1, *feature.shape[-2:])
             parts.append(attention)
-        return self.squeeze(parts[0] if len(parts) == 1 else torch.cat(parts, dim=1))
+        return parts[0] if len(parts) == 1 else torch.cat(parts, dim=1)
 
     def _read_out(
         self, decoder: nn.Module, hidden: Tensor, previous: Tensor, moved: Optional[Tensor] = None
@@ -273,8 +281,14 @@ class RecurrentCompensator(nn.Module):
     def _step(
         self, e: Tensor, state_f: Optional[LSTMState], state_w: Optional[LSTMState], with_attention: bool
     ):
-        state_f = self.cell_feature(e, state_f)
-        state_w = self.cell_attention(e, state_w) if with_attention else None
+        """One LSTM step of each branch on the input e (before the squeeze)."""
+        squeezed = self.squeeze(e)
+        state_f = self.cell_feature(squeezed, state_f)
+        if with_attention:
+            own = self.squeeze_attention
+            state_w = self.cell_attention(squeezed if own is None else own(e), state_w)
+        else:
+            state_w = None
         return state_f, state_w
 
     def _roll_out(
@@ -346,6 +360,11 @@ class RecurrentCompensator(nn.Module):
             if with_attention:
                 out_w = out_w.index_put((index[done],), attention[done])
         return out_f, out_w, out_flow
+
+
+def _squeeze(in_channels: int, width: int) -> nn.Module:
+    """The 1x1 conv (and ReLU) that narrows the LSTM input to ``input_width`` channels."""
+    return nn.Sequential(nn.Conv2d(in_channels, width, 1), nn.ReLU(inplace=True))
 
 
 def _rows(state: Optional[LSTMState], keep: Tensor) -> Optional[LSTMState]:

@@ -38,9 +38,10 @@ class SyncNet(RecurrentCompensator):
         correlation: int = 0,
         warp_state: bool = False,
         erase: bool = False,
+        shared_squeeze: bool = True,
     ) -> None:
         super().__init__(
             channels, history, hidden, scales, kernel_size, time_modulation, max_tau, modulation_hidden,
             residual, frame_differences, confidence_bias, input_width, warp, max_flow,
-            correlation, warp_state, erase,
+            correlation, warp_state, erase, shared_squeeze,
         )
