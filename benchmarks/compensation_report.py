@@ -9,7 +9,8 @@ same SyncNet trained by two CPU processes on a retrained DiscoNet (round ``ddp``
 SyncNet plugged, unchanged, into V2VNet and the attention fuser (round ``plugin``, 2026-12-22);
 the benchmark's VE, FASE and SyncNet over three seeds (round ``seeds``, 2026-12-22, night); FASE
 and SyncNet with a squeeze of their own per branch, over the same seeds (round ``squeeze``,
-2026-12-22, afternoon).
+2026-12-22, afternoon); the paper's Table 1, rows A-F at tau = 1 and 5 (round ``table1``, the same
+afternoon).
 
 It lists the exact commands that made a round's runs; with ``--run`` it first runs those not
 finished yet (``latcoop.benchmark_runner``, as ``make benchmark`` runs its steps: each once the
@@ -56,6 +57,16 @@ SEEDS = (43, 44)
 # Round squeeze: the two-branch compensators, each branch squeezing its input itself, seeds 42-44.
 SQUEEZE_COMPENSATORS = ("syncnet", "fase")
 SQUEEZE = "compensator.shared_squeeze=false"
+# Round table1: the paper's Table 1 rows (conf/method/table1_<row>.yaml) and what each adds. Rows
+# B, E and F are the benchmark's VE, FASE and SyncNet (the same configs), so their sweeps are copied.
+TABLE1 = {
+    "a": ("VE, single-scale, time modulation", None),
+    "b": ("VE, pyramid", "disconet_ve"),
+    "c": ("VE, pyramid, time modulation", None),
+    "d": ("FASE, single-scale, time modulation", None),
+    "e": ("FASE, pyramid", "disconet_fase"),
+    "f": ("FASE, pyramid, time modulation (SyncNet)", "disconet_syncnet"),
+}
 
 # Where each training ran, per round (the folders of the commands below). Round "warp" (2026-12-17,
 # morning): the no-warp SyncNet ran when warp was still off by default, in the benchmark's own
@@ -224,6 +235,20 @@ ROUNDS = {
             **{f"{c}_seed{seed}": f"r11/{c}_seed{seed}" for seed in SEEDS for c in SEED_COMPENSATORS},
         },
     },
+    # Round "table1" (2026-12-22, afternoon): rows A, C and D by the benchmark's two-stage recipe on
+    # its fresh-clone DiscoNet (seed 42), tested at tau = 1 and 5; rows B, E, F are that benchmark's.
+    "table1": {
+        "out": "docs/results/compensation_table1",
+        "load": "two runs side by side on this 2-core machine (1 thread each).",
+        "eval": "r13/eval",
+        "copied_round": "bench_fresh",
+        "copied": {"disconet": "bench_fresh/eval-full/disconet",
+                   **{sweep: f"bench_fresh/eval-full/{sweep}" for sweep in (s for _, s in TABLE1.values()) if sweep}},
+        "folders": {
+            "disconet": "bench_fresh/train/disconet",
+            **{f"table1_{row}": f"r13/table1_{row}" for row, (_, sweep) in TABLE1.items() if sweep is None},
+        },
+    },
     # Round "squeeze" (2026-12-22, afternoon): round seeds found that FASE's attention branch costs
     # AP@0.7 for every seed. Its two branches read one 16-channel squeeze of e, which the attention
     # loss shapes too; here each branch has its own (compensator.shared_squeeze=false), FASE and
@@ -340,6 +365,13 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
                       f"hydra.run.dir={folder[f'{c}_seed{seed}']}") for seed in SEEDS for c in SEED_COMPENSATORS]
         sweeps = [(f"test-disconet_{c}_seed{seed}", sweep(f"disconet_{c}_seed{seed}", last[f"{c}_seed{seed}"], "5", f"tag=seed{seed} "))
                   for seed in SEEDS for c in SEED_COMPENSATORS]
+        return [train_disconet, *trainings, *copied, *sweeps]
+    if round_name == "table1":
+        rows = [row for row, (_, sweep) in TABLE1.items() if sweep is None]
+        trainings = [(f"train-table1_{row}", f"latcoop fit method=table1_{row} {stage2} hydra.run.dir={folder[f'table1_{row}']}")
+                     for row in rows]
+        sweeps = [(f"test-disconet_table1_{row}", sweep(f"disconet_table1_{row}", last[f"table1_{row}"], "1,5", f"tag=row_{row} "))
+                  for row in rows]
         return [train_disconet, *trainings, *copied, *sweeps]
     if round_name == "squeeze":
         runs_ = [(c, seed) for seed in (42, *SEEDS) for c in SQUEEZE_COMPENSATORS]
@@ -530,6 +562,29 @@ def seed_table(rows: list[dict], tau: float = 5) -> str:
     return "\n".join(lines) + "\n"
 
 
+def table1_table(rows: list[dict]) -> str:
+    """The paper's Table 1 on this world: per row, AP@0.5 and AP@0.7 at tau = 1 and 5 and the skill
+    on moving cells at tau = 5 (rows B, E, F: the untagged VE, FASE and SyncNet runs; A, C, D: the
+    runs tagged ``row_<row>``), under DiscoNet with no compensator."""
+    by = {(r["method"], r["latency"]): r for r in rows}
+    base = "bev_unet/disconet+none/anchor"
+    compensator = {"a": "ve", "b": "ve", "c": "ve", "d": "syncnet", "e": "fase", "f": "syncnet"}
+    lines = ["| row | estimator | AP@0.5 tau = 1 | AP@0.5 tau = 5 | AP@0.7 tau = 1 | AP@0.7 tau = 5 | skill (moving) tau = 5 |",
+             "|---|---|---:|---:|---:|---:|---:|"]
+    entries = [("-", "none (DiscoNet)", base)]
+    entries += [(row.upper(), what, f"bev_unet/disconet+{compensator[row]}/anchor" + ("" if sweep else f" [row_{row}]"))
+                for row, (what, sweep) in TABLE1.items()]
+    for row, what, method in entries:
+        cells = []
+        for metric, tau in (("ap@0.5", 1), ("ap@0.5", 5), ("ap@0.7", 1), ("ap@0.7", 5), ("skill_moving", 5)):
+            r = by.get((method, tau))
+            value = None if r is None else r.get(metric)
+            cells.append("" if value is None or value != value else
+                         (f"{value:.2f}" if metric.startswith("skill") else f"{100 * value:.1f}"))
+        lines.append(f"| {row} | {what} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def run(plan: list[tuple[str, str]], logs: Path, jobs: int) -> None:
     """Run a round's steps not finished yet: its copies of other rounds' sweeps first (they read no
     step of this round), then its ``latcoop`` commands by the benchmark's runner."""
@@ -589,6 +644,7 @@ def main(argv: list[str] | None = None) -> int:
         *([f"Recovery against DiscoNet fine-tuned for 800 steps with no compensator (`{E2E_BASE_800}`), the fair baseline "
            "of the 800-step end-to-end run:", "", recovery_table(rows, E2E_BASE_800)] if args.round in ("extrapolated", "syncnet_direct") else []),
         *(["## The ablation over seeds at tau = 5 (AP in %; skill on moving cells)", "", seed_table(rows)] if args.round in ("seeds", "squeeze") else []),
+        *(["## The paper's Table 1 on this world (AP in %)", "", table1_table(rows)] if args.round == "table1" else []),
         "Full table (AP@0.3/0.5/0.7, skill, confidence M, AP by distance): [report.md](report.md), [report.csv](report.csv).",
         "",
         *(["## Time modulation's confidence M by region (0: keep the stale map, 1: take the estimate)", "", confidence]

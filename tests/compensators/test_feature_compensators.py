@@ -395,6 +395,22 @@ def test_syncnet_without_time_modulation_is_fase_exactly(attention_net, make_inp
     assert not torch.equal(a.feature, trained_like(build("syncnet"))(history, TAU, ego, attention_fn).feature)
 
 
+@pytest.mark.parametrize("name", ["fase", "syncnet"])
+def test_own_squeeze_per_branch(name, attention_net, make_inputs):
+    """shared_squeeze=false gives the attention branch its own 1x1 squeeze of e: the default (shared)
+    has none, and at tau = 1 the feature estimate never reads it while the attention estimate does."""
+    assert build(name, input_width=4).squeeze_attention is None
+    module = trained_like(build(name, input_width=4, shared_squeeze=False))
+    own = module.squeeze_attention[0]
+    assert own.weight.shape == module.squeeze[0].weight.shape and own.weight is not module.squeeze[0].weight
+    history, ego = make_inputs()
+    tau = torch.ones(history.shape[0], dtype=torch.long)
+    out = module(history, tau, ego, attention_net(C))
+    feature_grad = torch.autograd.grad(out.feature.square().sum(), own.weight, allow_unused=True)[0]
+    assert feature_grad is None or not feature_grad.any()
+    assert torch.autograd.grad(out.attention.square().sum(), own.weight)[0].abs().sum() > 0
+
+
 def test_parameter_count_is_small():
     """The release's compensator had ~15M parameters; ours at C=64, hidden 64, 3 scales stays ~2M
     in the paper's form and ~2.8M with frame differences (the LSTM reads twice the channels)."""

@@ -76,3 +76,25 @@ def test_seed_table_averages_each_compensator_over_its_seeds_at_the_latency(repo
     # seeds in order; mean (32.0) and range of AP@0.7, of AP@0.5 (60.0), mean skill 0.3
     assert lines[2] == "| syncnet | 42, 43, 44 | 30.0 / 32.0 / 34.0 | 32.0 (30.0-34.0) | 60.0 / 62.0 / 58.0 | 60.0 (58.0-62.0) | 0.300 |"
     assert lines[3].startswith("| ve | 42 | 25.0 | 25.0 (25.0-25.0) |")
+
+
+def test_table1_reads_the_benchmarks_runs_for_rows_b_e_f_and_the_tagged_runs_for_a_c_d(report):
+    def row(method: str, tau: float, ap5: float, ap7: float, skill: float = float("nan")) -> dict:
+        return {"method": method, "latency": tau, "ap@0.5": ap5, "ap@0.7": ap7, "skill_moving": skill}
+
+    rows = [
+        row("bev_unet/disconet+none/anchor", 1.0, 0.60, 0.30), row("bev_unet/disconet+none/anchor", 5.0, 0.50, 0.25),
+        row("bev_unet/disconet+ve/anchor", 5.0, 0.55, 0.28, 0.4),  # row B (untagged VE), tau 1 missing
+        row("bev_unet/disconet+ve/anchor [row_c]", 5.0, 0.56, 0.29, 0.5),  # row C: VE + time modulation
+        row("bev_unet/disconet+ve/anchor [row_c]", 1.0, 0.61, 0.31, 0.2),
+        row("bev_unet/disconet+syncnet/anchor [row_d]", 5.0, 0.57, 0.27, 0.45),
+        row("bev_unet/disconet+ve/anchor [seed43]", 5.0, 0.99, 0.99, 0.99),  # another round's tag: no row
+    ]
+    lines = report.table1_table(rows).splitlines()
+    assert [line.split(" | ")[0] for line in lines[2:]] == ["| -", "| A", "| B", "| C", "| D", "| E", "| F"]
+    assert lines[2].endswith("| 60.0 | 50.0 | 30.0 | 25.0 |  |")  # DiscoNet: no skill
+    assert lines[3].endswith("|  |  |  |  |  |")  # row A not run
+    assert lines[4].endswith("|  | 55.0 |  | 28.0 | 0.40 |")
+    assert lines[5].endswith("| 61.0 | 56.0 | 31.0 | 29.0 | 0.50 |")
+    assert lines[6].endswith("|  | 57.0 |  | 27.0 | 0.45 |")
+    assert lines[8].endswith("|  |  |  |  |  |")  # row F: the untagged SyncNet has no run here

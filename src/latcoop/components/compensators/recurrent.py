@@ -108,8 +108,8 @@ class RecurrentCompensator(nn.Module):
             to be cancelled by the change; false: no gate.
         shared_squeeze: with ``input_width`` and two branches (FASE, SyncNet), both branches read
             one squeezed input; false: each branch squeezes ``e`` with its own 1x1 conv, as each of
-            the paper's branches reads ``e`` through its own convolutions (the attention loss then
-            cannot reshape the feature branch's input).
+            the paper's branches reads ``e`` through its own convolutions (one 16-channel squeeze
+            then no longer has to serve the attention loss and the feature loss at once).
     """
 
     level = "feature"
