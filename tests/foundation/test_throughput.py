@@ -33,3 +33,26 @@ def test_no_link_steps_without_a_learnable_compensator():
         callback.on_train_batch_start(None, module, batch, 0)
         callback.on_train_batch_end(None, module, None, batch, 0)
     assert callback.link_steps == 0 and "train_link_steps_per_s" not in callback.summary()
+
+
+def test_ranks_counts_are_gathered_and_reach_the_main_process_of_a_spawned_run():
+    """Under DDP the figures are the whole run's: samples and link-steps summed over ranks, the
+    slowest rank's time; a spawned run's main process takes them from the published metrics."""
+    rank0 = Throughput()
+    rank0.counts["train"], rank0.link_steps = [8, 2.0], 40
+    other = torch.tensor([8.0, 4.0, 24.0])  # rank 1: as many samples, slower, fewer link-steps
+    strategy = SimpleNamespace(root_device=torch.device("cpu"), all_gather=lambda local: torch.stack([local, other]))
+    trainer = SimpleNamespace(world_size=2, strategy=strategy, callback_metrics={})
+    rank0.on_train_end(trainer, None)
+    assert rank0.counts["train"] == [16, 4.0] and rank0.link_steps == 64
+    summary = rank0.summary()
+    assert summary["train_samples_per_s"] == 4.0 and summary["train_link_steps_per_s"] == 16.0
+
+    main = Throughput()  # the main process of a spawned run timed nothing itself
+    assert "train_samples_per_s" not in main.summary()
+    main.adopt(trainer.callback_metrics)
+    assert main.summary()["train_samples_per_s"] == 4.0 and main.summary()["train_link_steps_per_s"] == 16.0
+    timed = Throughput()  # a process that timed the stage keeps its own figures
+    timed.counts["train"] = [10, 1.0]
+    timed.adopt(trainer.callback_metrics)
+    assert timed.summary()["train_samples_per_s"] == 10.0

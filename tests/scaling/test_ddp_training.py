@@ -24,6 +24,8 @@ def test_ddp_fit_matches_single_process_and_its_test_ap_is_exact(isolated_runs, 
     # the spawned rank 0 prints the progress lines (it does not inherit Hydra's logging), once
     assert capfd.readouterr().err.count("epoch 1 validation") == 1
     (ddp,) = results(isolated_runs)
+    # the spawned ranks' speed reaches results.json (the main process trained nothing itself)
+    assert ddp["speed"]["train_samples_per_s"] > 0 and ddp["speed"]["test_ms_per_ego_frame"] > 0
     assert main(["fit", *TINY, "trainer=cpu", "data.batch_size=4"]) == 0
     single = results(isolated_runs)[-1]
     for key in ("test/ap@0.3", "test/ap@0.5", "test/ap@0.7"):

@@ -1,4 +1,12 @@
-"""Speed and memory of a run, measured while it runs: training samples/s, inference ms per ego frame, peak memory."""
+"""Speed and memory of a run, measured while it runs: training samples/s, inference ms per ego frame, peak memory.
+
+Under DDP every process times its own batches. At the end of a stage the ranks' counts are
+gathered: samples and link-steps add up, and the time is the slowest rank's (they run side by
+side), so the figures are the whole run's, not rank 0's share. A spawned run (``trainer=ddp_cpu``)
+trains in child processes; the gathered counts reach the main process, which writes results.json,
+through ``trainer.callback_metrics`` (what Lightning's spawn launcher hands back) under
+``throughput/...`` keys.
+"""
 
 from __future__ import annotations
 
@@ -16,6 +24,10 @@ def link_steps(batch: Any) -> int:
     """LSTM steps a recurrent compensator runs on a batch: k + tau - 1 per present link with tau > 0."""
     tau = batch.tau[batch.neighbour_mask]
     return int((tau[tau > 0] + batch.history - 1).sum())
+
+
+# Where the gathered counts travel from a spawned rank 0 back to the main process.
+PUBLISHED = "throughput/"
 
 
 class Throughput(Callback):
@@ -48,6 +60,37 @@ class Throughput(Callback):
 
     def on_test_batch_end(self, trainer: L.Trainer, module: L.LightningModule, outputs: Any, batch: Any, batch_idx: int, dataloader_idx: int = 0) -> None:
         self._end("test", batch)
+
+    def on_train_end(self, trainer: L.Trainer, module: L.LightningModule) -> None:
+        self._gather(trainer, "train")
+
+    def on_test_end(self, trainer: L.Trainer, module: L.LightningModule) -> None:
+        self._gather(trainer, "test")
+
+    def _gather(self, trainer: L.Trainer, stage: str) -> None:
+        """All ranks' counts of ``stage`` (samples and link-steps summed, the slowest rank's time),
+        kept here and published in ``trainer.callback_metrics`` for the main process."""
+        samples, seconds = self.counts[stage]
+        links = self.link_steps if stage == "train" else 0
+        if trainer.world_size > 1:
+            local = torch.tensor([samples, seconds, links], dtype=torch.float64, device=trainer.strategy.root_device)
+            every = trainer.strategy.all_gather(local).reshape(-1, 3).cpu()
+            samples, seconds, links = int(every[:, 0].sum()), float(every[:, 1].max()), int(every[:, 2].sum())
+            self.counts[stage] = [samples, seconds]
+            if stage == "train":
+                self.link_steps = links
+        for key, value in (("samples", samples), ("seconds", seconds), ("link_steps", links)):
+            trainer.callback_metrics[f"{PUBLISHED}{stage}_{key}"] = torch.tensor(float(value))
+
+    def adopt(self, metrics: dict[str, Any]) -> None:
+        """Take a spawned run's gathered counts from ``trainer.callback_metrics`` (main process):
+        a stage this process did not time itself (its own counts are empty) uses them."""
+        for stage in ("train", "test"):
+            key = f"{PUBLISHED}{stage}_"
+            if self.counts[stage][0] == 0 and f"{key}samples" in metrics:
+                self.counts[stage] = [int(float(metrics[f"{key}samples"])), float(metrics[f"{key}seconds"])]
+                if stage == "train":
+                    self.link_steps = int(float(metrics[f"{key}link_steps"]))
 
     def summary(self) -> dict[str, float]:
         """The run's speed and memory figures (absent when a stage did not run)."""
