@@ -239,11 +239,11 @@ ROUNDS = {
     # its fresh-clone DiscoNet (seed 42), tested at tau = 1 and 5; rows B, E, F are that benchmark's.
     "table1": {
         "out": "docs/results/compensation_table1",
-        "load": "two runs side by side on this 2-core machine (1 thread each).",
+        "load": "two runs side by side on this 2-core machine (1 thread each); tests shared it for about a minute.",
         "eval": "r13/eval",
         "copied_round": "bench_fresh",
         "copied": {"disconet": "bench_fresh/eval-full/disconet",
-                   **{sweep: f"bench_fresh/eval-full/{sweep}" for sweep in (s for _, s in TABLE1.values()) if sweep}},
+                   **{sweep: f"bench_fresh/eval-full/{sweep}" for _, sweep in TABLE1.values() if sweep}},
         "folders": {
             "disconet": "bench_fresh/train/disconet",
             **{f"table1_{row}": f"r13/table1_{row}" for row, (_, sweep) in TABLE1.items() if sweep is None},
@@ -255,7 +255,7 @@ ROUNDS = {
     # SyncNet by the same recipe and seeds (42-44), beside round seeds' runs (copied in).
     "squeeze": {
         "out": "docs/results/compensation_squeeze",
-        "load": "two runs side by side on this 2-core machine (1 thread each); profiling scripts shared it at times.",
+        "load": "two runs side by side on this 2-core machine (1 thread each); tests shared it for about 2 minutes in all.",
         "eval": "r12/eval",
         "copied_round": "seeds",
         "copied": {f"disconet{suffix}": f"r11/eval/disconet{suffix}" for suffix in (
@@ -374,11 +374,11 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
                   for row in rows]
         return [train_disconet, *trainings, *copied, *sweeps]
     if round_name == "squeeze":
-        runs_ = [(c, seed) for seed in (42, *SEEDS) for c in SQUEEZE_COMPENSATORS]
+        trained = [(c, seed) for seed in (42, *SEEDS) for c in SQUEEZE_COMPENSATORS]
         trainings = [(f"train-{c}_own_seed{seed}", f"latcoop fit method=disconet_{c} {stage2} {SQUEEZE} seed={seed} "
-                      f"hydra.run.dir={folder[f'{c}_own_seed{seed}']}") for c, seed in runs_]
+                      f"hydra.run.dir={folder[f'{c}_own_seed{seed}']}") for c, seed in trained]
         sweeps = [(f"test-disconet_{c}_own_seed{seed}", sweep(f"disconet_{c}_own_seed{seed}", last[f"{c}_own_seed{seed}"], "5",
-                                                             f"tag=own_squeeze_seed{seed} ")) for c, seed in runs_]
+                                                             f"tag=own_squeeze_seed{seed} ")) for c, seed in trained]
         return [train_disconet, *trainings, *copied, *sweeps]
     if round_name == "ddp_long":
         budget = f"{thrice} {two_processes}"
