@@ -23,7 +23,7 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 
 from latcoop.build import build_datamodule, build_model, build_trainer, plain
 from latcoop.callbacks.command_line import StoreOverrides
-from latcoop.callbacks.throughput import Throughput
+from latcoop.callbacks.throughput import run_speed
 from latcoop.checkpoint_config import with_checkpoint_config
 from latcoop.checkpoints import check_fits, load_checkpoint
 from latcoop.errors import ConfigError
@@ -102,7 +102,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         "components": {g: cfg[g].get("name") for g in ("encoder", "compensator", "fuser", "head")},
         "metrics": metrics,
         "protocol": protocol(cfg, model),
-        "speed": speed(trainer),
+        "speed": run_speed(trainer),
         "ckpt_path": ckpt_path,
         "wall_s": round(time.perf_counter() - start, 2),
         "machine": f"{platform.node()} {platform.processor() or platform.machine()}, torch {torch.__version__}",
@@ -258,15 +258,6 @@ def world_fingerprint(data: dict[str, Any]) -> str:
     kept = {k: v for k, v in data.items() if k not in _LOADING_KEYS}
     digest = hashlib.sha1(json.dumps(kept, sort_keys=True, default=str).encode()).hexdigest()[:12]
     return f"{data.get('name', 'data')}-{digest}"
-
-
-def speed(trainer: L.Trainer) -> dict[str, float]:
-    """The Throughput callback's figures, a spawned run's taken from what its rank 0 published."""
-    throughput = next((c for c in trainer.callbacks if isinstance(c, Throughput)), None)
-    if throughput is None:
-        return {}
-    throughput.adopt(trainer.callback_metrics)
-    return throughput.summary()
 
 
 def _best_checkpoint(trainer: L.Trainer) -> Optional[str]:

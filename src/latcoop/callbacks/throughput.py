@@ -109,3 +109,13 @@ class Throughput(Callback):
         if torch.cuda.is_available():
             out["peak_cuda_mb"] = round(torch.cuda.max_memory_allocated() / 2**20, 1)
         return out
+
+
+def run_speed(trainer: L.Trainer) -> dict[str, float]:
+    """A finished run's speed figures for results.json (a spawned run's taken from what its rank 0
+    published); empty without a Throughput callback."""
+    throughput = next((c for c in trainer.callbacks if isinstance(c, Throughput)), None)
+    if throughput is None:
+        return {}
+    throughput.adopt(trainer.callback_metrics)
+    return throughput.summary()
