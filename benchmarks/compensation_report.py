@@ -57,16 +57,18 @@ SEEDS = (43, 44)
 # Round squeeze: the two-branch compensators, each branch squeezing its input itself, seeds 42-44.
 SQUEEZE_COMPENSATORS = ("syncnet", "fase")
 SQUEEZE = "compensator.shared_squeeze=false"
-# Round table1: the paper's Table 1 rows (conf/method/table1_<row>.yaml) and what each adds. Rows
-# B, E and F are the benchmark's VE, FASE and SyncNet (the same configs), so their sweeps are copied.
+# Round table1: the paper's Table 1 rows (conf/method/table1_<row>.yaml): what each is, the
+# compensator it builds, and whether it is the benchmark's own run (rows B, E and F are its VE, FASE
+# and SyncNet, the same configs, so their sweeps disconet_<compensator> are copied).
 TABLE1 = {
-    "a": ("VE, single-scale, time modulation", None),
-    "b": ("VE, pyramid", "disconet_ve"),
-    "c": ("VE, pyramid, time modulation", None),
-    "d": ("FASE, single-scale, time modulation", None),
-    "e": ("FASE, pyramid", "disconet_fase"),
-    "f": ("FASE, pyramid, time modulation (SyncNet)", "disconet_syncnet"),
+    "a": ("VE, single-scale, time modulation", "ve", False),
+    "b": ("VE, pyramid", "ve", True),
+    "c": ("VE, pyramid, time modulation", "ve", False),
+    "d": ("FASE, single-scale, time modulation", "syncnet", False),
+    "e": ("FASE, pyramid", "fase", True),
+    "f": ("FASE, pyramid, time modulation (SyncNet)", "syncnet", True),
 }
+TABLE1_TRAINED = [row for row, (_, _, benchmarks) in TABLE1.items() if not benchmarks]  # trained by round table1
 
 # Where each training ran, per round (the folders of the commands below). Round "warp" (2026-12-17,
 # morning): the no-warp SyncNet ran when warp was still off by default, in the benchmark's own
@@ -242,11 +244,11 @@ ROUNDS = {
         "load": "two runs side by side on this 2-core machine (1 thread each); tests shared it for about a minute.",
         "eval": "r13/eval",
         "copied_round": "bench_fresh",
-        "copied": {"disconet": "bench_fresh/eval-full/disconet",
-                   **{sweep: f"bench_fresh/eval-full/{sweep}" for _, sweep in TABLE1.values() if sweep}},
+        "copied": {sweep: f"bench_fresh/eval-full/{sweep}" for sweep in (
+            "disconet", *(f"disconet_{c}" for _, c, benchmarks in TABLE1.values() if benchmarks))},
         "folders": {
             "disconet": "bench_fresh/train/disconet",
-            **{f"table1_{row}": f"r13/table1_{row}" for row, (_, sweep) in TABLE1.items() if sweep is None},
+            **{f"table1_{row}": f"r13/table1_{row}" for row in TABLE1_TRAINED},
         },
     },
     # Round "squeeze" (2026-12-22, afternoon): round seeds found that FASE's attention branch costs
@@ -367,11 +369,10 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
                   for seed in SEEDS for c in SEED_COMPENSATORS]
         return [train_disconet, *trainings, *copied, *sweeps]
     if round_name == "table1":
-        rows = [row for row, (_, sweep) in TABLE1.items() if sweep is None]
         trainings = [(f"train-table1_{row}", f"latcoop fit method=table1_{row} {stage2} hydra.run.dir={folder[f'table1_{row}']}")
-                     for row in rows]
+                     for row in TABLE1_TRAINED]
         sweeps = [(f"test-disconet_table1_{row}", sweep(f"disconet_table1_{row}", last[f"table1_{row}"], "1,5", f"tag=row_{row} "))
-                  for row in rows]
+                  for row in TABLE1_TRAINED]
         return [train_disconet, *trainings, *copied, *sweeps]
     if round_name == "squeeze":
         trained = [(c, seed) for seed in (42, *SEEDS) for c in SQUEEZE_COMPENSATORS]
@@ -567,13 +568,11 @@ def table1_table(rows: list[dict]) -> str:
     on moving cells at tau = 5 (rows B, E, F: the untagged VE, FASE and SyncNet runs; A, C, D: the
     runs tagged ``row_<row>``), under DiscoNet with no compensator."""
     by = {(r["method"], r["latency"]): r for r in rows}
-    base = "bev_unet/disconet+none/anchor"
-    compensator = {"a": "ve", "b": "ve", "c": "ve", "d": "syncnet", "e": "fase", "f": "syncnet"}
     lines = ["| row | estimator | AP@0.5 tau = 1 | AP@0.5 tau = 5 | AP@0.7 tau = 1 | AP@0.7 tau = 5 | skill (moving) tau = 5 |",
              "|---|---|---:|---:|---:|---:|---:|"]
-    entries = [("-", "none (DiscoNet)", base)]
-    entries += [(row.upper(), what, f"bev_unet/disconet+{compensator[row]}/anchor" + ("" if sweep else f" [row_{row}]"))
-                for row, (what, sweep) in TABLE1.items()]
+    entries = [("-", "none (DiscoNet)", BASE)]
+    entries += [(row.upper(), what, f"bev_unet/disconet+{compensator}/anchor" + ("" if benchmarks else f" [row_{row}]"))
+                for row, (what, compensator, benchmarks) in TABLE1.items()]
     for row, what, method in entries:
         cells = []
         for metric, tau in (("ap@0.5", 1), ("ap@0.5", 5), ("ap@0.7", 1), ("ap@0.7", 5), ("skill_moving", 5)):

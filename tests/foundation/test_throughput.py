@@ -56,3 +56,16 @@ def test_ranks_counts_are_gathered_and_reach_the_main_process_of_a_spawned_run()
     timed.counts["train"] = [10, 1.0]
     timed.adopt(trainer.callback_metrics)
     assert timed.summary()["train_samples_per_s"] == 10.0
+
+    # testing: what one ego frame costs, 6 s over 12 frames on two ranks, not halved by the second
+    rank0.counts["test"] = [6, 2.0]
+    other = torch.tensor([6.0, 4.0, 0.0])
+    rank0.on_test_end(trainer, None)
+    assert rank0.summary()["test_ms_per_ego_frame"] == 500.0
+    main.adopt(trainer.callback_metrics)
+    assert main.summary()["test_ms_per_ego_frame"] == 500.0
+    single = Throughput()  # one process: nothing to gather, nothing published
+    single.counts["train"] = [4, 1.0]
+    alone = SimpleNamespace(world_size=1, callback_metrics={})
+    single.on_train_end(alone, None)
+    assert alone.callback_metrics == {} and single.summary()["train_samples_per_s"] == 4.0

@@ -1,8 +1,9 @@
 """Speed and memory of a run, measured while it runs: training samples/s, inference ms per ego frame, peak memory.
 
 Under DDP every process times its own batches. At the end of a stage the ranks' counts are
-gathered: samples and link-steps add up, and the time is the slowest rank's (they run side by
-side), so the figures are the whole run's, not rank 0's share. A spawned run (``trainer=ddp_cpu``)
+gathered: samples and link-steps add up; training's time is the slowest rank's (they run side by
+side, so samples/s is the whole run's, not rank 0's share), testing's the ranks' summed time (ms
+per ego frame is what one frame costs, not halved by a second process). A spawned run (``trainer=ddp_cpu``)
 trains in child processes; the gathered counts reach the main process, which writes results.json,
 through ``trainer.callback_metrics`` (what Lightning's spawn launcher hands back) under
 ``throughput/...`` keys.
@@ -68,17 +69,20 @@ class Throughput(Callback):
         self._gather(trainer, "test")
 
     def _gather(self, trainer: L.Trainer, stage: str) -> None:
-        """All ranks' counts of ``stage`` (samples and link-steps summed, the slowest rank's time),
-        kept here and published in ``trainer.callback_metrics`` for the main process."""
+        """Under DDP, all ranks' counts of ``stage`` (samples and link-steps summed; the slowest
+        rank's time for training, the summed time for testing), kept here and published in
+        ``trainer.callback_metrics`` for the main process of a spawned run."""
+        if trainer.world_size == 1:
+            return
         samples, seconds = self.counts[stage]
         links = self.link_steps if stage == "train" else 0
-        if trainer.world_size > 1:
-            local = torch.tensor([samples, seconds, links], dtype=torch.float64, device=trainer.strategy.root_device)
-            every = trainer.strategy.all_gather(local).reshape(-1, 3).cpu()
-            samples, seconds, links = int(every[:, 0].sum()), float(every[:, 1].max()), int(every[:, 2].sum())
-            self.counts[stage] = [samples, seconds]
-            if stage == "train":
-                self.link_steps = links
+        local = torch.tensor([samples, seconds, links], dtype=torch.float64, device=trainer.strategy.root_device)
+        every = trainer.strategy.all_gather(local).reshape(-1, 3).cpu()
+        times = every[:, 1].max() if stage == "train" else every[:, 1].sum()
+        samples, seconds, links = int(every[:, 0].sum()), float(times), int(every[:, 2].sum())
+        self.counts[stage] = [samples, seconds]
+        if stage == "train":
+            self.link_steps = links
         for key, value in (("samples", samples), ("seconds", seconds), ("link_steps", links)):
             trainer.callback_metrics[f"{PUBLISHED}{stage}_{key}"] = torch.tensor(float(value))
 
