@@ -3,6 +3,7 @@
     python benchmarks/stage2_speed.py --init runs/benchmark/train/disconet/checkpoints/last.ckpt
     python benchmarks/stage2_speed.py --init ... model.feature_cache_gib=0     # without the feature cache
     python benchmarks/stage2_speed.py --init ... --split     # also: where the step's time goes
+    python benchmarks/stage2_speed.py --init ... --split --channels-last-attention   # the attention net on NHWC tensors
 
 Three training batches of the default world under the exponential channel are each stepped twice;
 the second pass is timed (so the feature cache is warm, as it is after the first epochs of a long
@@ -31,6 +32,9 @@ def main() -> None:
     parser.add_argument("--split", action="store_true",
                         help="also time the model's forward and backward, the compensator's part of each and, within the "
                              "compensator's forward, the fuser's attention on every history frame (frame_attention)")
+    parser.add_argument("--channels-last-attention", action="store_true",
+                        help="run the fuser's attention on the history frames (frame_attention) on channels-last "
+                             "tensors: faster on the CPU, but float results differ in the last digits (not adopted)")
     parser.add_argument("overrides", nargs="*", help="extra config overrides")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
@@ -47,6 +51,8 @@ def main() -> None:
     loader = iter(datamodule.train_dataloader())
     batches = [next(loader) for _ in range(3)]
 
+    if args.channels_last_attention:
+        channels_last_attention()
     parts = Parts(model.compensator) if args.split else None
 
     def step(batch) -> None:
@@ -82,6 +88,19 @@ def main() -> None:
         print(f"per step: forward {each['forward']:.2f} s (the compensator {each['compensator forward']:.2f} s, of which "
               f"frame_attention {each.get('frame_attention', 0.0):.2f} s), backward {each['backward']:.2f} s "
               f"(the compensator {each.get('compensator backward', 0.0):.2f} s)")
+
+
+def channels_last_attention() -> None:
+    """Make the recurrent compensators' ``frame_attention`` hand the attention net NHWC tensors."""
+    original = recurrent.frame_attention
+
+    def nhwc(attention_fn, ego, history):
+        def on_nhwc(a, b):
+            return attention_fn(a.contiguous(memory_format=torch.channels_last), b.contiguous(memory_format=torch.channels_last))
+
+        return original(on_nhwc, ego, history)
+
+    recurrent.frame_attention = nhwc  # the name the recurrent compensators call
 
 
 class Parts:
