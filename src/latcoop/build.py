@@ -32,11 +32,17 @@ def plain(cfg: Any) -> Any:
     return OmegaConf.to_container(cfg, resolve=True) if OmegaConf.is_config(cfg) else cfg
 
 
-def build_model(cfg: DictConfig) -> CollaborativeDetector:
+def build_model(cfg: DictConfig, warm_start: bool = True) -> CollaborativeDetector:
     """The four components from their groups, wired into a CollaborativeDetector, which loads
-    ``model.init_from`` and ``model.teacher`` through the loaders below."""
+    ``model.init_from`` and ``model.teacher`` through the loaders below.
+
+    ``warm_start=False`` skips ``model.init_from``: for a model whose every tensor comes from its own
+    checkpoint next, so that evaluating a two-stage run does not need the stage-1 file it started from.
+    """
     parts = {group: registry.build(group, plain(cfg[group])) for group in COMPONENT_GROUPS}
     model_args = plain(cfg.model)
+    if not warm_start:
+        model_args["init_from"] = None
     registry.check_arguments(CollaborativeDetector, {**parts, **model_args}, where="model", prefix="model")
     metric = plain(cfg.metric) if cfg.get("metric") is not None else None
     return CollaborativeDetector(
@@ -72,7 +78,7 @@ def model_from_checkpoint(path: str) -> CollaborativeDetector:
     cfg = OmegaConf.create(stored_config(checkpoint, path))
     with open_dict(cfg):
         cfg.model.teacher = None  # a teacher's own teacher is never needed
-    model = build_model(cfg)
+    model = build_model(cfg, warm_start=False)
     model.load_state_dict(checkpoint["state_dict"])
     return model
 

@@ -63,7 +63,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         atomic_write_text(run_dir / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
 
     datamodule = build_datamodule(cfg)
-    model = build_model(cfg)
+    model = build_model(cfg, warm_start=checkpoint is None or task == "fit")  # resuming needs init_lr_scale's groups
     if checkpoint is not None:
         check_fits(model, checkpoint["state_dict"], cfg.ckpt_path)
     earlier_metrics = _metrics_before_resume(run_dir, cfg.ckpt_path, checkpoint) if task == "fit" else None

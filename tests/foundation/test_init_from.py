@@ -58,3 +58,21 @@ def test_init_from_needs_the_loader_build_model_injects(tmp_path):
     parts = {p: getattr(model, p) for p in ("encoder", "compensator", "fuser", "head")}
     with pytest.raises(ConfigError, match="init_from=x.ckpt needs a checkpoint loader"):
         CollaborativeDetector(**parts, init_from="x.ckpt")
+
+
+def test_a_two_stage_checkpoint_is_evaluated_without_the_file_it_started_from(tmp_path):
+    """Every tensor of a two-stage run is in its own checkpoint: testing it must not reload (and
+    so need) the stage-1 checkpoint named by model.init_from, which may since have moved."""
+    import shutil
+
+    from helpers import TINY_FIT
+
+    from latcoop.cli import main
+
+    assert main(["fit", *TINY_FIT, f"hydra.run.dir={tmp_path}/stage1"]) == 0
+    stage1 = tmp_path / "stage1" / "checkpoints" / "last.ckpt"
+    assert main(["fit", *TINY_FIT, "method=disconet_syncnet", "model=two_stage", f"model.init_from={stage1}",
+                 "channel=exponential", f"hydra.run.dir={tmp_path}/stage2"]) == 0
+    shutil.rmtree(tmp_path / "stage1")
+    assert main(["test", f"ckpt_path={tmp_path}/stage2/checkpoints/last.ckpt", "logger=none", "channel=fixed",
+                 "channel.tau=2", "trainer.limit_test_batches=1", f"hydra.run.dir={tmp_path}/test"]) == 0
