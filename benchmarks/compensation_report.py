@@ -57,6 +57,9 @@ SEEDS = (43, 44)
 # Round squeeze: the two-branch compensators, each branch squeezing its input itself, seeds 42-44.
 SQUEEZE_COMPENSATORS = ("syncnet", "fase")
 SQUEEZE = "compensator.shared_squeeze=false"
+# Round fuse_attention: the same two, the fuser computing the attention of the estimated feature
+# itself (as for VE) while the estimated attention is still supervised, seeds 42-44.
+OWN_ATTENTION = "compensator.fuse_attention=false"
 # Round table1: the paper's Table 1 rows (conf/method/table1_<row>.yaml): what each is, the
 # compensator it builds, and whether it is the benchmark's own run (rows B, E and F are its VE, FASE
 # and SyncNet, the same configs, so their sweeps disconet_<compensator> are copied).
@@ -267,6 +270,23 @@ ROUNDS = {
             **{f"{c}_own_seed{seed}": f"r12/{c}_own_seed{seed}" for seed in (42, *SEEDS) for c in SQUEEZE_COMPENSATORS},
         },
     },
+    # Round "fuse_attention" (2026-12-22, late afternoon): round squeeze refuted the shared squeeze.
+    # What else separates FASE from VE in training: the fuser weighs FASE's neighbours by the
+    # estimated attention, so the detection loss never reaches the feature estimate through the
+    # attention network, as it does VE's. Here the fuser computes the attention of the estimate
+    # itself (compensator.fuse_attention=false), FASE and SyncNet, seeds 42-44, beside round seeds'.
+    "fuse_attention": {
+        "out": "docs/results/compensation_fuse_attention",
+        "eval": "r14/eval",
+        "copied_round": "seeds",
+        "copied": {f"disconet{suffix}": f"r11/eval/disconet{suffix}" for suffix in (
+            "", *(f"_{c}{seed}" for c in SEED_COMPENSATORS for seed in ("", *(f"_seed{s}" for s in SEEDS))))},
+        "folders": {
+            "disconet": "bench_fresh/train/disconet",
+            **{f"{c}_own_attention_seed{seed}": f"r14/{c}_own_attention_seed{seed}"
+               for seed in (42, *SEEDS) for c in SQUEEZE_COMPENSATORS},
+        },
+    },
 }
 
 # How the runs shared the machine (a round's "load" says otherwise where they did not).
@@ -380,6 +400,14 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
                       f"hydra.run.dir={folder[f'{c}_own_seed{seed}']}") for c, seed in trained]
         sweeps = [(f"test-disconet_{c}_own_seed{seed}", sweep(f"disconet_{c}_own_seed{seed}", last[f"{c}_own_seed{seed}"], "5",
                                                              f"tag=own_squeeze_seed{seed} ")) for c, seed in trained]
+        return [train_disconet, *trainings, *copied, *sweeps]
+    if round_name == "fuse_attention":
+        trained = [(c, seed) for seed in (42, *SEEDS) for c in SQUEEZE_COMPENSATORS]
+        trainings = [(f"train-{c}_own_attention_seed{seed}", f"latcoop fit method=disconet_{c} {stage2} {OWN_ATTENTION} "
+                      f"seed={seed} hydra.run.dir={folder[f'{c}_own_attention_seed{seed}']}") for c, seed in trained]
+        sweeps = [(f"test-disconet_{c}_own_attention_seed{seed}", sweep(f"disconet_{c}_own_attention_seed{seed}",
+                                                                       last[f"{c}_own_attention_seed{seed}"], "5",
+                                                                       f"tag=own_attention_seed{seed} ")) for c, seed in trained]
         return [train_disconet, *trainings, *copied, *sweeps]
     if round_name == "ddp_long":
         budget = f"{thrice} {two_processes}"
@@ -642,7 +670,7 @@ def main(argv: list[str] | None = None) -> int:
            "of an end-to-end stage 2:", "", recovery_table(rows, E2E_BASE)] if args.round in ("e2e", "direct", "extrapolated") else []),
         *([f"Recovery against DiscoNet fine-tuned for 800 steps with no compensator (`{E2E_BASE_800}`), the fair baseline "
            "of the 800-step end-to-end run:", "", recovery_table(rows, E2E_BASE_800)] if args.round in ("extrapolated", "syncnet_direct") else []),
-        *(["## The ablation over seeds at tau = 5 (AP in %; skill on moving cells)", "", seed_table(rows)] if args.round in ("seeds", "squeeze") else []),
+        *(["## The ablation over seeds at tau = 5 (AP in %; skill on moving cells)", "", seed_table(rows)] if args.round in ("seeds", "squeeze", "fuse_attention") else []),
         *(["## The paper's Table 1 on this world (AP in %)", "", table1_table(rows)] if args.round == "table1" else []),
         "Full table (AP@0.3/0.5/0.7, skill, confidence M, AP by distance): [report.md](report.md), [report.csv](report.csv).",
         "",

@@ -114,6 +114,8 @@ class Compensated:
         confidence: optional [E, 1, h, w] time modulation's confidence M in the estimate.
         flow: optional [E, 2, h, w] the backward flow the estimate was moved along (cells, x then
             y: the estimate at p reads the newest received map at p + flow), for flow supervision.
+        fuse_attention: whether the fuser weighs the neighbours by ``attention`` (false: it is only
+            supervised, and the fuser computes the attention of ``feature``).
     """
 
     feature: Tensor
@@ -122,6 +124,7 @@ class Compensated:
     estimate: Optional[Tensor] = None
     confidence: Optional[Tensor] = None
     flow: Optional[Tensor] = None
+    fuse_attention: bool = True
 
 
 @dataclass

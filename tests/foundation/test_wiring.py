@@ -240,3 +240,37 @@ def test_reports_name_each_oracle_mode(oracle, label, tmp_path):
 
     cfg = compose_config([*BASE, "fuser=disconet", f"model.oracle={oracle}"], tmp_path)
     assert describe(cfg).endswith(f"/anchor{label}")
+
+
+def test_fase_without_fuse_attention_supervises_its_attention_but_lets_the_fuser_compute_its_own(tmp_path):
+    """compensator.fuse_attention=false: the fuser gets no attention (so it computes that of the
+    estimated feature, and the detection loss reaches the feature through it), while the estimated
+    attention is still trained by the attention loss; true (the paper's form) hands it over."""
+    overrides = [*BASE, "fuser=disconet", "compensator=fase", "channel=fixed", "channel.tau=2"]
+    for fuse in (True, False):
+        torch.manual_seed(0)
+        model = build_model(compose_config([*overrides, f"compensator.fuse_attention={str(fuse).lower()}"], tmp_path))
+        with torch.no_grad():  # away from the identity start, where W~ equals the attention of F~
+            for parameter in model.compensator.parameters():
+                parameter.add_(0.1 * torch.randn_like(parameter))
+        batch = first_batch(compose_config(overrides, tmp_path))
+        handed = []
+        handle = model.fuser.register_forward_hook(lambda _m, args, _out: handed.append(args[3]))
+        out = model(batch)
+        handle.remove()
+        losses = model._losses(batch, out)
+        assert "attention" in losses and out["estimate"].attention.requires_grad
+        if fuse:
+            mask = batch.neighbour_mask
+            torch.testing.assert_close(handed[0][mask], out["estimate"].attention)
+        else:
+            assert handed[0] is None
+            expected = model.fuser(out["ego"], handed_neighbours(model, batch, out), batch.neighbour_mask)
+            torch.testing.assert_close(out["fused"], expected)
+
+
+def handed_neighbours(model, batch, out) -> torch.Tensor:
+    """The neighbours' slots as the pipeline fills them: the estimated feature of each present link."""
+    mask = batch.neighbour_mask
+    neighbours = out["ego"].new_zeros(*mask.shape, *out["ego"].shape[1:])
+    return neighbours.index_put((mask,), out["estimate"].feature)

@@ -72,7 +72,7 @@ class IntermediatePipeline(Pipeline):
                     moved = moved_by_true_motion(received[:, -1], batch.motion_flow[mask], self.range_m, self.oracle)
                 estimate = Compensated(feature=moved)
             neighbours = neighbours.index_put((mask,), estimate.feature)
-            if estimate.attention is not None:
+            if estimate.attention is not None and estimate.fuse_attention:
                 attention = ego.new_zeros(b, j, 1, h, w).index_put((mask,), estimate.attention)
         fused = self.fuser(ego, neighbours, mask, attention)
         out.update(raw=None if skip_head else self.head(fused, [s[:b] for s in encoded.skips]), fused=fused, ego=ego)

@@ -110,6 +110,10 @@ class RecurrentCompensator(nn.Module):
             one squeezed input; false: each branch squeezes ``e`` with its own 1x1 conv, as each of
             the paper's branches reads ``e`` through its own convolutions (one 16-channel squeeze
             then no longer has to serve the attention loss and the feature loss at once).
+        fuse_attention: FASE/SyncNet hand the fuser their estimated attention W~ (the paper's form);
+            false: W~ is still estimated and supervised, but the fuser computes the attention of the
+            estimated feature itself, as for VE, so the detection loss also reaches the feature
+            estimate through the fuser's attention network.
     """
 
     level = "feature"
@@ -137,6 +141,7 @@ class RecurrentCompensator(nn.Module):
         warp_state: bool = False,
         erase: bool = False,
         shared_squeeze: bool = True,
+        fuse_attention: bool = True,
     ) -> None:
         super().__init__()
         for key, value in (
@@ -166,6 +171,7 @@ class RecurrentCompensator(nn.Module):
         self.channels, self.history, self.time_modulation = channels, history, time_modulation
         self.residual, self.frame_differences = bool(residual), bool(frame_differences)
         self.correlation = int(correlation)
+        self.fuse_attention = bool(fuse_attention)
         # e = F (| F - F_prev) (| cost volume) (| W for FASE), optionally squeezed by a 1x1 conv
         # (shared by both branches)
         in_channels = channels * (2 if self.frame_differences else 1) + (1 if self.symbiotic else 0)
@@ -204,7 +210,8 @@ class RecurrentCompensator(nn.Module):
         max_tau = int(tau.max()) if E else 0
         if max_tau == 0:  # nothing to estimate: the newest frame (and the attention the fuser would compute)
             return Compensated(
-                feature=newest, attention=attention_fn(ego, newest) if with_attention else None
+                feature=newest, attention=attention_fn(ego, newest) if with_attention else None,
+                fuse_attention=self.fuse_attention,
             )
         received_attention = frame_attention(attention_fn, ego, history) if with_attention else None
         newest_attention = received_attention[:, -1] if with_attention else None
@@ -225,6 +232,7 @@ class RecurrentCompensator(nn.Module):
             estimate=estimate if self.modulate_feature is not None else None,
             confidence=confidence,
             flow=flow,
+            fuse_attention=self.fuse_attention,
         )
 
     def _inputs(self, feature: Tensor, previous: Optional[Tensor], attention: Optional[Tensor]) -> Tensor:
