@@ -255,7 +255,7 @@ def test_fase_without_fuse_attention_supervises_its_attention_but_lets_the_fuser
                 parameter.add_(0.1 * torch.randn_like(parameter))
         batch = first_batch(compose_config(overrides, tmp_path))
         handed = []
-        handle = model.fuser.register_forward_hook(lambda _m, args, _out: handed.append(args[3]))
+        handle = model.fuser.register_forward_hook(lambda _m, args, _out, handed=handed: handed.append(args[3]))
         out = model(batch)
         handle.remove()
         losses = model._losses(batch, out)
