@@ -6,7 +6,10 @@ model (exponential, mean 5, clipped to 10): the feature-space skill (``latcoop.s
 - the compensator's estimate, and
 - the stale map moved along the world's own backward motion (``latcoop.data.motion.motion_flow``
   at the feature map's resolution, ``latcoop.flow_loss.target_flow``): a perfect flow with
-  nothing else (where a moved car left, the flow is 0, so its old feature stays).
+  nothing else (where a moved car left, the flow is 0, so its old feature stays);
+
+and how far the compensator's own flow follows that motion (``latcoop.flow_loss.flow_agreement``):
+its error and size on moving and static cells, and the share of the motion it follows.
 
     python benchmarks/flow_ceiling.py runs/r3/syncnet_corr2/checkpoints/last.ckpt --batches 6
 """
@@ -20,7 +23,7 @@ from omegaconf import OmegaConf
 
 from latcoop.build import build_datamodule, model_from_checkpoint
 from latcoop.checkpoints import load_checkpoint, stored_config
-from latcoop.flow_loss import target_flow
+from latcoop.flow_loss import flow_agreement, target_flow
 from latcoop.geometry.warp import sample_flow
 from latcoop.skill import REGIONS, squared_errors
 
@@ -38,6 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     datamodule = build_datamodule(cfg)
     datamodule.setup("validate")
     sums = {name: torch.zeros(3, dtype=torch.float64) for name in ("stale", "estimate", "true motion")}
+    agreement: dict[str, float] = {}
     with torch.no_grad():
         for index, batch in enumerate(datamodule.val_dataloader()):
             if index == args.batches:
@@ -48,9 +52,18 @@ def main(argv: list[str] | None = None) -> int:
             flow, _ = target_flow(batch.motion_flow[batch.neighbour_mask], tuple(stale.shape[-2:]), model.range_m)
             for name, value in (("stale", stale), ("estimate", out["estimate"].feature), ("true motion", sample_flow(stale, flow))):
                 sums[name] += squared_errors(value, targets["feature"], targets["moving"]).double().sum(0)
+            if out["estimate"].flow is not None:
+                for key, value in flow_agreement(out["estimate"].flow, batch.motion_flow[batch.neighbour_mask], model.range_m).items():
+                    agreement[key] = agreement.get(key, 0.0) + float(value)
     for name in ("estimate", "true motion"):
         skill = 1 - sums[name] / sums["stale"]
         print(f"{name:12s} " + "  ".join(f"skill ({region}) {value:.3f}" for region, value in zip(REGIONS, skill.tolist(), strict=True)))
+    if agreement:
+        a = agreement
+        print(f"learnt flow  error (moving) {a['error_moving_sum'] / a['moving_cells']:.3f} cells, (static) "
+              f"{a['error_static_sum'] / a['static_cells']:.3f}; size (moving) {a['flow_moving_sum'] / a['moving_cells']:.3f}, "
+              f"(static) {a['flow_static_sum'] / a['static_cells']:.3f}; the motion's size (moving) "
+              f"{a['motion_moving_sum'] / a['moving_cells']:.3f}; share of the motion followed {a['along'] / a['motion_sq']:.3f}")
     return 0
 
 

@@ -35,15 +35,39 @@ def flow_loss(flow: Tensor, motion_flow: Tensor, range_m: float, static_weight: 
     is unknown) are left out. ``flow`` [E, 2, h, w] as ``Compensated.flow``."""
     target, known = target_flow(motion_flow, tuple(flow.shape[-2:]), range_m)
     error = (flow - target).abs().sum(1, keepdim=True)  # [E, 1, h, w]
-    valid = known > 0.5
-    moving = valid & (target.abs().sum(1, keepdim=True) > 0.05)
-    static = valid & ~moving
+    moving, static = _regions(target, known)
     loss = error.new_zeros(())
     if moving.any():
         loss = loss + error[moving].mean()
     if static.any():
         loss = loss + static_weight * error[static].mean()
     return loss
+
+
+def flow_agreement(flow: Tensor, motion_flow: Tensor, range_m: float) -> dict[str, Tensor]:
+    """How far a learnt flow follows the world's motion, as sums over the cells of ``flow_loss``
+    (divide ``*_sum`` by ``*_cells``): the flow error and the flow's size on moving and on static
+    cells, the motion's size on moving cells, and on moving cells ``along`` = sum(flow . motion) and
+    ``motion_sq`` = sum(|motion|^2), whose ratio is the share of the motion the flow follows (1: all
+    of it, 0: none, or a flow unrelated to it)."""
+    target, known = target_flow(motion_flow, tuple(flow.shape[-2:]), range_m)
+    moving, static = _regions(target, known)
+    size, error = flow.abs().sum(1, keepdim=True), (flow - target).abs().sum(1, keepdim=True)
+    return dict(
+        moving_cells=moving.sum(), static_cells=static.sum(),
+        error_moving_sum=error[moving].sum(), error_static_sum=error[static].sum(),
+        flow_moving_sum=size[moving].sum(), flow_static_sum=size[static].sum(),
+        motion_moving_sum=target.abs().sum(1, keepdim=True)[moving].sum(),
+        along=(flow * target).sum(1, keepdim=True)[moving].sum(), motion_sq=target.square().sum(1, keepdim=True)[moving].sum(),
+    )
+
+
+def _regions(target: Tensor, known: Tensor) -> tuple[Tensor, Tensor]:
+    """The moving and the static cells [E, 1, h, w] of a target flow; cells mostly vacated by a
+    moved car (known <= 0.5) are in neither."""
+    valid = known > 0.5
+    moving = valid & (target.abs().sum(1, keepdim=True) > 0.05)
+    return moving, valid & ~moving
 
 
 def moved_by_true_motion(stale: Tensor, motion_flow: Tensor, range_m: float, mode: str = "flow") -> Tensor:

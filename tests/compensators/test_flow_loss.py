@@ -2,7 +2,7 @@
 
 import torch
 
-from latcoop.flow_loss import flow_loss, target_flow
+from latcoop.flow_loss import flow_agreement, flow_loss, target_flow
 
 
 def _motion(E=2, H=16):
@@ -36,6 +36,28 @@ def test_loss_is_zero_for_the_true_flow_and_grows_with_the_error():
     torch.testing.assert_close(flow_loss(static_wrong, motion, 16.0, 0.5), torch.tensor(0.5 / 14))
     zero = torch.zeros_like(target)
     assert flow_loss(zero, motion, 16.0, 0.5) > moved_error  # no flow at all is worse
+
+
+def test_flow_agreement_is_the_share_of_the_motion_a_flow_follows():
+    """The true flow follows all of the motion with no error; none follows none of it and errs by
+    the motion's size; a flow against the motion follows -1 of it; a sideways flow of the same size
+    follows none of it, yet errs."""
+    motion = _motion()
+    target, _ = target_flow(motion, (4, 4), range_m=16.0)  # one moving cell per link, (0.375, 0.125) cells
+    size = 0.375 + 0.125
+
+    def share(flow):
+        a = flow_agreement(flow, motion, 16.0)
+        return float(a["along"] / a["motion_sq"]), float(a["error_moving_sum"] / a["moving_cells"]), a
+
+    follows, error, a = share(target)
+    assert follows == 1 and error == 0 and int(a["moving_cells"]) == 2 and int(a["static_cells"]) == 28
+    torch.testing.assert_close(a["motion_moving_sum"] / a["moving_cells"], torch.tensor(size))
+    assert share(torch.zeros_like(target))[:2] == (0.0, size)
+    assert share(-target)[0] == -1
+    sideways = torch.stack([-target[:, 1], target[:, 0]], dim=1)  # the motion turned by 90 degrees
+    follows, error, a = share(sideways)
+    assert follows == 0 and error > 0 and float(a["flow_moving_sum"] / a["moving_cells"]) == size
 
 
 def test_the_flow_oracles_move_a_car_and_what_they_leave_behind():
