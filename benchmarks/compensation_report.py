@@ -60,6 +60,8 @@ SQUEEZE = "compensator.shared_squeeze=false"
 # Round fuse_attention: the same two, the fuser computing the attention of the estimated feature
 # itself (as for VE) while the estimated attention is still supervised, seeds 42-44.
 OWN_ATTENTION = "compensator.fuse_attention=false"
+# Round attention_input: FASE whose feature branch reads F alone (as VE's), seeds 42-44.
+NO_ATTENTION_INPUT = "compensator.feature_reads_attention=false"
 # Round table1: the paper's Table 1 rows (conf/method/table1_<row>.yaml): what each is, the
 # compensator it builds, and whether it is the benchmark's own run (rows B, E and F are its VE, FASE
 # and SyncNet, the same configs, so their sweeps disconet_<compensator> are copied).
@@ -287,6 +289,21 @@ ROUNDS = {
                for seed in (42, *SEEDS) for c in SQUEEZE_COMPENSATORS},
         },
     },
+    # Round "attention_input" (2026-12-22, late afternoon): round fuse_attention refuted the fuser's
+    # use of the estimate. What is left that separates FASE's feature estimate from VE's is the
+    # input: FASE's feature branch reads W(t) beside F. Here it reads F alone
+    # (compensator.feature_reads_attention=false), only the attention branch reads W; FASE, seeds 42-44.
+    "attention_input": {
+        "out": "docs/results/compensation_attention_input",
+        "eval": "r15/eval",
+        "copied_round": "seeds",
+        "copied": {f"disconet{suffix}": f"r11/eval/disconet{suffix}" for suffix in (
+            "", *(f"_{c}{seed}" for c in ("ve", "fase") for seed in ("", *(f"_seed{s}" for s in SEEDS))))},
+        "folders": {
+            "disconet": "bench_fresh/train/disconet",
+            **{f"fase_no_attention_input_seed{seed}": f"r15/fase_no_attention_input_seed{seed}" for seed in (42, *SEEDS)},
+        },
+    },
 }
 
 # How the runs shared the machine (a round's "load" says otherwise where they did not).
@@ -408,6 +425,14 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
         sweeps = [(f"test-disconet_{c}_own_attention_seed{seed}", sweep(f"disconet_{c}_own_attention_seed{seed}",
                                                                        last[f"{c}_own_attention_seed{seed}"], "5",
                                                                        f"tag=own_attention_seed{seed} ")) for c, seed in trained]
+        return [train_disconet, *trainings, *copied, *sweeps]
+    if round_name == "attention_input":
+        trainings = [(f"train-fase_no_attention_input_seed{seed}", f"latcoop fit method=disconet_fase {stage2} "
+                      f"{NO_ATTENTION_INPUT} seed={seed} hydra.run.dir={folder[f'fase_no_attention_input_seed{seed}']}")
+                     for seed in (42, *SEEDS)]
+        sweeps = [(f"test-disconet_fase_no_attention_input_seed{seed}", sweep(
+            f"disconet_fase_no_attention_input_seed{seed}", last[f"fase_no_attention_input_seed{seed}"], "5",
+            f"tag=no_attention_input_seed{seed} ")) for seed in (42, *SEEDS)]
         return [train_disconet, *trainings, *copied, *sweeps]
     if round_name == "ddp_long":
         budget = f"{thrice} {two_processes}"
@@ -670,7 +695,7 @@ def main(argv: list[str] | None = None) -> int:
            "of an end-to-end stage 2:", "", recovery_table(rows, E2E_BASE)] if args.round in ("e2e", "direct", "extrapolated") else []),
         *([f"Recovery against DiscoNet fine-tuned for 800 steps with no compensator (`{E2E_BASE_800}`), the fair baseline "
            "of the 800-step end-to-end run:", "", recovery_table(rows, E2E_BASE_800)] if args.round in ("extrapolated", "syncnet_direct") else []),
-        *(["## The ablation over seeds at tau = 5 (AP in %; skill on moving cells)", "", seed_table(rows)] if args.round in ("seeds", "squeeze", "fuse_attention") else []),
+        *(["## The ablation over seeds at tau = 5 (AP in %; skill on moving cells)", "", seed_table(rows)] if args.round in ("seeds", "squeeze", "fuse_attention", "attention_input") else []),
         *(["## The paper's Table 1 on this world (AP in %)", "", table1_table(rows)] if args.round == "table1" else []),
         "Full table (AP@0.3/0.5/0.7, skill, confidence M, AP by distance): [report.md](report.md), [report.csv](report.csv).",
         "",

@@ -19,3 +19,4 @@ warp_state: false       # with warp: the roll-out also moves the LSTM states alo
 erase: false            # with warp: a learnt gate (1 at the start) clears the cells a car has left in the moved map
 shared_squeeze: true    # FASE/SyncNet with input_width: both branches read one squeezed input (false: each its own 1x1 squeeze)
 fuse_attention: true    # FASE/SyncNet: the fuser uses the estimated attention W~ (false: W~ is only supervised; the fuser computes the attention of the estimate)
+feature_reads_attention: true # FASE/SyncNet: the feature branch reads e = F | W as the attention branch does (false: F alone, as VE's)

@@ -411,6 +411,22 @@ def test_own_squeeze_per_branch(name, attention_net, make_inputs):
     assert torch.autograd.grad(out.attention.square().sum(), own.weight)[0].abs().sum() > 0
 
 
+@pytest.mark.parametrize("input_width", [0, 4])
+@pytest.mark.parametrize("name", ["fase", "syncnet"])
+def test_feature_branch_may_leave_the_attention_input_to_the_attention_branch(name, input_width, attention_net, make_inputs):
+    """feature_reads_attention=false: the feature estimate does not depend on the attention W(t)
+    at all (another attention network leaves it unchanged), while the attention estimate does; by
+    default (the paper's form) both branches read W, so the feature estimate changes too."""
+    history, ego = make_inputs()
+    torch.manual_seed(0)
+    first, second = attention_net(C), attention_net(C)
+    for reads in (True, False):
+        module = trained_like(build(name, input_width=input_width, feature_reads_attention=reads))
+        a, b = module(history, TAU, ego, first), module(history, TAU, ego, second)
+        assert not torch.allclose(a.attention[TAU > 0], b.attention[TAU > 0])
+        assert torch.equal(a.feature, b.feature) != reads
+
+
 def test_parameter_count_is_small():
     """The release's compensator had ~15M parameters; ours at C=64, hidden 64, 3 scales stays ~2M
     in the paper's form and ~2.8M with frame differences (the LSTM reads twice the channels)."""

@@ -114,6 +114,9 @@ class RecurrentCompensator(nn.Module):
             false: W~ is still estimated and supervised, but the fuser computes the attention of the
             estimated feature itself, as for VE, so the detection loss also reaches the feature
             estimate through the fuser's attention network.
+        feature_reads_attention: FASE/SyncNet's feature branch reads ``e = F | W`` as the attention
+            branch does (the paper's form); false: it reads ``F`` alone (with its differences), as
+            VE's does, and only the attention branch reads ``W`` (through a squeeze of its own).
     """
 
     level = "feature"
@@ -142,6 +145,7 @@ class RecurrentCompensator(nn.Module):
         erase: bool = False,
         shared_squeeze: bool = True,
         fuse_attention: bool = True,
+        feature_reads_attention: bool = True,
     ) -> None:
         super().__init__()
         for key, value in (
@@ -172,18 +176,21 @@ class RecurrentCompensator(nn.Module):
         self.residual, self.frame_differences = bool(residual), bool(frame_differences)
         self.correlation = int(correlation)
         self.fuse_attention = bool(fuse_attention)
+        # the feature branch leaves out e's last channel, W (feature_reads_attention=false)
+        self.feature_skips_attention = self.symbiotic and not feature_reads_attention
         # e = F (| F - F_prev) (| cost volume) (| W for FASE), optionally squeezed by a 1x1 conv
         # (shared by both branches)
         in_channels = channels * (2 if self.frame_differences else 1) + (1 if self.symbiotic else 0)
         in_channels += (2 * self.correlation + 1) ** 2 if self.correlation else 0
+        feature_in = in_channels - (1 if self.feature_skips_attention else 0)
         self.squeeze: nn.Module = nn.Identity()
         self.squeeze_attention: Optional[nn.Module] = None  # the attention branch's own (shared_squeeze=false)
         if input_width > 0:
-            self.squeeze = _squeeze(in_channels, input_width)
-            if self.symbiotic and not shared_squeeze:
+            self.squeeze = _squeeze(feature_in, input_width)
+            if self.symbiotic and (not shared_squeeze or self.feature_skips_attention):
                 self.squeeze_attention = _squeeze(in_channels, input_width)
-            in_channels = input_width
-        self.cell_feature = PyramidConvLSTMCell(in_channels, hidden, scales, kernel_size)
+            in_channels = feature_in = input_width
+        self.cell_feature = PyramidConvLSTMCell(feature_in, hidden, scales, kernel_size)
         self.decode_feature = _decoder(hidden, channels, zero=self.residual or self.warp)
         # the flow is read from the feature branch's state and moves feature and attention alike
         self.decode_flow = _decoder(hidden, 2, zero=True) if self.warp else None
@@ -290,14 +297,15 @@ class RecurrentCompensator(nn.Module):
         self, e: Tensor, state_f: Optional[LSTMState], state_w: Optional[LSTMState], with_attention: bool
     ):
         """One LSTM step of each branch on the input e (before the squeeze)."""
-        squeezed = self.squeeze(e)
+        squeezed = self.squeeze(e[:, :-1] if self.feature_skips_attention else e)
         state_f = self.cell_feature(squeezed, state_f)
-        if with_attention:
-            own = self.squeeze_attention
-            state_w = self.cell_attention(squeezed if own is None else own(e), state_w)
-        else:
-            state_w = None
-        return state_f, state_w
+        if not with_attention:
+            return state_f, None
+        if self.squeeze_attention is not None:
+            e_w = self.squeeze_attention(e)
+        else:  # the squeeze both branches share, or e itself where the feature branch skips W without one
+            e_w = e if self.feature_skips_attention else squeezed
+        return state_f, self.cell_attention(e_w, state_w)
 
     def _roll_out(
         self, history: Tensor, received_attention: Optional[Tensor], tau: Tensor, max_tau: int

@@ -40,9 +40,11 @@ class SyncNet(RecurrentCompensator):
         erase: bool = False,
         shared_squeeze: bool = True,
         fuse_attention: bool = True,
+        feature_reads_attention: bool = True,
     ) -> None:
         super().__init__(
             channels, history, hidden, scales, kernel_size, time_modulation, max_tau, modulation_hidden,
             residual, frame_differences, confidence_bias, input_width, warp, max_flow,
             correlation, warp_state, erase, shared_squeeze, fuse_attention,
+            feature_reads_attention,
         )
