@@ -9,6 +9,11 @@ modulation, checkpoint) stays as trained.
     python benchmarks/attention_swap.py --swap validate ckpt_path=runs/r11/fase_seed43/checkpoints/last.ckpt \\
         channel=fixed channel.tau=5 logger=none hydra.run.dir=runs/diag/attention_swap/fase_seed43
     python benchmarks/attention_swap.py validate ckpt_path=... (the same, attention as estimated)
+
+``--unmodulated`` asks the same of SyncNet's time modulation: the fuser gets the feature estimate
+from before the blend with the stale map (as if the confidence M were 1 everywhere).
+
+    python benchmarks/attention_swap.py --unmodulated validate ckpt_path=runs/r11/syncnet_seed43/checkpoints/last.ckpt ...
 """
 
 from __future__ import annotations
@@ -30,9 +35,20 @@ def drop_attention() -> None:
     RecurrentCompensator.forward = without_attention
 
 
+def drop_modulation() -> None:
+    """Make every recurrent compensator with time modulation return its estimate before the blend."""
+    forward = RecurrentCompensator.forward
+
+    def unmodulated(self, *args, **kwargs):
+        out = forward(self, *args, **kwargs)
+        return out if out.estimate is None else dataclasses.replace(out, feature=out.estimate)
+
+    RecurrentCompensator.forward = unmodulated
+
+
 if __name__ == "__main__":
     argv = sys.argv[1:]
-    if argv[:1] == ["--swap"]:
-        drop_attention()
+    while argv[:1] in (["--swap"], ["--unmodulated"]):
+        (drop_attention if argv[0] == "--swap" else drop_modulation)()
         argv = argv[1:]
     sys.exit(main(argv))

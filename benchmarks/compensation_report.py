@@ -279,6 +279,8 @@ ROUNDS = {
     # itself (compensator.fuse_attention=false), FASE and SyncNet, seeds 42-44, beside round seeds'.
     "fuse_attention": {
         "out": "docs/results/compensation_fuse_attention",
+        "load": "two runs side by side on this 2-core machine (1 thread each); a one-thread diagnostic (flow_ceiling.py, "
+                "at the lowest priority) and a few minutes of tests shared it.",
         "eval": "r14/eval",
         "copied_round": "seeds",
         "copied": {f"disconet{suffix}": f"r11/eval/disconet{suffix}" for suffix in (
@@ -295,6 +297,7 @@ ROUNDS = {
     # (compensator.feature_reads_attention=false), only the attention branch reads W; FASE, seeds 42-44.
     "attention_input": {
         "out": "docs/results/compensation_attention_input",
+        "load": "two runs side by side on this 2-core machine (1 thread each); tests shared it for about 10 minutes.",
         "eval": "r15/eval",
         "copied_round": "seeds",
         "copied": {f"disconet{suffix}": f"r11/eval/disconet{suffix}" for suffix in (
