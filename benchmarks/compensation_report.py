@@ -10,7 +10,9 @@ SyncNet plugged, unchanged, into V2VNet and the attention fuser (round ``plugin`
 the benchmark's VE, FASE and SyncNet over three seeds (round ``seeds``, 2026-12-22, night); FASE
 and SyncNet with a squeeze of their own per branch, over the same seeds (round ``squeeze``,
 2026-12-22, afternoon); the paper's Table 1, rows A-F at tau = 1 and 5 (round ``table1``, the same
-afternoon).
+afternoon); FASE and SyncNet with the fuser computing the attention of their estimate (round
+``fuse_attention``) and FASE whose feature branch does not read the attention (round
+``attention_input``), both over the same seeds (late afternoon).
 
 It lists the exact commands that made a round's runs; with ``--run`` it first runs those not
 finished yet (``latcoop.benchmark_runner``, as ``make benchmark`` runs its steps: each once the
@@ -54,14 +56,29 @@ TRAIN = shlex.join(["channel=exponential", *COMMON, *COMPENSATOR])
 # SyncNet without time modulation: that is FASE exactly, tests/compensators/test_feature_compensators.py.)
 SEED_COMPENSATORS = ("syncnet", "ve", "fase")
 SEEDS = (43, 44)
-# Round squeeze: the two-branch compensators, each branch squeezing its input itself, seeds 42-44.
-SQUEEZE_COMPENSATORS = ("syncnet", "fase")
-SQUEEZE = "compensator.shared_squeeze=false"
-# Round fuse_attention: the same two, the fuser computing the attention of the estimated feature
-# itself (as for VE) while the estimated attention is still supervised, seeds 42-44.
-OWN_ATTENTION = "compensator.fuse_attention=false"
-# Round attention_input: FASE whose feature branch reads F alone (as VE's), seeds 42-44.
-NO_ATTENTION_INPUT = "compensator.feature_reads_attention=false"
+# Rounds that train one variant of round seeds' compensators with its seeds (42-44) and test it at
+# tau = 5: round -> (the variant's name in run folders, its tag, the override, the compensators).
+# squeeze: each branch squeezes its input itself; fuse_attention: the fuser computes the attention of
+# the estimated feature itself (as for VE), the estimated one only supervised; attention_input:
+# FASE's feature branch reads F alone (as VE's).
+SEED_VARIANTS = {
+    "squeeze": ("own", "own_squeeze", "compensator.shared_squeeze=false", ("syncnet", "fase")),
+    "fuse_attention": ("own_attention", "own_attention", "compensator.fuse_attention=false", ("syncnet", "fase")),
+    "attention_input": ("no_attention_input", "no_attention_input", "compensator.feature_reads_attention=false", ("fase",)),
+}
+
+
+def seed_variant_folders(round_name: str, root: str) -> dict[str, str]:
+    """A seed-variant round's training folders under ``root``, by run name (``<c>_<variant>_seed<N>``)."""
+    variant, _, _, compensators = SEED_VARIANTS[round_name]
+    runs = [f"{c}_{variant}_seed{seed}" for seed in (42, *SEEDS) for c in compensators]
+    return {run: f"{root}/{run}" for run in runs}
+
+
+def seeds_sweeps(compensators: tuple[str, ...] = SEED_COMPENSATORS) -> dict[str, str]:
+    """Round seeds' test sweeps of DiscoNet and of each compensator's three seeds, to copy in."""
+    suffixes = ("", *(f"_{c}{seed}" for c in compensators for seed in ("", *(f"_seed{s}" for s in SEEDS))))
+    return {f"disconet{suffix}": f"r11/eval/disconet{suffix}" for suffix in suffixes}
 # Round table1: the paper's Table 1 rows (conf/method/table1_<row>.yaml): what each is, the
 # compensator it builds, and whether it is the benchmark's own run (rows B, E and F are its VE, FASE
 # and SyncNet, the same configs, so their sweeps disconet_<compensator> are copied).
@@ -265,12 +282,8 @@ ROUNDS = {
         "load": "two runs side by side on this 2-core machine (1 thread each); tests shared it for about 2 minutes in all.",
         "eval": "r12/eval",
         "copied_round": "seeds",
-        "copied": {f"disconet{suffix}": f"r11/eval/disconet{suffix}" for suffix in (
-            "", *(f"_{c}{seed}" for c in SEED_COMPENSATORS for seed in ("", *(f"_seed{s}" for s in SEEDS))))},
-        "folders": {
-            "disconet": "bench_fresh/train/disconet",
-            **{f"{c}_own_seed{seed}": f"r12/{c}_own_seed{seed}" for seed in (42, *SEEDS) for c in SQUEEZE_COMPENSATORS},
-        },
+        "copied": seeds_sweeps(),
+        "folders": {"disconet": "bench_fresh/train/disconet", **seed_variant_folders("squeeze", "r12")},
     },
     # Round "fuse_attention" (2026-12-22, late afternoon): round squeeze refuted the shared squeeze.
     # What else separates FASE from VE in training: the fuser weighs FASE's neighbours by the
@@ -283,13 +296,8 @@ ROUNDS = {
                 "at the lowest priority) and a few minutes of tests shared it.",
         "eval": "r14/eval",
         "copied_round": "seeds",
-        "copied": {f"disconet{suffix}": f"r11/eval/disconet{suffix}" for suffix in (
-            "", *(f"_{c}{seed}" for c in SEED_COMPENSATORS for seed in ("", *(f"_seed{s}" for s in SEEDS))))},
-        "folders": {
-            "disconet": "bench_fresh/train/disconet",
-            **{f"{c}_own_attention_seed{seed}": f"r14/{c}_own_attention_seed{seed}"
-               for seed in (42, *SEEDS) for c in SQUEEZE_COMPENSATORS},
-        },
+        "copied": seeds_sweeps(),
+        "folders": {"disconet": "bench_fresh/train/disconet", **seed_variant_folders("fuse_attention", "r14")},
     },
     # Round "attention_input" (2026-12-22, late afternoon): round fuse_attention refuted the fuser's
     # use of the estimate. What is left that separates FASE's feature estimate from VE's is the
@@ -300,12 +308,8 @@ ROUNDS = {
         "load": "two runs side by side on this 2-core machine (1 thread each); tests shared it for about 10 minutes.",
         "eval": "r15/eval",
         "copied_round": "seeds",
-        "copied": {f"disconet{suffix}": f"r11/eval/disconet{suffix}" for suffix in (
-            "", *(f"_{c}{seed}" for c in ("ve", "fase") for seed in ("", *(f"_seed{s}" for s in SEEDS))))},
-        "folders": {
-            "disconet": "bench_fresh/train/disconet",
-            **{f"fase_no_attention_input_seed{seed}": f"r15/fase_no_attention_input_seed{seed}" for seed in (42, *SEEDS)},
-        },
+        "copied": seeds_sweeps(("ve", "fase")),
+        "folders": {"disconet": "bench_fresh/train/disconet", **seed_variant_folders("attention_input", "r15")},
     },
 }
 
@@ -414,28 +418,13 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
         sweeps = [(f"test-disconet_table1_{row}", sweep(f"disconet_table1_{row}", last[f"table1_{row}"], "1,5", f"tag=row_{row} "))
                   for row in TABLE1_TRAINED]
         return [train_disconet, *trainings, *copied, *sweeps]
-    if round_name == "squeeze":
-        trained = [(c, seed) for seed in (42, *SEEDS) for c in SQUEEZE_COMPENSATORS]
-        trainings = [(f"train-{c}_own_seed{seed}", f"latcoop fit method=disconet_{c} {stage2} {SQUEEZE} seed={seed} "
-                      f"hydra.run.dir={folder[f'{c}_own_seed{seed}']}") for c, seed in trained]
-        sweeps = [(f"test-disconet_{c}_own_seed{seed}", sweep(f"disconet_{c}_own_seed{seed}", last[f"{c}_own_seed{seed}"], "5",
-                                                             f"tag=own_squeeze_seed{seed} ")) for c, seed in trained]
-        return [train_disconet, *trainings, *copied, *sweeps]
-    if round_name == "fuse_attention":
-        trained = [(c, seed) for seed in (42, *SEEDS) for c in SQUEEZE_COMPENSATORS]
-        trainings = [(f"train-{c}_own_attention_seed{seed}", f"latcoop fit method=disconet_{c} {stage2} {OWN_ATTENTION} "
-                      f"seed={seed} hydra.run.dir={folder[f'{c}_own_attention_seed{seed}']}") for c, seed in trained]
-        sweeps = [(f"test-disconet_{c}_own_attention_seed{seed}", sweep(f"disconet_{c}_own_attention_seed{seed}",
-                                                                       last[f"{c}_own_attention_seed{seed}"], "5",
-                                                                       f"tag=own_attention_seed{seed} ")) for c, seed in trained]
-        return [train_disconet, *trainings, *copied, *sweeps]
-    if round_name == "attention_input":
-        trainings = [(f"train-fase_no_attention_input_seed{seed}", f"latcoop fit method=disconet_fase {stage2} "
-                      f"{NO_ATTENTION_INPUT} seed={seed} hydra.run.dir={folder[f'fase_no_attention_input_seed{seed}']}")
-                     for seed in (42, *SEEDS)]
-        sweeps = [(f"test-disconet_fase_no_attention_input_seed{seed}", sweep(
-            f"disconet_fase_no_attention_input_seed{seed}", last[f"fase_no_attention_input_seed{seed}"], "5",
-            f"tag=no_attention_input_seed{seed} ")) for seed in (42, *SEEDS)]
+    if round_name in SEED_VARIANTS:
+        variant, tag, override, compensators = SEED_VARIANTS[round_name]
+        trained = [(f"{c}_{variant}_seed{seed}", c, seed) for seed in (42, *SEEDS) for c in compensators]
+        trainings = [(f"train-{run}", f"latcoop fit method=disconet_{c} {stage2} {override} seed={seed} hydra.run.dir={folder[run]}")
+                     for run, c, seed in trained]
+        sweeps = [(f"test-disconet_{run}", sweep(f"disconet_{run}", last[run], "5", f"tag={tag}_seed{seed} "))
+                  for run, _, seed in trained]
         return [train_disconet, *trainings, *copied, *sweeps]
     if round_name == "ddp_long":
         budget = f"{thrice} {two_processes}"
@@ -698,7 +687,7 @@ def main(argv: list[str] | None = None) -> int:
            "of an end-to-end stage 2:", "", recovery_table(rows, E2E_BASE)] if args.round in ("e2e", "direct", "extrapolated") else []),
         *([f"Recovery against DiscoNet fine-tuned for 800 steps with no compensator (`{E2E_BASE_800}`), the fair baseline "
            "of the 800-step end-to-end run:", "", recovery_table(rows, E2E_BASE_800)] if args.round in ("extrapolated", "syncnet_direct") else []),
-        *(["## The ablation over seeds at tau = 5 (AP in %; skill on moving cells)", "", seed_table(rows)] if args.round in ("seeds", "squeeze", "fuse_attention", "attention_input") else []),
+        *(["## The ablation over seeds at tau = 5 (AP in %; skill on moving cells)", "", seed_table(rows)] if args.round in ("seeds", *SEED_VARIANTS) else []),
         *(["## The paper's Table 1 on this world (AP in %)", "", table1_table(rows)] if args.round == "table1" else []),
         "Full table (AP@0.3/0.5/0.7, skill, confidence M, AP by distance): [report.md](report.md), [report.csv](report.csv).",
         "",
