@@ -181,12 +181,47 @@ def _check_keys(parsed: list, groups: dict[str, list[str]], roots: set[str]) -> 
         node = OmegaConf.select(cfg, parent) if parent else cfg
         if node is None or not OmegaConf.is_dict(node) or leaf in node:
             continue
+        _check_trained_key(o, parsed, choices, groups)
         close = difflib.get_close_matches(leaf, [str(k) for k in node.keys()], n=1, cutoff=0.6)
         hint = f"; did you mean {parent + '.' if parent else ''}{close[0]}=" if close else ""
         raise LatcoopError(
             f"'{key}' is not a config key{hint}? `latcoop config` prints every key (a '+' would add a key "
             "that nothing reads)."
         )
+
+
+def _check_trained_key(override, parsed: list, choices: list[str], groups: dict[str, list[str]]) -> None:
+    """Evaluating a checkpoint, a key of a component the fit command line chose (``compensator.
+    fuse_attention`` of a FASE run) is not in the default component this command line composes, so
+    Hydra would refuse it: say how to set it instead."""
+    from hydra import compose, initialize_config_module
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from omegaconf import OmegaConf
+
+    from latcoop.checkpoints import load_checkpoint, stored_overrides
+
+    path = next((str(o.value()) for o in parsed if o.key_or_group == "ckpt_path" and o.value()), None)
+    try:
+        stored = OverridesParser.create().parse_overrides(stored_overrides(load_checkpoint(path)) or []) if path else []
+    except Exception:  # no readable checkpoint: the task itself says what is wrong with it
+        return
+    chosen = {c.partition("=")[0] for c in choices}
+    trained = [f"{o.key_or_group}={o.value()}" for o in stored if o.key_or_group in groups and not o.is_add()
+               and not o.is_delete() and o.key_or_group not in chosen]
+    with initialize_config_module("latcoop.conf", version_base="1.3"):
+        cfg = compose("config", overrides=trained + choices)
+    key = override.key_or_group
+    if not trained or OmegaConf.select(cfg, key, default="<absent>") == "<absent>":
+        return
+    group = key.partition(".")[0]
+    name = OmegaConf.select(cfg, f"{group}.name", default=None)
+    restate = [o.input_line for o in stored if o.key_or_group.startswith(f"{group}.")]
+    raise LatcoopError(
+        f"'{key}' is a key of the checkpoint's {group}" + (f" ({name})" if name else "") + ", which this command line "
+        f"does not choose, so it cannot be set alone. Name the group as well: {group}={name or '<its option>'} "
+        f"{override.input_line}" + (f" {' '.join(restate)}" if restate else "") + " (naming a group re-composes it from "
+        "its preset, so the keys the fit command line set in it must be restated, as here)."
+    )
 
 
 def run_hydra(task: str, rest: list[str]) -> int:

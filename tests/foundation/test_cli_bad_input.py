@@ -67,6 +67,21 @@ def test_a_checkpoint_of_another_architecture_is_one_line(capsys, isolated_runs,
     _check(["test", *QUICK, f"ckpt_path={ckpt}", "fuser=v2vnet"], "does not fit the model", capsys, isolated_runs)
 
 
+def test_a_key_of_the_checkpoints_own_component_says_how_to_set_it(capsys, isolated_runs, tmp_path):
+    """Evaluating a FASE run, `compensator.fuse_attention=false` alone names a key of FASE, which
+    the default compensator this command line composes lacks: one line says to name the group too,
+    and that command runs (a misspelt key still fails as one)."""
+    assert main(["fit", *QUICK, "fuser=disconet", "compensator=fase", "compensator.hidden=4",
+                 f"hydra.run.dir={tmp_path / 'trained'}"]) == 0
+    ckpt = tmp_path / "trained" / "checkpoints" / "last.ckpt"
+    test = ["test", *QUICK, f"ckpt_path={ckpt}", "trainer.limit_test_batches=1"]
+    _check([*test, "compensator.fuse_attention=false"],
+           "Name the group as well: compensator=fase compensator.fuse_attention=false compensator.hidden=4", capsys, isolated_runs)
+    _check([*test, "compensator.fuse_atention=false"], "is not a config key", capsys, isolated_runs)
+    assert main([*test, "compensator=fase", "compensator.fuse_attention=false", "compensator.hidden=4",
+                 f"hydra.run.dir={tmp_path / 'tested'}"]) == 0
+
+
 def test_a_runs_folder_that_cannot_be_written_is_one_line(capsys, tmp_path, monkeypatch):
     blocked = tmp_path / "file"
     blocked.write_text("a file where the runs folder should be")  # unwritable even for root
