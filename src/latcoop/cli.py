@@ -196,6 +196,7 @@ def _check_trained_key(override, parsed: list, choices: list[str], groups: dict[
     Hydra would refuse it: say how to set it instead."""
     from hydra import compose, initialize_config_module
     from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
     from omegaconf import OmegaConf
 
     from latcoop.checkpoints import load_checkpoint, stored_overrides
@@ -208,14 +209,17 @@ def _check_trained_key(override, parsed: list, choices: list[str], groups: dict[
     chosen = {c.partition("=")[0] for c in choices}
     trained = [f"{o.key_or_group}={o.value()}" for o in stored if o.key_or_group in groups and not o.is_add()
                and not o.is_delete() and o.key_or_group not in chosen]
-    with initialize_config_module("latcoop.conf", version_base="1.3"):
-        cfg = compose("config", overrides=trained + choices)
+    try:
+        with initialize_config_module("latcoop.conf", version_base="1.3"):
+            cfg = compose("config", overrides=trained + choices)
+    except HydraException:
+        return  # a stored line that no longer composes: the task logs that itself
     key = override.key_or_group
     if not trained or OmegaConf.select(cfg, key, default="<absent>") == "<absent>":
         return
     group = key.partition(".")[0]
     name = OmegaConf.select(cfg, f"{group}.name", default=None)
-    restate = [o.input_line for o in stored if o.key_or_group.startswith(f"{group}.")]
+    restate = [o.input_line for o in stored if o.key_or_group.startswith(f"{group}.") and o.key_or_group != key]
     raise LatcoopError(
         f"'{key}' is a key of the checkpoint's {group}" + (f" ({name})" if name else "") + ", which this command line "
         f"does not choose, so it cannot be set alone. Name the group as well: {group}={name or '<its option>'} "
