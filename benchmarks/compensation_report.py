@@ -11,7 +11,7 @@ the benchmark's VE, FASE and SyncNet over three seeds (round ``seeds``, 2026-12-
 and SyncNet with a squeeze of their own per branch, over the same seeds (round ``squeeze``,
 2026-12-22, afternoon); the paper's Table 1, rows A-F at tau = 1 and 5 (round ``table1``, the same
 afternoon); FASE and SyncNet with the fuser computing the attention of their estimate (round
-``fuse_attention``) and FASE whose feature branch does not read the attention (round
+``fuse_attention``) and FASE and SyncNet whose feature branch does not read the attention (round
 ``attention_input``), both over the same seeds (late afternoon).
 
 It lists the exact commands that made a round's runs; with ``--run`` it first runs those not
@@ -60,11 +60,11 @@ SEEDS = (43, 44)
 # tau = 5: round -> (the variant's name in run folders, its tag, the override, the compensators).
 # squeeze: each branch squeezes its input itself; fuse_attention: the fuser computes the attention of
 # the estimated feature itself (as for VE), the estimated one only supervised; attention_input:
-# FASE's feature branch reads F alone (as VE's).
+# FASE's and SyncNet's feature branch reads F alone (as VE's).
 SEED_VARIANTS = {
     "squeeze": ("own", "own_squeeze", "compensator.shared_squeeze=false", ("syncnet", "fase")),
     "fuse_attention": ("own_attention", "own_attention", "compensator.fuse_attention=false", ("syncnet", "fase")),
-    "attention_input": ("no_attention_input", "no_attention_input", "compensator.feature_reads_attention=false", ("fase",)),
+    "attention_input": ("no_attention_input", "no_attention_input", "compensator.feature_reads_attention=false", ("syncnet", "fase")),
 }
 
 
@@ -302,13 +302,14 @@ ROUNDS = {
     # Round "attention_input" (2026-12-22, late afternoon): round fuse_attention refuted the fuser's
     # use of the estimate. What is left that separates FASE's feature estimate from VE's is the
     # input: FASE's feature branch reads W(t) beside F. Here it reads F alone
-    # (compensator.feature_reads_attention=false), only the attention branch reads W; FASE, seeds 42-44.
+    # (compensator.feature_reads_attention=false), only the attention branch reads W; FASE, seeds 42-44,
+    # then SyncNet the same way (its runs were added to the round after FASE's had been tested).
     "attention_input": {
         "out": "docs/results/compensation_attention_input",
         "load": "two runs side by side on this 2-core machine (1 thread each); tests shared it for about 10 minutes.",
         "eval": "r15/eval",
         "copied_round": "seeds",
-        "copied": seeds_sweeps(("ve", "fase")),
+        "copied": seeds_sweeps(),
         "folders": {"disconet": "bench_fresh/train/disconet", **seed_variant_folders("attention_input", "r15")},
     },
 }
