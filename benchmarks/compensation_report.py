@@ -306,7 +306,8 @@ ROUNDS = {
     # then SyncNet the same way (its runs were added to the round after FASE's had been tested).
     "attention_input": {
         "out": "docs/results/compensation_attention_input",
-        "load": "two runs side by side on this 2-core machine (1 thread each); tests shared it for about 10 minutes.",
+        "load": "two runs side by side on this 2-core machine (1 thread each); tests shared it for about 10 minutes during "
+                "FASE's runs and a fresh-clone `make test` for about 10 minutes during SyncNet's.",
         "eval": "r15/eval",
         "copied_round": "seeds",
         "copied": seeds_sweeps(),
