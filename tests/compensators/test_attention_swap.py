@@ -4,27 +4,16 @@ it the estimate from before time modulation."""
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import torch
+from helpers import benchmark_script
 
 from latcoop.components.compensators.fase import FeatureAttentionSymbioticEstimation
 from latcoop.components.compensators.recurrent import RecurrentCompensator
 from latcoop.components.compensators.syncnet import SyncNet
 
-SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "attention_swap.py"
-
-
-def _script():
-    spec = importlib.util.spec_from_file_location("attention_swap", SCRIPT)
-    swap = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(swap)
-    return swap
-
 
 def test_drop_attention_keeps_the_feature_estimate(attention_net, make_inputs, monkeypatch):
-    swap = _script()
+    swap = benchmark_script("attention_swap")
     torch.manual_seed(0)
     fase = FeatureAttentionSymbioticEstimation(channels=8, history=3, hidden=6, scales=2)
     history, ego = make_inputs()
@@ -48,6 +37,6 @@ def test_drop_modulation_hands_over_the_estimate_before_the_blend(attention_net,
     before = syncnet(history, tau, ego, attention)
     assert not torch.allclose(before.feature, before.estimate)
     monkeypatch.setattr(RecurrentCompensator, "forward", RecurrentCompensator.forward)  # undone after the test
-    _script().drop_modulation()
+    benchmark_script("attention_swap").drop_modulation()
     after = syncnet(history, tau, ego, attention)
     assert torch.equal(after.feature, before.estimate) and torch.equal(after.attention, before.attention)

@@ -3,18 +3,12 @@ change that time modulation passes on, which the plain mean of M hides."""
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import torch
-
-SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "modulation_probe.py"
+from helpers import benchmark_script
 
 
 def test_change_weighted_confidence_is_the_share_of_the_change_passed_on():
-    spec = importlib.util.spec_from_file_location("modulation_probe", SCRIPT)
-    probe = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(probe)
+    probe = benchmark_script("modulation_probe")
     stale, estimate = torch.zeros(2, 3, 4, 4), torch.zeros(2, 3, 4, 4)
     estimate[:, :, 1, 1] = 2.0  # the estimate changes one cell; M is 0.9 there and 0 elsewhere
     confidence = torch.zeros(2, 1, 4, 4)

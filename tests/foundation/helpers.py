@@ -4,8 +4,10 @@ oracle for boxes."""
 
 from __future__ import annotations
 
+import importlib.util
 import math
 from pathlib import Path
+from types import ModuleType
 
 import shapely
 from hydra import compose, initialize_config_module
@@ -17,6 +19,15 @@ from latcoop.searchpath import register_search_path
 # A fit of seconds on the tiny world: two training batches, one validation batch, no logger or test.
 TINY_FIT = ["data=tiny", "logger=none", "trainer.max_epochs=1", "trainer.limit_train_batches=2",
             "trainer.limit_val_batches=1", "test_after_fit=false"]
+
+
+def benchmark_script(name: str) -> ModuleType:
+    """``benchmarks/<name>.py`` imported as a module (the scripts are not a package)."""
+    path = Path(__file__).resolve().parents[2] / "benchmarks" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 def compose_config(overrides: list[str], output_dir: Path) -> DictConfig:

@@ -3,21 +3,15 @@ copies of other rounds' sweeps made once, and every command reused once its outp
 
 from __future__ import annotations
 
-import importlib.util
 import shlex
-from pathlib import Path
 
 import pytest
-
-SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "compensation_report.py"
+from helpers import benchmark_script
 
 
 @pytest.fixture(scope="module")
 def report():
-    spec = importlib.util.spec_from_file_location("compensation_report", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return benchmark_script("compensation_report")
 
 
 def test_run_copies_once_and_hands_the_latcoop_commands_to_the_runner(report, tmp_path, monkeypatch):
