@@ -4,6 +4,7 @@
     python benchmarks/stage2_speed.py --init ... model.feature_cache_gib=0     # without the feature cache
     python benchmarks/stage2_speed.py --init ... --split     # also: where the step's time goes
     python benchmarks/stage2_speed.py --init ... --split --channels-last-attention   # the attention net on NHWC tensors
+    python benchmarks/stage2_speed.py --init ... --precision bf16-mixed   # as trainer.precision=bf16-mixed does
 
 Three training batches of the default world under the exponential channel are each stepped twice;
 the second pass is timed (so the feature cache is warm, as it is after the first epochs of a long
@@ -35,6 +36,9 @@ def main() -> None:
     parser.add_argument("--channels-last-attention", action="store_true",
                         help="run the fuser's attention on the history frames (frame_attention) on channels-last "
                              "tensors: faster on the CPU, but float results differ in the last digits (not adopted)")
+    parser.add_argument("--precision", choices=("32-true", "bf16-mixed"), default="32-true",
+                        help="bf16-mixed: forward and losses under CPU autocast to bfloat16, as Lightning's "
+                             "trainer.precision=bf16-mixed runs a training step")
     parser.add_argument("overrides", nargs="*", help="extra config overrides")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
@@ -57,7 +61,8 @@ def main() -> None:
 
     def step(batch) -> None:
         begin = time.perf_counter()
-        losses = model._losses(batch, model(batch))
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=args.precision == "bf16-mixed"):
+            losses = model._losses(batch, model(batch))
         forward = time.perf_counter()
         optimiser.zero_grad()
         losses["loss"].backward()
@@ -80,7 +85,7 @@ def main() -> None:
         link_steps += int((tau[tau > 0] + batch.history - 1).sum())
     print(
         f"{seconds:.2f} s/step, {batches[0].batch_size / seconds:.2f} samples/s, "
-        f"{link_steps / len(batches) / seconds:.1f} link-steps/s ({args.threads} thread(s); largest tau per batch "
+        f"{link_steps / len(batches) / seconds:.1f} link-steps/s ({args.threads} thread(s), {args.precision}; largest tau per batch "
         f"{[int(b.tau.max()) for b in batches]})"
     )
     if parts is not None:

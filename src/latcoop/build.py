@@ -7,6 +7,7 @@ import logging
 from typing import Any
 
 import lightning as L
+import torch
 from hydra.utils import instantiate
 from lightning.fabric.utilities.exceptions import MisconfigurationException
 from lightning.pytorch.callbacks import LearningRateMonitor
@@ -175,9 +176,23 @@ def build_trainer(cfg: DictConfig) -> L.Trainer:
     # latcoop's start line gives the parameter count; Lightning's table comes with verbose=true
     args.setdefault("enable_model_summary", bool(cfg.get("verbose", False)))
     try:
-        return L.Trainer(**args, callbacks=callbacks, logger=loggers or False, enable_progress_bar=bar)
+        trainer = L.Trainer(**args, callbacks=callbacks, logger=loggers or False, enable_progress_bar=bar)
     except MisconfigurationException as err:  # e.g. trainer=gpu on a machine without a GPU
         raise ConfigError(
             f"The trainer cannot be built: {err} Check the trainer options (trainer=default picks the "
             "device automatically; trainer=cpu forces the CPU)."
         ) from err
+    warn_emulated_bf16(trainer)
+    return trainer
+
+
+def warn_emulated_bf16(trainer: L.Trainer) -> bool:
+    """Say so when bf16-mixed runs on a CPU without bfloat16 instructions (torch then emulates them,
+    usually slower than float32); returns whether it warned."""
+    if not (str(trainer.precision).startswith("bf16") and trainer.strategy.root_device.type == "cpu"):
+        return False
+    if torch.ops.mkldnn._is_mkldnn_bf16_supported():
+        return False
+    log.warning("trainer.precision=%s on a CPU without bfloat16 instructions (avx512_bf16 / AMX): torch emulates "
+                "them, which is usually slower than trainer.precision=32-true.", trainer.precision)
+    return True

@@ -13,6 +13,7 @@ from latcoop.errors import ConfigError, is_number
 from latcoop.flow_loss import flow_in_sender_frame, grid_moved_by_true_motion, moved_by_true_motion
 from latcoop.geometry.warp import warp_to_ego
 from latcoop.pipelines.base import Pipeline
+from latcoop.tensors import put_rows
 from latcoop.types import CollabBatch, Compensated
 
 
@@ -71,9 +72,9 @@ class IntermediatePipeline(Pipeline):
                 else:
                     moved = moved_by_true_motion(received[:, -1], batch.motion_flow[mask], self.range_m, self.oracle)
                 estimate = Compensated(feature=moved)
-            neighbours = neighbours.index_put((mask,), estimate.feature)
+            neighbours = put_rows(neighbours, (mask,), estimate.feature)
             if estimate.attention is not None and estimate.fuse_attention:
-                attention = ego.new_zeros(b, j, 1, h, w).index_put((mask,), estimate.attention)
+                attention = put_rows(ego.new_zeros(b, j, 1, h, w), (mask,), estimate.attention)
         fused = self.fuser(ego, neighbours, mask, attention)
         out.update(raw=None if skip_head else self.head(fused, [s[:b] for s in encoded.skips]), fused=fused, ego=ego)
         return out
@@ -93,11 +94,11 @@ class IntermediatePipeline(Pipeline):
                 sent = self.encoder(current).feature
             true = warp_to_ego(sent, batch.current_pose[mask], self.range_m)
             true_neighbours = torch.zeros_like(ego).unsqueeze(1).repeat(1, mask.shape[1], 1, 1, 1)
-            true_neighbours = true_neighbours.index_put((mask,), true)
+            true_neighbours = put_rows(true_neighbours, (mask,), true)
             true_attention = None
             if estimate.attention is not None:
                 logits = self.fuser.attention(out["link_ego"], true)
-                true_attention = logits.new_zeros(*mask.shape, *logits.shape[1:]).index_put((mask,), logits)
+                true_attention = put_rows(logits.new_zeros(*mask.shape, *logits.shape[1:]), (mask,), logits)
             true_fused = self.fuser(ego, true_neighbours, mask, true_attention)
             moving = None
             if batch.motion_mask is not None:  # grid cells -> feature cells: a cell moves if any of its cells does

@@ -61,6 +61,7 @@ from latcoop.components.compensators.time_modulation import TimeModulation
 from latcoop.errors import ConfigError
 from latcoop.geometry.warp import sample_flow
 from latcoop.latency import MAX_TAU
+from latcoop.tensors import put_rows
 from latcoop.types import AttentionFn, Compensated
 
 
@@ -370,11 +371,11 @@ class RecurrentCompensator(nn.Module):
                 if with_attention:
                     attention = self._read_out(self.decode_attention, state_w[0], attention, moved_w)
             done = link_tau == step  # these links read out now
-            out_f = out_f.index_put((index[done],), feature[done])
+            out_f = put_rows(out_f, (index[done],), feature[done])
             if self.warp:
-                out_flow = out_flow.index_put((index[done],), flow[done])
+                out_flow = put_rows(out_flow, (index[done],), flow[done])
             if with_attention:
-                out_w = out_w.index_put((index[done],), attention[done])
+                out_w = put_rows(out_w, (index[done],), attention[done])
         return out_f, out_w, out_flow
 
 

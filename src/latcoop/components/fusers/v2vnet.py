@@ -10,6 +10,7 @@ from torch import Tensor, nn
 from latcoop.components.fusers._common import check_feature_inputs, stack_agents
 from latcoop.errors import ConfigError
 from latcoop.registry import register
+from latcoop.tensors import put_rows
 
 
 class ConvGRUCell(nn.Module):
@@ -74,6 +75,6 @@ class V2VNetFuser(nn.Module):
             if r == self.rounds - 1:
                 break
             updated = self.gru(messages[present], states[present])  # present agents only
-            states = torch.zeros_like(states).index_put((present,), updated)
+            states = put_rows(torch.zeros_like(states), (present,), updated)
         # in the last round only the ego's update reaches the output, so only it is computed
         return self.gru(messages[:, 0], states[:, 0])
