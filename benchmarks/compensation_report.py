@@ -12,7 +12,8 @@ and SyncNet with a squeeze of their own per branch, over the same seeds (round `
 2026-12-22, afternoon); the paper's Table 1, rows A-F at tau = 1 and 5 (round ``table1``, the same
 afternoon); FASE and SyncNet with the fuser computing the attention of their estimate (round
 ``fuse_attention``) and FASE and SyncNet whose feature branch does not read the attention (round
-``attention_input``), both over the same seeds (late afternoon).
+``attention_input``), both over the same seeds (late afternoon); VE, FASE and SyncNet trained in
+bf16-mixed precision beside float32 (round ``bf16``, 2026-12-24).
 
 It lists the exact commands that made a round's runs; with ``--run`` it first runs those not
 finished yet (``latcoop.benchmark_runner``, as ``make benchmark`` runs its steps: each once the
@@ -313,6 +314,21 @@ ROUNDS = {
         "copied": seeds_sweeps(),
         "folders": {"disconet": "bench_fresh/train/disconet", **seed_variant_folders("attention_input", "r15")},
     },
+    # Round "bf16" (2026-12-24, morning): does stage 2 under bf16-mixed precision (CPU autocast, working
+    # since this day) train the same compensators as float32? On a DiscoNet trained this session by the
+    # benchmark's command (another machine than round seeds': its sweep differs from the benchmark's),
+    # VE, FASE and SyncNet by the benchmark's recipe in float32 (seed 42) and bf16-mixed (seeds 42-44),
+    # each tested at tau = 5 and 10 in float32.
+    "bf16": {
+        "out": "docs/results/compensation_bf16",
+        "load": "two runs side by side on this 2-core machine (1 thread each), nothing else running.",
+        "eval": "r16/eval",
+        "folders": {
+            "disconet": "benchmark/train/disconet",
+            **{f"{c}_fp32_seed42": f"r16/{c}_fp32_seed42" for c in SEED_COMPENSATORS},
+            **{f"{c}_bf16_seed{seed}": f"r16/{c}_bf16_seed{seed}" for seed in (42, *SEEDS) for c in SEED_COMPENSATORS},
+        },
+    },
 }
 
 # How the runs shared the machine (a round's "load" says otherwise where they did not).
@@ -428,6 +444,14 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
         sweeps = [(f"test-disconet_{run}", sweep(f"disconet_{run}", last[run], "5", f"tag={tag}_seed{seed} "))
                   for run, _, seed in trained]
         return [train_disconet, *trainings, *copied, *sweeps]
+    if round_name == "bf16":
+        trained = [(f"{c}_fp32_seed42", c, "32-true", 42) for c in SEED_COMPENSATORS]
+        trained += [(f"{c}_bf16_seed{seed}", c, "bf16-mixed", seed) for seed in (42, *SEEDS) for c in SEED_COMPENSATORS]
+        trainings = [(f"train-{run}", f"latcoop fit method=disconet_{c} {stage2} trainer.precision={precision} seed={seed} "
+                      f"hydra.run.dir={folder[run]}") for run, c, precision, seed in trained]
+        sweeps = [(f"test-disconet_{run}", sweep(f"disconet_{run}", last[run], "5,10", f"tag={run.partition('_')[2]} "))
+                  for run, *_ in trained]
+        return [train_disconet, ("test-disconet", sweep("disconet", last["disconet"], "0,5,10")), *trainings, *sweeps]
     if round_name == "ddp_long":
         budget = f"{thrice} {two_processes}"
         per_seed = []
@@ -689,7 +713,8 @@ def main(argv: list[str] | None = None) -> int:
            "of an end-to-end stage 2:", "", recovery_table(rows, E2E_BASE)] if args.round in ("e2e", "direct", "extrapolated") else []),
         *([f"Recovery against DiscoNet fine-tuned for 800 steps with no compensator (`{E2E_BASE_800}`), the fair baseline "
            "of the 800-step end-to-end run:", "", recovery_table(rows, E2E_BASE_800)] if args.round in ("extrapolated", "syncnet_direct") else []),
-        *(["## The ablation over seeds at tau = 5 (AP in %; skill on moving cells)", "", seed_table(rows)] if args.round in ("seeds", *SEED_VARIANTS) else []),
+        *(["## The ablation over seeds at tau = 5 (AP in %; skill on moving cells)", "", seed_table(rows)] if args.round in ("seeds", "bf16", *SEED_VARIANTS) else []),
+        *(["## The same at tau = 10", "", seed_table(rows, tau=10)] if args.round == "bf16" else []),
         *(["## The paper's Table 1 on this world (AP in %)", "", table1_table(rows)] if args.round == "table1" else []),
         "Full table (AP@0.3/0.5/0.7, skill, confidence M, AP by distance): [report.md](report.md), [report.csv](report.csv).",
         "",
