@@ -175,6 +175,13 @@ def build_trainer(cfg: DictConfig) -> L.Trainer:
         args.setdefault("enable_checkpointing", False)
     # latcoop's start line gives the parameter count; Lightning's table comes with verbose=true
     args.setdefault("enable_model_summary", bool(cfg.get("verbose", False)))
+    precision = str(args.get("precision", ""))
+    if precision in ("bf16-true", "16-true"):
+        raise ConfigError(
+            f"trainer.precision={precision} keeps the weights in half precision, which latcoop's metrics and anchor "
+            "boxes do not support. Use trainer.precision=bf16-mixed (on a CPU or GPU with bfloat16) or 16-mixed (on a "
+            "GPU): the weights stay float32 and the convolutions run in half precision."
+        )
     try:
         trainer = L.Trainer(**args, callbacks=callbacks, logger=loggers or False, enable_progress_bar=bar)
     except MisconfigurationException as err:  # e.g. trainer=gpu on a machine without a GPU

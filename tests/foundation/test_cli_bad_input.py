@@ -41,6 +41,7 @@ CASES = {
     "negative link rate": (["fit", *QUICK, "channel=bandwidth", "channel.rate_mbit_s=-1.5"],
                            "channel.rate_mbit_s=-1.5 must be a positive number"),
     "unknown precision": (["fit", *QUICK, "encoder.precision=int4"], "encoder.precision='int4' is not a message precision"),
+    "weights in half precision": (["fit", *QUICK, "trainer.precision=bf16-true"], "Use trainer.precision=bf16-mixed"),
     "rate unit misspelt": (["fit", *QUICK, "channel=bandwidth", "channel.rate_mbps=10"], "did you mean channel.rate_mbit_s="),
 }
 
