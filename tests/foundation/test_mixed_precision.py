@@ -25,9 +25,7 @@ def test_put_rows_promotes_to_the_wider_dtype():
     assert out.dtype == torch.float32 and dest.abs().sum() == 0  # out of place
     assert torch.equal(out, torch.tensor([[0.0, 0.0], [1.5, -2.0], [0.0, 0.0]]))
     back = put_rows(dest.to(torch.bfloat16), index, values.float())
-    assert back.dtype == torch.float32
-    with pytest.raises(RuntimeError, match="dtypes match"):  # what put_rows stands in for
-        dest.index_put(index, values)
+    assert back.dtype == torch.float32 and torch.equal(back, out)
 
 
 def _losses(cfg, batch, autocast: bool) -> tuple[dict, torch.nn.Module]:
