@@ -317,16 +317,16 @@ ROUNDS = {
     # Round "bf16" (2026-12-24, morning): does stage 2 under bf16-mixed precision (CPU autocast, working
     # since this day) train the same compensators as float32? On a DiscoNet trained this session by the
     # benchmark's command (another machine than round seeds': its sweep differs from the benchmark's),
-    # VE, FASE and SyncNet by the benchmark's recipe in float32 (seed 42) and bf16-mixed (seeds 42-44),
-    # each tested at tau = 5 and 10 in float32.
+    # VE, FASE and SyncNet by the benchmark's recipe in float32 and bf16-mixed (seeds 42-44 each; float32's
+    # 43 and 44 added after the first report), each tested at tau = 5 and 10 in float32.
     "bf16": {
         "out": "docs/results/compensation_bf16",
         "load": "two runs side by side on this 2-core machine (1 thread each), nothing else running.",
         "eval": "r16/eval",
         "folders": {
             "disconet": "benchmark/train/disconet",
-            **{f"{c}_fp32_seed42": f"r16/{c}_fp32_seed42" for c in SEED_COMPENSATORS},
-            **{f"{c}_bf16_seed{seed}": f"r16/{c}_bf16_seed{seed}" for seed in (42, *SEEDS) for c in SEED_COMPENSATORS},
+            **{f"{c}_{p}_seed{seed}": f"r16/{c}_{p}_seed{seed}"
+               for p in ("fp32", "bf16") for seed in (42, *SEEDS) for c in SEED_COMPENSATORS},
         },
     },
 }
@@ -445,8 +445,10 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
                   for run, _, seed in trained]
         return [train_disconet, *trainings, *copied, *sweeps]
     if round_name == "bf16":
+        # float32's seeds 43 and 44 were added to the round after its first report (to size bf16's cost at tau = 10)
         trained = [(f"{c}_fp32_seed42", c, "32-true", 42) for c in SEED_COMPENSATORS]
         trained += [(f"{c}_bf16_seed{seed}", c, "bf16-mixed", seed) for seed in (42, *SEEDS) for c in SEED_COMPENSATORS]
+        trained += [(f"{c}_fp32_seed{seed}", c, "32-true", seed) for seed in SEEDS for c in SEED_COMPENSATORS]
         trainings = [(f"train-{run}", f"latcoop fit method=disconet_{c} {stage2} trainer.precision={precision} seed={seed} "
                       f"hydra.run.dir={folder[run]}") for run, c, precision, seed in trained]
         sweeps = [(f"test-disconet_{run}", sweep(f"disconet_{run}", last[run], "5,10", f"tag={run.partition('_')[2]} "))
