@@ -321,7 +321,7 @@ ROUNDS = {
     # 43 and 44 added after the first report), each tested at tau = 5 and 10 in float32.
     "bf16": {
         "out": "docs/results/compensation_bf16",
-        "load": "two runs side by side on this 2-core machine (1 thread each), nothing else running.",
+        "load": "two runs side by side on this 2-core machine (1 thread each); a 5-second test file shared it once.",
         "eval": "r16/eval",
         "folders": {
             "disconet": "benchmark/train/disconet",

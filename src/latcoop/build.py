@@ -198,7 +198,8 @@ def warn_emulated_bf16(trainer: L.Trainer) -> bool:
     usually slower than float32); returns whether it warned."""
     if not (str(trainer.precision).startswith("bf16") and trainer.strategy.root_device.type == "cpu"):
         return False
-    if torch.ops.mkldnn._is_mkldnn_bf16_supported():
+    supported = getattr(torch.ops.mkldnn, "_is_mkldnn_bf16_supported", None)  # private: absent in some builds
+    if supported is None or supported():
         return False
     log.warning("trainer.precision=%s on a CPU without bfloat16 instructions (avx512_bf16 / AMX): torch emulates "
                 "them, which is usually slower than trainer.precision=32-true.", trainer.precision)

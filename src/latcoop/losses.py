@@ -13,7 +13,6 @@ from torch import Tensor, nn
 from latcoop.errors import ConfigError
 from latcoop.flow_loss import flow_loss
 from latcoop.geometry.warp import warp_to_ego
-from latcoop.tensors import put_rows
 from latcoop.types import CollabBatch
 
 FEATURE_LOSSES = ("mse", "motion")
@@ -52,7 +51,7 @@ class Distillation:
             neighbours = torch.zeros_like(batch.current_bev)
             if mask.any():
                 warped = warp_to_ego(batch.current_bev[mask], batch.current_pose[mask], self.range_m)
-                neighbours = put_rows(neighbours, (mask,), warped)
+                neighbours = neighbours.index_put((mask,), warped)
             target = teacher.encoder(teacher.fuser(batch.ego_bev, neighbours, mask)).feature
         return F.mse_loss(fused, target)
 

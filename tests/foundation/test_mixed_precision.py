@@ -50,7 +50,7 @@ def test_a_train_step_under_bf16_autocast_matches_float32(overrides, tmp_path):
     full, _ = _losses(cfg, batch, autocast=False)
     mixed, model = _losses(cfg, batch, autocast=True)
     assert torch.isfinite(mixed["loss"])
-    # bfloat16 keeps ~3 significant digits: the same model's loss agrees to about a percent
+    # bfloat16 keeps ~3 significant digits: the same model's loss agrees to a few percent
     assert mixed["loss"].item() == pytest.approx(full["loss"].item(), rel=0.05)
     trainable = [p for p in model.parameters() if p.requires_grad]
     assert trainable and all(p.grad is not None and torch.isfinite(p.grad).all() for p in trainable)

@@ -9,7 +9,6 @@ import torch
 
 from latcoop.geometry.warp import warp_to_ego
 from latcoop.pipelines.base import Pipeline
-from latcoop.tensors import put_rows
 from latcoop.types import CollabBatch
 
 
@@ -24,7 +23,7 @@ class EarlyPipeline(Pipeline):
         merged_neighbours = torch.zeros_like(batch.history_bev[:, :, -1])
         if newest.shape[0] > 0:
             warped = warp_to_ego(newest, batch.history_pose[:, :, -1][mask], self.range_m)
-            merged_neighbours = put_rows(merged_neighbours, (mask,), warped)
+            merged_neighbours = merged_neighbours.index_put((mask,), warped)
         bev = self.fuser(batch.ego_bev, merged_neighbours, mask)
         encoded = self.encoder(bev)
         return {"raw": self.head(encoded.feature, encoded.skips)}
