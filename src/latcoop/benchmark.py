@@ -6,6 +6,7 @@
     python -m latcoop.benchmark --preset long   --out docs/results/long     (4 training epochs instead of 2)
     python -m latcoop.benchmark --preset robustness --out docs/results/robustness  (AP against pose error)
     python -m latcoop.benchmark --preset bandwidth --out docs/results/bandwidth --jobs 2  (latency from message size)
+    python -m latcoop.benchmark --preset e2e --out docs/results/e2e --jobs 2  (SyncNet end to end, after full)
     python -m latcoop.benchmark --preset quick  --out runs/bench-quick      (small budgets, for iterating)
 
 Measured durations are in docs/results/benchmark.md and docs/experiments.md.
@@ -42,8 +43,11 @@ def steps(preset: Preset, runs: Path, evaluate: Path) -> list[tuple[str, list[st
     train = runs / "train"
     ckpt = {name: train / name / "checkpoints" / "last.ckpt" for name in ("single", "disconet", *preset.compensators)}
     plan: list[tuple[str, list[str]]] = []
-    for name in ("single", "disconet", *preset.fusers):
+    detectors = ("disconet",) if preset.end_to_end else ("single", "disconet", *preset.fusers)
+    for name in detectors:
         plan.append((f"train-{name}", ["fit", f"method={name}", *COMMON, *preset.detector, f"hydra.run.dir={train / name}"]))
+    if preset.end_to_end:
+        return plan + end_to_end_steps(preset, ckpt["disconet"], train, evaluate)
     distilled = []
     if preset.distill:
         if "early" not in preset.fusers:
@@ -86,6 +90,31 @@ def steps(preset: Preset, runs: Path, evaluate: Path) -> list[tuple[str, list[st
         plan.append((f"test-disconet_{comp}", [
             "test", "-m", f"ckpt_path={ckpt[comp]}", "channel=fixed", f"channel.tau={ablation}", "logger=none",
             *preset.test, f"hydra.sweep.dir={evaluate / ('disconet_' + comp)}",
+        ]))
+    return plan
+
+
+# The fair baseline of an end-to-end stage 2: experiment=syncnet_e2e's fine-tuning with no compensator
+# (so no feature target to render)
+E2E_BASELINE = ["method=disconet", "data.supervision=current"]
+
+
+def end_to_end_steps(preset: Preset, disconet: Path, train: Path, evaluate: Path) -> list[tuple[str, list[str]]]:
+    """experiment=syncnet_e2e and its fair baseline on the trained DiscoNet, and the sweeps of all three."""
+    plan = []
+    for name, extra in (("syncnet_e2e", []), ("disconet_e2e", E2E_BASELINE)):
+        plan.append((f"train-{name}", [
+            "fit", "experiment=syncnet_e2e", *extra, f"model.init_from={disconet}", "logger=csv", "test_after_fit=false",
+            f"hydra.run.dir={train / name}",
+        ]))
+    taus = ",".join(str(t) for t in preset.taus)
+    # the tag tells the fine-tuned DiscoNet from the frozen one in the report (same components)
+    for name, path, tag in (("disconet", disconet, []),
+                            ("disconet_syncnet_e2e", train / "syncnet_e2e" / "checkpoints" / "last.ckpt", ["tag=e2e"]),
+                            ("disconet_e2e", train / "disconet_e2e" / "checkpoints" / "last.ckpt", ["tag=e2e"])):
+        plan.append((f"test-{name}", [
+            "test", "-m", f"ckpt_path={path}", *tag, "channel=fixed", f"channel.tau={taus}", "logger=none", *preset.test,
+            f"hydra.sweep.dir={evaluate / name}",
         ]))
     return plan
 
@@ -139,7 +168,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.jobs < 1:
         parser.error(f"--jobs {args.jobs}: at least 1 step must run at a time")
     # full and fusers share one folder so that fusers reuses full's single and DiscoNet training
-    shared = "benchmark" if args.preset in ("full", "fusers", "robustness", "bandwidth") else f"benchmark-{args.preset}"
+    shared = "benchmark" if args.preset in ("full", "fusers", "robustness", "bandwidth", "e2e") else f"benchmark-{args.preset}"
     runs = (args.runs or Path(os.environ.get("LATCOOP_RUNS", "runs")) / shared).resolve()
     out = args.out.resolve()
     evaluate = runs / f"eval-{args.preset}"
@@ -179,6 +208,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     rows = collect(evaluate)
     stage2 = {comp: runs / "train" / comp for comp in preset.compensators}
+    if preset.end_to_end:
+        stage2 = {name: runs / "train" / name for name in ("syncnet_e2e", "disconet_e2e")}
     trade_off = ""
     if preset.rates_mbit_s:
         folders = [Path(arg_value(a, "hydra.run.dir")) for n, a in plan if n.startswith("train-syncnet-")]

@@ -25,6 +25,9 @@ class Preset:
     rates_mbit_s: list[float] = field(default_factory=list)
     messages: list[list[str]] = field(default_factory=list)
     finetune: list[str] = field(default_factory=list)
+    # The end-to-end recipe instead (experiment=syncnet_e2e on the DiscoNet, beside its fair baseline:
+    # the same fine-tuning with no compensator), swept at ``taus``
+    end_to_end: bool = False
 
 
 COMMON = ["data=default", "data.batch_size=8", "logger=csv", "test_after_fit=false"]
@@ -83,6 +86,11 @@ PRESETS = {
         finetune=["trainer.max_epochs=1", "trainer.limit_train_batches=150", "trainer.limit_val_batches=20",
                   "model.init_lr_scale=0.1"],
     ),
+    # The recipe that meets the 60 % target at tau = 5 (experiment=syncnet_e2e: SyncNet around the
+    # one-pass estimator, fuser and head fine-tuned, 1200 steps on two processes) on the full preset's
+    # DiscoNet (reused from its run folder), and DiscoNet fine-tuned the same way without a compensator.
+    "e2e": Preset(detector=DETECTOR, compensator=[], test=[], taus=[0, 1, 3, 5, 7, 10], ablation_taus=[], compensators=[],
+                  end_to_end=True),
     "quick": Preset(
         detector=["trainer.max_epochs=1", "trainer.limit_train_batches=40", "trainer.limit_val_batches=4"],
         compensator=["trainer.max_epochs=1", "trainer.limit_train_batches=15", "trainer.limit_val_batches=2"],
