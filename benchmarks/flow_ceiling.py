@@ -19,10 +19,8 @@ from __future__ import annotations
 import argparse
 
 import torch
-from omegaconf import OmegaConf
 
-from latcoop.build import build_datamodule, model_from_checkpoint
-from latcoop.checkpoints import load_checkpoint, stored_config
+from latcoop.build import checkpoint_validation
 from latcoop.flow_loss import flow_agreement, target_flow
 from latcoop.geometry.warp import sample_flow
 from latcoop.skill import REGIONS, squared_errors
@@ -33,17 +31,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("checkpoint", help="a stage-2 checkpoint of a warping compensator on the synthetic world")
     parser.add_argument("--batches", type=int, default=6, help="validation batches of 8 (the benchmark validates on 6)")
     args = parser.parse_args(argv)
-    model = model_from_checkpoint(args.checkpoint).eval()
-    cfg = OmegaConf.create(stored_config(load_checkpoint(args.checkpoint), args.checkpoint))
-    cfg.channel = OmegaConf.create({"name": "exponential", "mean": 5.0, "max_tau": 10, "drop": 0.0, "seed": 0})
-    cfg.data.batch_size = 8
-    cfg.model.oracle = "flow"  # only so that the batches carry the world's motion (the model is built already)
-    datamodule = build_datamodule(cfg)
-    datamodule.setup("validate")
+    # oracle=flow only so that the batches carry the world's motion (the model is built already)
+    model, loader = checkpoint_validation(
+        args.checkpoint, {"name": "exponential", "mean": 5.0, "max_tau": 10, "drop": 0.0, "seed": 0}, {"oracle": "flow"})
     sums = {name: torch.zeros(3, dtype=torch.float64) for name in ("stale", "estimate", "true motion")}
     agreement: dict[str, float] = {}
     with torch.no_grad():
-        for index, batch in enumerate(datamodule.val_dataloader()):
+        for index, batch in enumerate(loader):
             if index == args.batches:
                 break
             out = model(batch)

@@ -14,10 +14,8 @@ from __future__ import annotations
 import argparse
 
 import torch
-from omegaconf import OmegaConf
 
-from latcoop.build import build_datamodule, model_from_checkpoint
-from latcoop.checkpoints import load_checkpoint, stored_config
+from latcoop.build import checkpoint_validation
 
 
 def change_weighted_confidence(out: torch.Tensor, estimate: torch.Tensor, stale: torch.Tensor) -> tuple[float, float]:
@@ -31,15 +29,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--tau", type=int, default=5, help="the fixed latency of every link (frames)")
     parser.add_argument("--batches", type=int, default=6, help="validation batches of 8")
     args = parser.parse_args(argv)
-    model = model_from_checkpoint(args.checkpoint).eval()
-    cfg = OmegaConf.create(stored_config(load_checkpoint(args.checkpoint), args.checkpoint))
-    cfg.channel = OmegaConf.create({"name": "fixed", "tau": args.tau, "drop": 0.0, "seed": 0})
-    cfg.data.batch_size = 8
-    datamodule = build_datamodule(cfg)
-    datamodule.setup("validate")
+    model, loader = checkpoint_validation(args.checkpoint, {"name": "fixed", "tau": args.tau, "drop": 0.0, "seed": 0})
     passed = changed = confidence = cells = 0.0
     with torch.no_grad():
-        for index, batch in enumerate(datamodule.val_dataloader()):
+        for index, batch in enumerate(loader):
             if index == args.batches:
                 break
             out = model(batch)

@@ -84,6 +84,21 @@ def model_from_checkpoint(path: str) -> CollaborativeDetector:
     return model
 
 
+def checkpoint_validation(path: str, channel: dict, model_keys: dict | None = None) -> tuple[CollaborativeDetector, Any]:
+    """A trained detector (eval mode) and the validation loader of its own run config under ``channel``
+    (batches of 8), for the probes under benchmarks/. ``model_keys`` change the data module's config
+    only (e.g. ``{"oracle": "flow"}`` so that the batches carry the world's motion)."""
+    model = model_from_checkpoint(path).eval()
+    cfg = OmegaConf.create(stored_config(load_checkpoint(path), path))
+    cfg.channel = OmegaConf.create(channel)
+    cfg.data.batch_size = 8
+    for key, value in (model_keys or {}).items():
+        cfg.model[key] = value
+    datamodule = build_datamodule(cfg)
+    datamodule.setup("validate")
+    return model, datamodule.val_dataloader()
+
+
 def stored_part(cfg: DictConfig) -> dict:
     """What a checkpoint keeps of the run config (everything but the run-folder-bound groups)."""
     keep = {k: cfg[k] for k in cfg if k not in ("callbacks", "logger", "hydra")}
