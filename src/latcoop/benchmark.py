@@ -6,7 +6,7 @@
     python -m latcoop.benchmark --preset long   --out docs/results/long     (4 training epochs instead of 2)
     python -m latcoop.benchmark --preset robustness --out docs/results/robustness  (AP against pose error)
     python -m latcoop.benchmark --preset bandwidth --out docs/results/bandwidth --jobs 2  (latency from message size)
-    python -m latcoop.benchmark --preset e2e --out docs/results/e2e --jobs 2  (SyncNet end to end, after full)
+    python -m latcoop.benchmark --preset e2e --out docs/results/e2e         (SyncNet end to end, after full)
     python -m latcoop.benchmark --preset quick  --out runs/bench-quick      (small budgets, for iterating)
 
 Measured durations are in docs/results/benchmark.md and docs/experiments.md.
