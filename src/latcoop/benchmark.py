@@ -94,15 +94,15 @@ def steps(preset: Preset, runs: Path, evaluate: Path) -> list[tuple[str, list[st
     return plan
 
 
-# The fair baseline of an end-to-end stage 2: experiment=syncnet_e2e's fine-tuning with no compensator
-# (so no feature target to render)
-E2E_BASELINE = ["method=disconet", "data.supervision=current"]
+# The end-to-end preset's trainings (run folder -> overrides after experiment=syncnet_e2e): the recipe,
+# and its fair baseline, the same fine-tuning with no compensator (so no feature target to render)
+E2E_TRAININGS = {"syncnet_e2e": [], "disconet_e2e": ["method=disconet", "data.supervision=current"]}
 
 
 def end_to_end_steps(preset: Preset, disconet: Path, train: Path, evaluate: Path) -> list[tuple[str, list[str]]]:
     """experiment=syncnet_e2e and its fair baseline on the trained DiscoNet, and the sweeps of all three."""
     plan = []
-    for name, extra in (("syncnet_e2e", []), ("disconet_e2e", E2E_BASELINE)):
+    for name, extra in E2E_TRAININGS.items():
         plan.append((f"train-{name}", [
             "fit", "experiment=syncnet_e2e", *extra, f"model.init_from={disconet}", "logger=csv", "test_after_fit=false",
             f"hydra.run.dir={train / name}",
@@ -209,7 +209,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = collect(evaluate)
     stage2 = {comp: runs / "train" / comp for comp in preset.compensators}
     if preset.end_to_end:
-        stage2 = {name: runs / "train" / name for name in ("syncnet_e2e", "disconet_e2e")}
+        stage2 = {name: runs / "train" / name for name in E2E_TRAININGS}
     trade_off = ""
     if preset.rates_mbit_s:
         folders = [Path(arg_value(a, "hydra.run.dir")) for n, a in plan if n.startswith("train-syncnet-")]

@@ -72,10 +72,10 @@ def init_from_checkpoint(model: nn.Module, path: str) -> set[str]:
     return set(usable)
 
 
-def model_from_checkpoint(path: str) -> CollaborativeDetector:
+def model_from_checkpoint(path: str, checkpoint: dict | None = None) -> CollaborativeDetector:
     """A detector rebuilt from the config inside a checkpoint, with its trained weights (also the
-    loader of ``model.teacher``)."""
-    checkpoint = load_checkpoint(path)
+    loader of ``model.teacher``); ``checkpoint``: the file's contents when already loaded."""
+    checkpoint = load_checkpoint(path) if checkpoint is None else checkpoint
     cfg = OmegaConf.create(stored_config(checkpoint, path))
     with open_dict(cfg):
         cfg.model.teacher = None  # a teacher's own teacher is never needed
@@ -88,8 +88,9 @@ def checkpoint_validation(path: str, channel: dict, model_keys: dict | None = No
     """A trained detector (eval mode) and the validation loader of its own run config under ``channel``
     (batches of 8), for the probes under benchmarks/. ``model_keys`` change the data module's config
     only (e.g. ``{"oracle": "flow"}`` so that the batches carry the world's motion)."""
-    model = model_from_checkpoint(path).eval()
-    cfg = OmegaConf.create(stored_config(load_checkpoint(path), path))
+    checkpoint = load_checkpoint(path)  # read once: the model and the data module's config come from it
+    model = model_from_checkpoint(path, checkpoint).eval()
+    cfg = OmegaConf.create(stored_config(checkpoint, path))
     cfg.channel = OmegaConf.create(channel)
     cfg.data.batch_size = 8
     for key, value in (model_keys or {}).items():

@@ -6,7 +6,11 @@ from __future__ import annotations
 import shlex
 
 import pytest
-from helpers import benchmark_script
+from helpers import benchmark_script, compose_config
+from omegaconf import OmegaConf
+
+from latcoop.benchmark import steps
+from latcoop.benchmark_presets import PRESETS
 
 
 @pytest.fixture(scope="module")
@@ -94,7 +98,6 @@ def test_table1_reads_the_benchmarks_runs_for_rows_b_e_f_and_the_tagged_runs_for
     assert lines[8].endswith("|  |  |  |  |  |")  # row F: the untagged SyncNet has no run here
 
 
-
 @pytest.mark.parametrize(("benchmark_step", "round_step"), [
     ("train-syncnet_e2e", "train-syncnet_direct_extrap_e2e_1200_ddp"),
     ("train-disconet_e2e", "train-disconet_e2e_1200_ddp (the same fine-tuning, no compensator)"),
@@ -102,12 +105,6 @@ def test_table1_reads_the_benchmarks_runs_for_rows_b_e_f_and_the_tagged_runs_for
 def test_the_e2e_benchmark_trains_round_ddp_longs_recipe(report, tmp_path, benchmark_step, round_step):
     """`make benchmark-e2e` (experiment=syncnet_e2e, and its fair baseline) composes exactly the configs
     round ddp_long trained its 62 % run and its baseline with."""
-    from helpers import compose_config
-    from omegaconf import OmegaConf
-
-    from latcoop.benchmark import steps
-    from latcoop.benchmark_presets import PRESETS
-
     round_words = shlex.split(dict(report.commands(tmp_path, "ddp_long"))[round_step])[2:]  # after `latcoop fit`
     init = next(w for w in round_words if w.startswith("model.init_from="))
     ours = dict(steps(PRESETS["e2e"], tmp_path, tmp_path / "eval"))[benchmark_step][1:]
