@@ -22,6 +22,7 @@
 from __future__ import annotations
 
 import difflib
+import gc
 import logging
 import sys
 import warnings
@@ -259,6 +260,11 @@ def run_hydra(task: str, rest: list[str]) -> int:
         except LatcoopError as err:
             _failures.append(str(err))
             print_error(str(err))
+        finally:
+            # A job's model, trainer and data module hold each other in reference cycles, which
+            # Python's collector frees only when it next runs a full pass: in a multirun every
+            # finished job's tensors would stay (about 100 MB per test job on the default world).
+            gc.collect()
 
     _failures.clear()
     saved = sys.argv

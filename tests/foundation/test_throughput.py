@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from types import SimpleNamespace
 
+import numpy as np
+import pytest
 import torch
 
-from latcoop.callbacks.throughput import Throughput
+from latcoop.callbacks.throughput import Throughput, peak_rss_mb
 
 
 def _batch(tau, mask, history=3):
@@ -69,3 +72,16 @@ def test_ranks_counts_are_gathered_and_reach_the_main_process_of_a_spawned_run()
     alone = SimpleNamespace(world_size=1, callback_metrics={})
     single.on_train_end(alone, None)
     assert alone.callback_metrics == {} and single.summary()["train_samples_per_s"] == 4.0
+
+
+@pytest.mark.skipif(not Path("/proc/self/clear_refs").exists(), reason="the per-run peak needs Linux's /proc")
+def test_peak_memory_is_the_runs_own_not_the_processs():
+    """A multirun's jobs share one process: each run's callback starts the peak afresh."""
+    block = np.ones(400 * 2**20 // 8)  # 400 MB, touched
+    del block
+    earlier = Throughput().summary()["peak_rss_mb"]  # made after the block was freed
+    block = np.ones(400 * 2**20 // 8)
+    with_block = peak_rss_mb()
+    del block
+    assert with_block - earlier > 300
+    assert Throughput().summary()["peak_rss_mb"] < with_block - 300

@@ -7,6 +7,10 @@ per ego frame is what one frame costs, not halved by a second process). A spawne
 trains in child processes; the gathered counts reach the main process, which writes results.json,
 through ``trainer.callback_metrics`` (what Lightning's spawn launcher hands back) under
 ``throughput/...`` keys.
+
+Peak memory is the run's own: on Linux the process's high-water mark (``VmHWM``) is reset when the
+run's callback is made, so the jobs of a multirun, which share one process, each report their own
+peak. Elsewhere it is the process's peak since it started (``ru_maxrss``).
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ from __future__ import annotations
 import resource
 import sys
 import time
+from pathlib import Path
 from typing import Any
 
 import lightning as L
@@ -27,6 +32,31 @@ def link_steps(batch: Any) -> int:
     return int((tau[tau > 0] + batch.history - 1).sum())
 
 
+_PROC = Path("/proc/self")
+
+
+def reset_peak_memory() -> None:
+    """Start the peak-memory count afresh (Linux: writing 5 to clear_refs resets VmHWM; CUDA's peak)."""
+    try:
+        (_PROC / "clear_refs").write_text("5")
+    except OSError:
+        pass  # not Linux, or not allowed: the process's peak since its start is reported instead
+    if torch.cuda.is_available():
+        torch.cuda.reset_peak_memory_stats()
+
+
+def peak_rss_mb() -> float:
+    """The resident-memory peak in MB since ``reset_peak_memory`` (else since the process started)."""
+    try:
+        for line in (_PROC / "status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return round(int(line.split()[1]) / 1024, 1)  # kB
+    except OSError:
+        pass
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # kB on Linux, bytes on macOS
+    return round(rss / (1024 * 1024 if sys.platform == "darwin" else 1024), 1)
+
+
 # Where the gathered counts travel from a spawned rank 0 back to the main process.
 PUBLISHED = "throughput/"
 
@@ -38,6 +68,7 @@ class Throughput(Callback):
         self.counts = {"train": [0, 0.0], "test": [0, 0.0]}
         self.link_steps = 0  # training LSTM steps of learnable compensators: k + tau - 1 per link with tau > 0
         self._start = 0.0
+        reset_peak_memory()
 
     def _begin(self) -> None:
         self._start = time.perf_counter()
@@ -108,8 +139,7 @@ class Throughput(Callback):
         if samples:
             # Test batches include the metric update; with batch size B this is time per ego frame.
             out["test_ms_per_ego_frame"] = round(1000 * seconds / samples, 2)
-        rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-        out["peak_rss_mb"] = round(rss / (1024 * 1024 if sys.platform == "darwin" else 1024), 1)
+        out["peak_rss_mb"] = peak_rss_mb()
         if torch.cuda.is_available():
             out["peak_cuda_mb"] = round(torch.cuda.max_memory_allocated() / 2**20, 1)
         return out
