@@ -43,18 +43,20 @@ def test_ranks_counts_are_gathered_and_reach_the_main_process_of_a_spawned_run()
     slowest rank's time; a spawned run's main process takes them from the published metrics."""
     rank0 = Throughput()
     rank0.counts["train"], rank0.link_steps = [8, 2.0], 40
-    other = torch.tensor([8.0, 4.0, 24.0])  # rank 1: as many samples, slower, fewer link-steps
+    other = torch.tensor([8.0, 4.0, 24.0, 1e6])  # rank 1: as many samples, slower, fewer link-steps, 1e6 MB at most
     strategy = SimpleNamespace(root_device=torch.device("cpu"), all_gather=lambda local: torch.stack([local, other]))
     trainer = SimpleNamespace(world_size=2, strategy=strategy, callback_metrics={})
     rank0.on_train_end(trainer, None)
     assert rank0.counts["train"] == [16, 4.0] and rank0.link_steps == 64
     summary = rank0.summary()
     assert summary["train_samples_per_s"] == 4.0 and summary["train_link_steps_per_s"] == 16.0
+    assert summary["peak_rss_mb"] == 1e6  # the ranks' largest peak
 
     main = Throughput()  # the main process of a spawned run timed nothing itself
     assert "train_samples_per_s" not in main.summary()
     main.adopt(trainer.callback_metrics)
     assert main.summary()["train_samples_per_s"] == 4.0 and main.summary()["train_link_steps_per_s"] == 16.0
+    assert main.summary()["peak_rss_mb"] == 1e6
     timed = Throughput()  # a process that timed the stage keeps its own figures
     timed.counts["train"] = [10, 1.0]
     timed.adopt(trainer.callback_metrics)
@@ -62,7 +64,7 @@ def test_ranks_counts_are_gathered_and_reach_the_main_process_of_a_spawned_run()
 
     # testing: what one ego frame costs, 6 s over 12 frames on two ranks, not halved by the second
     rank0.counts["test"] = [6, 2.0]
-    other = torch.tensor([6.0, 4.0, 0.0])
+    other = torch.tensor([6.0, 4.0, 0.0, 1.0])
     rank0.on_test_end(trainer, None)
     assert rank0.summary()["test_ms_per_ego_frame"] == 500.0
     main.adopt(trainer.callback_metrics)

@@ -10,7 +10,8 @@ through ``trainer.callback_metrics`` (what Lightning's spawn launcher hands back
 
 Peak memory is the run's own: on Linux the process's high-water mark (``VmHWM``) is reset when the
 run's callback is made, so the jobs of a multirun, which share one process, each report their own
-peak. Elsewhere it is the process's peak since it started (``ru_maxrss``).
+peak. Elsewhere it is the process's peak since it started (``ru_maxrss``). Under DDP it is the
+largest of the ranks' peaks (a spawned run's main process only launches them).
 """
 
 from __future__ import annotations
@@ -67,6 +68,7 @@ class Throughput(Callback):
     def __init__(self) -> None:
         self.counts = {"train": [0, 0.0], "test": [0, 0.0]}
         self.link_steps = 0  # training LSTM steps of learnable compensators: k + tau - 1 per link with tau > 0
+        self.ranks_peak_rss_mb = 0.0  # the largest rank's peak, once gathered (DDP) or adopted (spawned run)
         self._start = 0.0
         reset_peak_memory()
 
@@ -102,13 +104,15 @@ class Throughput(Callback):
     def _gather(self, trainer: L.Trainer, stage: str) -> None:
         """Under DDP, all ranks' counts of ``stage`` (samples and link-steps summed; the slowest
         rank's time for training, the summed time for testing), kept here and published in
-        ``trainer.callback_metrics`` for the main process of a spawned run."""
+        ``trainer.callback_metrics`` for the main process of a spawned run; also the ranks' largest
+        peak memory."""
         if trainer.world_size == 1:
             return
         samples, seconds = self.counts[stage]
         links = self.link_steps if stage == "train" else 0
-        local = torch.tensor([samples, seconds, links], dtype=torch.float64, device=trainer.strategy.root_device)
-        every = trainer.strategy.all_gather(local).reshape(-1, 3).cpu()
+        local = torch.tensor([samples, seconds, links, peak_rss_mb()], dtype=torch.float64, device=trainer.strategy.root_device)
+        every = trainer.strategy.all_gather(local).reshape(-1, 4).cpu()
+        self.ranks_peak_rss_mb = max(self.ranks_peak_rss_mb, float(every[:, 3].max()))
         times = every[:, 1].max() if stage == "train" else every[:, 1].sum()
         samples, seconds, links = int(every[:, 0].sum()), float(times), int(every[:, 2].sum())
         self.counts[stage] = [samples, seconds]
@@ -116,6 +120,7 @@ class Throughput(Callback):
             self.link_steps = links
         for key, value in (("samples", samples), ("seconds", seconds), ("link_steps", links)):
             trainer.callback_metrics[f"{PUBLISHED}{stage}_{key}"] = torch.tensor(float(value))
+        trainer.callback_metrics[f"{PUBLISHED}peak_rss_mb"] = torch.tensor(self.ranks_peak_rss_mb)
 
     def adopt(self, metrics: dict[str, Any]) -> None:
         """Take a spawned run's gathered counts from ``trainer.callback_metrics`` (main process):
@@ -126,6 +131,8 @@ class Throughput(Callback):
                 self.counts[stage] = [int(float(metrics[f"{key}samples"])), float(metrics[f"{key}seconds"])]
                 if stage == "train":
                     self.link_steps = int(float(metrics[f"{key}link_steps"]))
+        if f"{PUBLISHED}peak_rss_mb" in metrics:
+            self.ranks_peak_rss_mb = max(self.ranks_peak_rss_mb, float(metrics[f"{PUBLISHED}peak_rss_mb"]))
 
     def summary(self) -> dict[str, float]:
         """The run's speed and memory figures (absent when a stage did not run)."""
@@ -139,7 +146,7 @@ class Throughput(Callback):
         if samples:
             # Test batches include the metric update; with batch size B this is time per ego frame.
             out["test_ms_per_ego_frame"] = round(1000 * seconds / samples, 2)
-        out["peak_rss_mb"] = peak_rss_mb()
+        out["peak_rss_mb"] = max(peak_rss_mb(), round(self.ranks_peak_rss_mb, 1))
         if torch.cuda.is_available():
             out["peak_cuda_mb"] = round(torch.cuda.max_memory_allocated() / 2**20, 1)
         return out
