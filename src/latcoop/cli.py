@@ -263,7 +263,7 @@ def run_hydra(task: str, rest: list[str]) -> int:
         finally:
             # A job's model, trainer and data module hold each other in reference cycles, which
             # Python's collector frees only when it next runs a full pass: in a multirun every
-            # finished job's tensors would stay (about 100 MB per test job on the default world).
+            # finished job's tensors would stay (100-400 MB per test job on the default world).
             gc.collect()
 
     _failures.clear()

@@ -11,7 +11,7 @@ from latcoop.detector import CollaborativeDetector
 
 
 def _live_detectors() -> int:
-    return sum(isinstance(o, CollaborativeDetector) for o in gc.get_objects())
+    return sum(type(o) is CollaborativeDetector for o in gc.get_objects())  # type(): isinstance would touch deprecated proxies
 
 
 def test_no_model_of_a_finished_job_stays_alive(tmp_path):
