@@ -7,19 +7,19 @@ Two copies of the same SyncNet on the same frozen DiscoNet; in one, ``--what`` i
 (``cells``: both pyramid conv-LSTM cells; ``step``: the compensator's whole ``_step`` and ``_flow``,
 with dynamic shapes, as the rolled links shrink). Four training batches are stepped once by each to
 warm the feature caches and compile, then three times more, the two copies alternating (their order
-swapped every round), so a load that changes during the run weighs on both alike.
+swapped every round), so a load that changes during the run weighs on both alike. A step's time
+is its forward, losses and backward (stage2_speed.train_step), not the optimiser's update.
 """
 
 from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 
 import torch
-from hydra import compose, initialize_config_dir
+from stage2_speed import adam, stage2_config, train_step, training_batches  # the script's own folder
 
-from latcoop.build import build_datamodule, build_model
+from latcoop.build import build_model
 
 
 def main() -> None:
@@ -30,12 +30,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1)
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    overrides = [
-        "method=disconet_syncnet", "model=two_stage", f"model.init_from={args.init}", "channel=exponential",
-        "data=default", "data.batch_size=8",
-    ]
-    with initialize_config_dir(config_dir=str(Path(__file__).resolve().parents[1] / "conf"), version_base=None):
-        cfg = compose("config", overrides=overrides)
+    cfg = stage2_config(args.init)
     models = []
     for _ in range(2):
         torch.manual_seed(0)
@@ -47,21 +42,11 @@ def main() -> None:
     else:
         compensator._step = torch.compile(compensator._step, dynamic=True)
         compensator._flow = torch.compile(compensator._flow, dynamic=True)
-    datamodule = build_datamodule(cfg)
-    datamodule.setup("fit")
-    loader = iter(datamodule.train_dataloader())
-    batches = [next(loader) for _ in range(4)]
-    optimisers = [torch.optim.Adam([p for p in m.parameters() if p.requires_grad], 1e-3) for m in models]
+    batches = training_batches(cfg, 4)
+    optimisers = [adam(m) for m in models]
 
     def step(which: int, batch) -> float:
-        model, optimiser = models[which], optimisers[which]
-        begin = time.perf_counter()
-        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=args.precision == "bf16-mixed"):
-            losses = model._losses(batch, model(batch))
-        optimiser.zero_grad()
-        losses["loss"].backward()
-        optimiser.step()
-        return time.perf_counter() - begin
+        return sum(train_step(models[which], optimisers[which], batch, args.precision))
 
     begin = time.perf_counter()
     for batch in batches:

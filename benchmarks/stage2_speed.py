@@ -16,19 +16,22 @@ from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import torch
 from hydra import compose, initialize_config_dir
+from omegaconf import DictConfig
 
 from latcoop.build import build_datamodule, build_model
 from latcoop.components.compensators import recurrent
 
+CONF = str(Path(__file__).resolve().parents[1] / "conf")
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--init", required=True, help="the trained DiscoNet checkpoint (stage 1)")
-    parser.add_argument("--conf", default=str(Path(__file__).resolve().parents[1] / "conf"))
+    parser.add_argument("--conf", default=CONF)
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--split", action="store_true",
                         help="also time the model's forward and backward, the compensator's part of each and, within the "
@@ -42,34 +45,21 @@ def main() -> None:
     parser.add_argument("overrides", nargs="*", help="extra config overrides")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    overrides = [
-        "method=disconet_syncnet", "model=two_stage", f"model.init_from={args.init}", "channel=exponential",
-        "data=default", "data.batch_size=8", *args.overrides,
-    ]
-    with initialize_config_dir(config_dir=str(Path(args.conf).resolve()), version_base=None):
-        cfg = compose("config", overrides=overrides)
+    cfg = stage2_config(args.init, args.conf, args.overrides)
     torch.manual_seed(0)
-    model, datamodule = build_model(cfg).train(), build_datamodule(cfg)
-    datamodule.setup("fit")
-    optimiser = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], 1e-3)
-    loader = iter(datamodule.train_dataloader())
-    batches = [next(loader) for _ in range(3)]
+    model = build_model(cfg).train()
+    optimiser = adam(model)
+    batches = training_batches(cfg, 3)
 
     if args.channels_last_attention:
         channels_last_attention()
     parts = Parts(model.compensator) if args.split else None
 
     def step(batch) -> None:
-        begin = time.perf_counter()
-        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=args.precision == "bf16-mixed"):
-            losses = model._losses(batch, model(batch))
-        forward = time.perf_counter()
-        optimiser.zero_grad()
-        losses["loss"].backward()
+        forward, backward = train_step(model, optimiser, batch, args.precision)
         if parts is not None:
-            parts.add("forward", forward - begin)
-            parts.add("backward", time.perf_counter() - forward)
-        optimiser.step()
+            parts.add("forward", forward)
+            parts.add("backward", backward)
 
     for batch in batches:
         step(batch)
@@ -93,6 +83,41 @@ def main() -> None:
         print(f"per step: forward {each['forward']:.2f} s (the compensator {each['compensator forward']:.2f} s, of which "
               f"frame_attention {each.get('frame_attention', 0.0):.2f} s), backward {each['backward']:.2f} s "
               f"(the compensator {each.get('compensator backward', 0.0):.2f} s)")
+
+
+def stage2_config(init: str, conf: str = CONF, overrides: Sequence[str] = ()) -> DictConfig:
+    """SyncNet's stage 2 on the trained DiscoNet ``init``: the default world, batches of 8, the exponential channel."""
+    with initialize_config_dir(config_dir=str(Path(conf).resolve()), version_base=None):
+        return compose("config", overrides=[
+            "method=disconet_syncnet", "model=two_stage", f"model.init_from={init}", "channel=exponential",
+            "data=default", "data.batch_size=8", *overrides,
+        ])
+
+
+def training_batches(cfg: DictConfig, count: int) -> list:
+    """The first ``count`` training batches of ``cfg``'s data module."""
+    datamodule = build_datamodule(cfg)
+    datamodule.setup("fit")
+    loader = iter(datamodule.train_dataloader())
+    return [next(loader) for _ in range(count)]
+
+
+def adam(model: torch.nn.Module) -> torch.optim.Optimizer:
+    return torch.optim.Adam([p for p in model.parameters() if p.requires_grad], 1e-3)
+
+
+def train_step(model, optimiser: torch.optim.Optimizer, batch, precision: str) -> tuple[float, float]:
+    """One training step (bf16-mixed: forward and losses under CPU autocast, as Lightning runs it);
+    the seconds of its forward (losses included) and of its backward."""
+    begin = time.perf_counter()
+    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=precision == "bf16-mixed"):
+        losses = model._losses(batch, model(batch))
+    forward = time.perf_counter()
+    optimiser.zero_grad()
+    losses["loss"].backward()
+    backward = time.perf_counter()
+    optimiser.step()
+    return forward - begin, backward - forward
 
 
 def channels_last_attention() -> None:
