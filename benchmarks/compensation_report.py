@@ -69,6 +69,10 @@ SEED_VARIANTS = {
 }
 
 
+# Round stride's variants of SyncNet: name -> overrides.
+STRIDE_VARIANTS = {"stride2": "compensator.lstm_stride=2", "stride2_scales1": "compensator.lstm_stride=2 compensator.scales=1"}
+
+
 def seed_variant_folders(round_name: str, root: str) -> dict[str, str]:
     """A seed-variant round's training folders under ``root``, by run name (``<c>_<variant>_seed<N>``)."""
     variant, _, _, compensators = SEED_VARIANTS[round_name]
@@ -329,6 +333,25 @@ ROUNDS = {
                for p in ("fp32", "bf16") for seed in (42, *SEEDS) for c in SEED_COMPENSATORS},
         },
     },
+    # Round "stride" (2026-12-24, evening): a cheaper SyncNet (compensator.lstm_stride=2: the LSTM on a
+    # grid twice as coarse; with compensator.scales=1 also without the pyramid's coarse level) by round
+    # bf16's recipe, seeds 42-44, against round bf16's SyncNet (its sweeps copied, its seed 42 trained again
+    # to check that this session's machine gives that round's numbers).
+    "stride": {
+        "out": "docs/results/compensation_stride",
+        "load": "two runs side by side on this 2-core machine (1 thread each).",
+        "eval": "r17/eval",
+        "copied_round": "bf16",
+        "copied": {name: f"r16/eval/{name}" for name in
+                   ("disconet", *(f"disconet_syncnet_bf16_seed{seed}" for seed in (42, *SEEDS)))},
+        "folders": {
+            "disconet": "benchmark/train/disconet",
+            **{f"syncnet_bf16_seed{seed}": f"r16/syncnet_bf16_seed{seed}" for seed in (42, *SEEDS)},
+            "syncnet_bf16_rerun_seed42": "r17/syncnet_bf16_rerun_seed42",
+            **{f"syncnet_{variant}_bf16_seed{seed}": f"r17/syncnet_{variant}_bf16_seed{seed}"
+               for variant in STRIDE_VARIANTS for seed in (42, *SEEDS)},
+        },
+    },
 }
 
 # How the runs shared the machine (a round's "load" says otherwise where they did not).
@@ -454,6 +477,16 @@ def commands(runs: Path, round_name: str = "warp") -> list[tuple[str, str]]:
         sweeps = [(f"test-disconet_{run}", sweep(f"disconet_{run}", last[run], "5,10", f"tag={run.partition('_')[2]} "))
                   for run, *_ in trained]
         return [train_disconet, ("test-disconet", sweep("disconet", last["disconet"], "0,5,10")), *trainings, *sweeps]
+    if round_name == "stride":
+        bf16 = "trainer.precision=bf16-mixed"
+        trained = [("syncnet_bf16_rerun_seed42", "", 42)]
+        trained += [(f"syncnet_{variant}_bf16_seed{seed}", override, seed)
+                    for seed in (42, *SEEDS) for variant, override in STRIDE_VARIANTS.items()]
+        trainings = [(f"train-{run}", f"latcoop fit method=disconet_syncnet {stage2} {bf16} {override}{' ' if override else ''}"
+                      f"seed={seed} hydra.run.dir={folder[run]}") for run, override, seed in trained]
+        sweeps = [(f"test-disconet_{run}", sweep(f"disconet_{run}", last[run], "5,10", f"tag={run.partition('_')[2]} "))
+                  for run, *_ in trained]
+        return [*copied, *trainings, *sweeps]
     if round_name == "ddp_long":
         budget = f"{thrice} {two_processes}"
         per_seed = []
@@ -715,8 +748,8 @@ def main(argv: list[str] | None = None) -> int:
            "of an end-to-end stage 2:", "", recovery_table(rows, E2E_BASE)] if args.round in ("e2e", "direct", "extrapolated") else []),
         *([f"Recovery against DiscoNet fine-tuned for 800 steps with no compensator (`{E2E_BASE_800}`), the fair baseline "
            "of the 800-step end-to-end run:", "", recovery_table(rows, E2E_BASE_800)] if args.round in ("extrapolated", "syncnet_direct") else []),
-        *(["## The ablation over seeds at tau = 5 (AP in %; skill on moving cells)", "", seed_table(rows)] if args.round in ("seeds", "bf16", *SEED_VARIANTS) else []),
-        *(["## The same at tau = 10", "", seed_table(rows, tau=10)] if args.round == "bf16" else []),
+        *(["## The ablation over seeds at tau = 5 (AP in %; skill on moving cells)", "", seed_table(rows)] if args.round in ("seeds", "bf16", "stride", *SEED_VARIANTS) else []),
+        *(["## The same at tau = 10", "", seed_table(rows, tau=10)] if args.round in ("bf16", "stride") else []),
         *(["## The paper's Table 1 on this world (AP in %)", "", table1_table(rows)] if args.round == "table1" else []),
         "Full table (AP@0.3/0.5/0.7, skill, confidence M, AP by distance): [report.md](report.md), [report.csv](report.csv).",
         "",

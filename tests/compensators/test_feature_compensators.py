@@ -41,6 +41,8 @@ FORMS = {
     "correlation": {"residual": True, "frame_differences": True, "warp": True, "correlation": 1},
     "warp_state": {"residual": True, "frame_differences": True, "warp": True, "warp_state": True},
     "erase": {"residual": True, "frame_differences": True, "warp": True, "erase": True},
+    "lstm_stride": {"residual": True, "frame_differences": True, "warp": True, "lstm_stride": 2},
+    "lstm_stride_warp_state": {"residual": True, "frame_differences": True, "warp": True, "warp_state": True, "lstm_stride": 2},
 }
 
 
@@ -254,7 +256,9 @@ def reference_algorithm_1(module, history, tau, ego, attention_fn):
     frame differences: the input also carries the change from the previous frame (zero at first);
     warp: each read-out also moves the newest map along the flow so far composed with this step's
     flow, and adds d(h) to that; erase: the moved feature map is first multiplied by
-    1 - clamp(d_E(h), 0, 1).
+    1 - clamp(d_E(h), 0, 1); lstm_stride: the cells read the input average-pooled by the stride, each
+    decoder's hidden layer is upsampled (bilinear) before its last conv, and warp_state moves the
+    states along the step's flow pooled and counted in coarse cells.
     """
     features, attentions = [], []
     symbiotic = module.symbiotic and attention_fn is not None
@@ -270,21 +274,33 @@ def reference_algorithm_1(module, history, tau, ego, attention_fn):
             parts.append(w if symbiotic else torch.zeros_like(f[:, :1]))
         return torch.cat(parts, 1)
 
+    stride, size = module.lstm_stride, history.shape[-2:]
+
+    def coarse(x):
+        return x if stride == 1 else torch.nn.functional.avg_pool2d(x, stride, ceil_mode=True)
+
+    def decode(decoder, h):
+        body = decoder[:-1](h)
+        if stride > 1:
+            body = torch.nn.functional.interpolate(body, size=size, mode="bilinear", align_corners=False)
+        return decoder[-1](body)
+
     def read(decoder, h, previous, moved=None):
         if moved is not None:
-            return moved + decoder(h)
-        return previous + decoder(h) if module.residual else decoder(h)
+            return moved + decode(decoder, h)
+        return previous + decode(decoder, h) if module.residual else decode(decoder, h)
 
     def flow_after(h, total):
-        step = module.max_flow * torch.tanh(module.decode_flow(h))
+        step = module.max_flow * torch.tanh(decode(module.decode_flow, h))
         return step, step if total is None else step + bilinear(total, step, border=True)
 
     def erased(moved, h):
-        return moved if module.decode_erase is None else moved * (1 - module.decode_erase(h).clamp(0, 1))
+        return moved if module.decode_erase is None else moved * (1 - decode(module.decode_erase, h).clamp(0, 1))
 
-    def follow(state, step):  # warp_state: the LSTM state moves along the step's flow
+    def follow(state, step):  # warp_state: the LSTM state moves along the step's flow (in its own cells)
         if state is None or not module.warp_state:
             return state
+        step = coarse(step) / stride
         return bilinear(state[0], step, border=True), bilinear(state[1], step, border=True)
 
     for e in range(history.shape[0]):
@@ -301,7 +317,7 @@ def reference_algorithm_1(module, history, tau, ego, attention_fn):
         sf = sw = None
         for q in range(frames.shape[1]):
             previous = frames[:, q - 1] if q else None
-            x = inputs(frames[:, q], previous, received_w[q])
+            x = coarse(inputs(frames[:, q], previous, received_w[q]))
             sf = module.cell_feature(x, sf)
             sw = module.cell_attention(x, sw) if symbiotic else None
         total = step = moved_f = moved_w = None
@@ -313,7 +329,7 @@ def reference_algorithm_1(module, history, tau, ego, attention_fn):
         for _ in range(t - 1):
             if module.warp:
                 sf, sw = follow(sf, step), follow(sw, step)
-            x = inputs(f_est, f_prev, w_est)
+            x = coarse(inputs(f_est, f_prev, w_est))
             sf = module.cell_feature(x, sf)
             sw = module.cell_attention(x, sw) if symbiotic else None
             if module.warp:
@@ -477,3 +493,27 @@ def test_a_full_erase_gate_clears_the_moved_map(make_inputs):
     moved = TAU >= 1
     assert torch.count_nonzero(out.feature[moved]) == 0
     torch.testing.assert_close(out.feature[~moved], history[~moved, -1])
+
+
+@pytest.mark.parametrize("name", RECURRENT)
+def test_lstm_stride_runs_the_cells_on_the_coarse_grid_and_decodes_on_the_fine_one(name, attention_net, make_inputs):
+    """lstm_stride=2 on a 7 x 7 map: the cells see 4 x 4 states (ceil), the estimate keeps 7 x 7, it
+    starts equal to the newest map, and a trained-like one still differs from the stride-1 one."""
+    seen = []
+    module = build(name, lstm_stride=2, input_width=4, erase=True)
+    module.cell_feature.register_forward_hook(lambda _m, inputs, _out: seen.append(tuple(inputs[0].shape[-2:])))
+    history, ego = make_inputs(E=4, h=7, w=7, seed=5)
+    out = module(history, TAU, ego, attention_net(C))
+    assert set(seen) == {(4, 4)}
+    assert out.feature.shape == history[:, -1].shape
+    torch.testing.assert_close(out.feature, history[:, -1])  # zero-initialised decoders: the identity
+    fine = trained_like(build(name, input_width=4, erase=True))
+    coarse = trained_like(build(name, lstm_stride=2, input_width=4, erase=True))
+    late = TAU > 0
+    assert not torch.allclose(fine(history, TAU, ego, attention_net(C)).feature[late],
+                              coarse(history, TAU, ego, attention_net(C)).feature[late])
+
+
+def test_lstm_stride_must_be_positive():
+    with pytest.raises(ConfigError, match="compensator.lstm_stride=0"):
+        build("syncnet", lstm_stride=0)

@@ -42,6 +42,12 @@ flow before the next step, as the estimate moved: the state that learnt a car's 
 with the car, so the next step reads the velocity where the car now is instead of having to shift
 its memory through 3x3 gate convolutions (TrajGRU-style warped recurrence).
 
+A sixth, ``lstm_stride``, runs the LSTM on a coarser grid: each step's (squeezed) input is
+average-pooled by the stride before the gates, and each decoder's 3x3 conv reads the coarse state,
+its output upsampled (bilinear) before the decoder's last 1x1 conv, so the flow, the change and the
+moved map keep the feature map's resolution. At stride 2 the gates and decoders see a quarter of
+the cells.
+
 A batch with different taus rolls to the largest one; the links still rolling shrink at every step
 and each link keeps the read-out of its own step, so no loop runs over links and a link costs only
 its own tau. No batch-statistics layers are used, so links never influence each other.
@@ -52,6 +58,7 @@ from __future__ import annotations
 from typing import Optional
 
 import torch
+import torch.nn.functional as F
 from torch import Tensor, nn
 
 from latcoop.components.compensators.correlation import local_correlation
@@ -118,6 +125,9 @@ class RecurrentCompensator(nn.Module):
         feature_reads_attention: FASE/SyncNet's feature branch reads ``e = F | W`` as the attention
             branch does (the paper's form); false: it reads ``F`` alone (with its differences), as
             VE's does, and only the attention branch reads ``W`` (through a squeeze of its own).
+        lstm_stride: the LSTM runs on a grid this many times coarser (its squeezed input
+            average-pooled, the decoders' hidden layer upsampled before their last 1x1 conv); 1 = the
+            feature map's grid (the paper's form).
     """
 
     level = "feature"
@@ -147,6 +157,7 @@ class RecurrentCompensator(nn.Module):
         shared_squeeze: bool = True,
         fuse_attention: bool = True,
         feature_reads_attention: bool = True,
+        lstm_stride: int = 1,
     ) -> None:
         super().__init__()
         for key, value in (
@@ -157,6 +168,7 @@ class RecurrentCompensator(nn.Module):
             ("modulation_hidden", modulation_hidden),
             ("input_width", input_width + 1),
             ("correlation", correlation + 1),
+            ("lstm_stride", lstm_stride),
         ):
             if value < 1:
                 raise ConfigError(f"compensator.{key}={value}: it must be a positive integer.")
@@ -176,6 +188,7 @@ class RecurrentCompensator(nn.Module):
         self.channels, self.history, self.time_modulation = channels, history, time_modulation
         self.residual, self.frame_differences = bool(residual), bool(frame_differences)
         self.correlation = int(correlation)
+        self.lstm_stride = int(lstm_stride)
         self.fuse_attention = bool(fuse_attention)
         # the feature branch leaves out e's last channel, W (feature_reads_attention=false)
         self.feature_skips_attention = self.symbiotic and not feature_reads_attention
@@ -266,19 +279,29 @@ class RecurrentCompensator(nn.Module):
         self, decoder: nn.Module, hidden: Tensor, previous: Tensor, moved: Optional[Tensor] = None
     ) -> Tensor:
         """The next estimate: moved + d(h) (warp), previous + d(h) (residual) or d(h) (the paper's form)."""
-        change = decoder(hidden)
+        change = self._decode(decoder, hidden, previous)
         if moved is not None:
             return moved + change
         return previous + change if self.residual else change
 
-    def _flow(self, hidden: Tensor, total: Optional[Tensor]) -> tuple[Tensor, Tensor]:
+    def _decode(self, decoder: nn.Module, hidden: Tensor, like: Tensor) -> Tensor:
+        """``decoder(hidden)`` on the grid of the map ``like``: with ``lstm_stride``, the decoder's 3x3
+        conv and ReLU run on the LSTM's grid, and their output is upsampled (bilinear) before its
+        last, 1x1 conv, so the map it decodes is as fine as ``like``'s."""
+        if self.lstm_stride == 1:
+            return decoder(hidden)
+        body = F.interpolate(decoder[:-1](hidden), size=like.shape[-2:], mode="bilinear", align_corners=False)
+        return decoder[-1](body)
+
+    def _flow(self, hidden: Tensor, total: Optional[Tensor], like: Tensor) -> tuple[Tensor, Tensor]:
         """This step's flow and the accumulated backward flow [n, 2, h, w] (cells; x then y).
 
         The estimate at cell p is the newest map at p + total(p). One step's flow f moves the
         previous estimate, so total'(p) = f(p) + total(p + f(p)): the flows compose exactly and
-        the newest map is sampled once per read-out, whatever tau.
+        the newest map is sampled once per read-out, whatever tau. ``like``: a map of the
+        feature's grid.
         """
-        step = self.max_flow * torch.tanh(self.decode_flow(hidden))
+        step = self.max_flow * torch.tanh(self._decode(self.decode_flow, hidden, like))
         total = step if total is None else step + sample_flow(total, step, padding="border")
         return step, total
 
@@ -286,26 +309,35 @@ class RecurrentCompensator(nn.Module):
         """The moved map times the erase gate ``1 - clamp(d_E(h), 0, 1)`` (``erase``; else unchanged)."""
         if self.decode_erase is None:
             return moved
-        return moved * (1.0 - self.decode_erase(hidden).clamp(0.0, 1.0))
+        return moved * (1.0 - self._decode(self.decode_erase, hidden, moved).clamp(0.0, 1.0))
 
     def _moved_state(self, state: Optional[LSTMState], step: Optional[Tensor]) -> Optional[LSTMState]:
-        """The LSTM state moved along the last step's flow, as the estimate was (``warp_state``)."""
+        """The LSTM state moved along the last step's flow, as the estimate was (``warp_state``;
+        with ``lstm_stride``, the flow pooled to the state's grid and counted in its cells)."""
         if state is None or step is None or not self.warp_state:
             return state
+        step = self._coarse(step) / self.lstm_stride
         return sample_flow(state[0], step, padding="border"), sample_flow(state[1], step, padding="border")
+
+    def _coarse(self, x: Tensor) -> Tensor:
+        """``x`` average-pooled to the LSTM's grid (``lstm_stride``; unchanged at 1)."""
+        if self.lstm_stride == 1:
+            return x
+        return F.avg_pool2d(x, self.lstm_stride, ceil_mode=True)
 
     def _step(
         self, e: Tensor, state_f: Optional[LSTMState], state_w: Optional[LSTMState], with_attention: bool
     ):
-        """One LSTM step of each branch on the input e (before the squeeze)."""
-        squeezed = self.squeeze(e[:, :-1] if self.feature_skips_attention else e)
+        """One LSTM step of each branch on the input e (before the squeeze; the squeezed input is
+        pooled to the LSTM's grid, ``lstm_stride``)."""
+        squeezed = self._coarse(self.squeeze(e[:, :-1] if self.feature_skips_attention else e))
         state_f = self.cell_feature(squeezed, state_f)
         if not with_attention:
             return state_f, None
         if self.squeeze_attention is not None:
-            e_w = self.squeeze_attention(e)
+            e_w = self._coarse(self.squeeze_attention(e))
         else:  # the squeeze both branches share, or e itself where the feature branch skips W without one
-            e_w = e if self.feature_skips_attention else squeezed
+            e_w = self._coarse(e) if self.feature_skips_attention else squeezed
         return state_f, self.cell_attention(e_w, state_w)
 
     def _roll_out(
@@ -339,7 +371,7 @@ class RecurrentCompensator(nn.Module):
         newest_w = link_attention[:, -1] if with_attention else None
         flow = step_flow = moved_f = moved_w = None
         if self.warp:
-            step_flow, flow = self._flow(state_f[0], None)
+            step_flow, flow = self._flow(state_f[0], None, newest)
             moved_f = self._erased(sample_flow(newest, flow), state_f[0])
             moved_w = sample_flow(newest_w, flow) if with_attention else None
         feature = self._read_out(self.decode_feature, state_f[0], newest, moved_f)  # read-out for tau = 1
@@ -362,7 +394,7 @@ class RecurrentCompensator(nn.Module):
                 )
                 if self.warp:
                     newest = newest[keep]
-                    step_flow, flow = self._flow(state_f[0], flow[keep])
+                    step_flow, flow = self._flow(state_f[0], flow[keep], newest)
                     moved_f = self._erased(sample_flow(newest, flow), state_f[0])
                     if with_attention:
                         newest_w = newest_w[keep]

@@ -41,10 +41,11 @@ class SyncNet(RecurrentCompensator):
         shared_squeeze: bool = True,
         fuse_attention: bool = True,
         feature_reads_attention: bool = True,
+        lstm_stride: int = 1,
     ) -> None:
         super().__init__(
             channels, history, hidden, scales, kernel_size, time_modulation, max_tau, modulation_hidden,
             residual, frame_differences, confidence_bias, input_width, warp, max_flow,
             correlation, warp_state, erase, shared_squeeze, fuse_attention,
-            feature_reads_attention,
+            feature_reads_attention, lstm_stride,
         )
