@@ -348,17 +348,20 @@ class RecurrentCompensator(nn.Module):
         Returns the estimated feature and attention and (``warp``) the accumulated flow of each link
         (zero for tau = 0).
 
-        The links still rolling shrink at every step (boolean indexing, no loop over links), so a
-        link costs k + tau - 1 LSTM steps, not k + max_tau - 1: under random latency (mean 5,
-        max 10) that halves the compensator's work.
+        The links still rolling shrink at every step, so a link costs k + tau - 1 LSTM steps, not
+        k + max_tau - 1: under random latency (mean 5, max 10) that halves the compensator's work.
+        The links are sorted by tau (largest first), so those still rolling are always the first n
+        rows: each step narrows every tensor by a slice (a view, not a copy), and the links that
+        read out at a step are the slice after the ones that go on. No loop runs over links.
         """
         with_attention = received_attention is not None
-        out_f = history[:, -1]
-        out_w = received_attention[:, -1] if with_attention else None
-        out_flow = history.new_zeros(history.shape[0], 2, *history.shape[-2:]) if self.warp else None
-        index = torch.nonzero(tau >= 1).squeeze(1)  # the links being rolled, shrinking each step
-        links, link_tau = history[index], tau[index]
-        link_attention = received_attention[index] if with_attention else None
+        order = torch.argsort(tau, descending=True, stable=True)
+        order = order[: int((tau >= 1).sum())]  # the links being rolled, largest tau first
+        links, link_tau = history[order], tau[order]
+        link_attention = received_attention[order] if with_attention else None
+        # rolling[s]: how many links have tau > s (still rolling after step s); one sync for all steps
+        steps = torch.arange(max_tau + 1, device=tau.device)
+        rolling = (link_tau.unsqueeze(0) > steps.unsqueeze(1)).sum(1).tolist()
         state_f = state_w = None
         previous = None
         for q in range(links.shape[1]):  # warm-up (Algorithm 1, first loop, over all k frames)
@@ -379,35 +382,42 @@ class RecurrentCompensator(nn.Module):
         if with_attention:
             attention = self._read_out(self.decode_attention, state_w[0], newest_w, moved_w)
         previous = newest
+        read_f, read_w, read_flow = [], [], []  # each step's read-outs, the links of largest tau last
         for step in range(1, max_tau + 1):
             if step > 1:  # roll-out: feed back the own estimate (second loop), for links with tau >= step
-                keep = link_tau >= step
-                index, link_tau, feature, previous = index[keep], link_tau[keep], feature[keep], previous[keep]
-                state_f = _rows(state_f, keep)
+                n = rolling[step - 1]
+                feature, previous, state_f = feature[:n], previous[:n], _rows(state_f, n)
                 if with_attention:
-                    attention, state_w = attention[keep], _rows(state_w, keep)
+                    attention, state_w = attention[:n], _rows(state_w, n)
                 if step_flow is not None:  # the states follow the estimate they were aligned with
-                    step_flow = step_flow[keep]
+                    step_flow = step_flow[:n]
                     state_f, state_w = self._moved_state(state_f, step_flow), self._moved_state(state_w, step_flow)
                 state_f, state_w = self._step(
                     self._inputs(feature, previous, attention), state_f, state_w, with_attention
                 )
                 if self.warp:
-                    newest = newest[keep]
-                    step_flow, flow = self._flow(state_f[0], flow[keep], newest)
+                    newest = newest[:n]
+                    step_flow, flow = self._flow(state_f[0], flow[:n], newest)
                     moved_f = self._erased(sample_flow(newest, flow), state_f[0])
                     if with_attention:
-                        newest_w = newest_w[keep]
+                        newest_w = newest_w[:n]
                         moved_w = sample_flow(newest_w, flow)
                 previous, feature = feature, self._read_out(self.decode_feature, state_f[0], feature, moved_f)
                 if with_attention:
                     attention = self._read_out(self.decode_attention, state_w[0], attention, moved_w)
-            done = link_tau == step  # these links read out now
-            out_f = put_rows(out_f, (index[done],), feature[done])
+            done = slice(rolling[step], rolling[step - 1])  # the links with tau = step read out now
+            read_f.append(feature[done])
             if self.warp:
-                out_flow = put_rows(out_flow, (index[done],), flow[done])
+                read_flow.append(flow[done])
             if with_attention:
-                out_w = put_rows(out_w, (index[done],), attention[done])
+                read_w.append(attention[done])
+
+        def placed(out: Tensor, reads: list[Tensor]) -> Tensor:  # the read-outs in ``order``'s rows of out
+            return put_rows(out, (order,), torch.cat(reads[::-1]))
+
+        out_f = placed(history[:, -1], read_f)
+        out_flow = placed(history.new_zeros(history.shape[0], 2, *history.shape[-2:]), read_flow) if self.warp else None
+        out_w = placed(received_attention[:, -1], read_w) if with_attention else None
         return out_f, out_w, out_flow
 
 
@@ -416,6 +426,6 @@ def _squeeze(in_channels: int, width: int) -> nn.Module:
     return nn.Sequential(nn.Conv2d(in_channels, width, 1), nn.ReLU(inplace=True))
 
 
-def _rows(state: Optional[LSTMState], keep: Tensor) -> Optional[LSTMState]:
-    """The LSTM state of the kept links."""
-    return None if state is None else (state[0][keep], state[1][keep])
+def _rows(state: Optional[LSTMState], n: int) -> Optional[LSTMState]:
+    """The LSTM state of the first n links (those still rolling)."""
+    return None if state is None else (state[0][:n], state[1][:n])
