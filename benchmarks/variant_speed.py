@@ -13,7 +13,6 @@ both alike. A step's time is its forward, losses and backward (stage2_speed.trai
 from __future__ import annotations
 
 import argparse
-import time
 
 import torch
 from stage2_speed import adam, stage2_config, train_step, training_batches  # the script's own folder
