@@ -13,7 +13,8 @@ and SyncNet with a squeeze of their own per branch, over the same seeds (round `
 afternoon); FASE and SyncNet with the fuser computing the attention of their estimate (round
 ``fuse_attention``) and FASE and SyncNet whose feature branch does not read the attention (round
 ``attention_input``), both over the same seeds (late afternoon); VE, FASE and SyncNet trained in
-bf16-mixed precision beside float32 (round ``bf16``, 2026-12-24).
+bf16-mixed precision beside float32 (round ``bf16``, 2026-12-24); SyncNet with its LSTM on a grid
+twice as coarse (round ``stride``, that evening).
 
 It lists the exact commands that made a round's runs; with ``--run`` it first runs those not
 finished yet (``latcoop.benchmark_runner``, as ``make benchmark`` runs its steps: each once the
