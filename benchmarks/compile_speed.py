@@ -17,7 +17,7 @@ import argparse
 import time
 
 import torch
-from stage2_speed import adam, stage2_config, train_step, training_batches  # the script's own folder
+from stage2_speed import adam, alternating_seconds, stage2_config, training_batches  # the script's own folder
 
 from latcoop.build import build_model
 
@@ -43,25 +43,12 @@ def main() -> None:
         compensator._step = torch.compile(compensator._step, dynamic=True)
         compensator._flow = torch.compile(compensator._flow, dynamic=True)
     batches = training_batches(cfg, 4)
-    optimisers = [adam(m) for m in models]
-
-    def step(which: int, batch) -> float:
-        return sum(train_step(models[which], optimisers[which], batch, args.precision))
-
     begin = time.perf_counter()
-    for batch in batches:
-        step(0, batch), step(1, batch)
-    print(f"warm-up, compilation included: {time.perf_counter() - begin:.0f} s")
-    seconds = [0.0, 0.0]
-    rounds = 3
-    for round_ in range(rounds):
-        for batch in batches:
-            for which in (0, 1) if round_ % 2 == 0 else (1, 0):
-                seconds[which] += step(which, batch)
-    steps = rounds * len(batches)
+    eager, compiled = alternating_seconds(models, [adam(m) for m in models], batches, args.precision)
+    print(f"warm-up (compilation included) and timed rounds: {time.perf_counter() - begin:.0f} s")
     print(
-        f"--what {args.what}, {args.precision}, {args.threads} thread(s): eager {seconds[0] / steps:.3f} s/step, "
-        f"compiled {seconds[1] / steps:.3f} s/step; compiled is {seconds[0] / seconds[1]:.2f}x eager's speed"
+        f"--what {args.what}, {args.precision}, {args.threads} thread(s): eager {eager:.3f} s/step, "
+        f"compiled {compiled:.3f} s/step; compiled is {eager / compiled:.2f}x eager's speed"
     )
 
 

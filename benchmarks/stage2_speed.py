@@ -5,6 +5,7 @@
     python benchmarks/stage2_speed.py --init ... --split     # also: where the step's time goes
     python benchmarks/stage2_speed.py --init ... --split --channels-last-attention   # the attention net on NHWC tensors
     python benchmarks/stage2_speed.py --init ... --precision bf16-mixed   # as trainer.precision=bf16-mixed does
+    python benchmarks/stage2_speed.py --init ... --precision bf16-mixed --profile   # the timed steps' operators (torch.profiler)
 
 Three training batches of the default world under the exponential channel are each stepped twice;
 the second pass is timed (so the feature cache is warm, as it is after the first epochs of a long
@@ -15,6 +16,7 @@ run this script with ``PYTHONPATH=/tmp/old/src`` and ``--conf /tmp/old/conf``.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -27,6 +29,7 @@ from latcoop.build import build_datamodule, build_model
 from latcoop.components.compensators import recurrent
 
 CONF = str(Path(__file__).resolve().parents[1] / "conf")
+
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -42,6 +45,8 @@ def main() -> None:
     parser.add_argument("--precision", choices=("32-true", "bf16-mixed"), default="32-true",
                         help="bf16-mixed: forward and losses under CPU autocast to bfloat16, as Lightning's "
                              "trainer.precision=bf16-mixed runs a training step")
+    parser.add_argument("--profile", action="store_true",
+                        help="also print torch.profiler's table of the timed steps' operators, by self CPU time")
     parser.add_argument("overrides", nargs="*", help="extra config overrides")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
@@ -65,9 +70,11 @@ def main() -> None:
         step(batch)
     if parts is not None:
         parts.seconds.clear()
+    profiler = torch.profiler.profile(activities=[torch.profiler.ProfilerActivity.CPU]) if args.profile else None
     start = time.perf_counter()
-    for batch in batches:
-        step(batch)
+    with profiler or contextlib.nullcontext():
+        for batch in batches:
+            step(batch)
     seconds = (time.perf_counter() - start) / len(batches)
     link_steps = 0  # as latcoop.callbacks.throughput.link_steps, inline: older checkouts lack it
     for batch in batches:
@@ -83,6 +90,8 @@ def main() -> None:
         print(f"per step: forward {each['forward']:.2f} s (the compensator {each['compensator forward']:.2f} s, of which "
               f"frame_attention {each.get('frame_attention', 0.0):.2f} s), backward {each['backward']:.2f} s "
               f"(the compensator {each.get('compensator backward', 0.0):.2f} s)")
+    if profiler is not None:
+        print(profiler.key_averages().table(sort_by="self_cpu_time_total", row_limit=25))
 
 
 def stage2_config(init: str, conf: str = CONF, overrides: Sequence[str] = ()) -> DictConfig:
@@ -100,6 +109,22 @@ def training_batches(cfg: DictConfig, count: int) -> list:
     datamodule.setup("fit")
     loader = iter(datamodule.train_dataloader())
     return [next(loader) for _ in range(count)]
+
+
+def alternating_seconds(models: Sequence, optimisers: Sequence, batches: list, precision: str, rounds: int = 3) -> list[float]:
+    """Mean seconds per training step (train_step: forward, losses, backward) of each of two models
+    on the same batches: every batch stepped once by each first (warm feature caches, compilation),
+    then ``rounds`` rounds alternating, their order swapped every round, so a load that changes
+    during the run weighs on both alike."""
+    for batch in batches:
+        for which in (0, 1):
+            train_step(models[which], optimisers[which], batch, precision)
+    seconds = [0.0, 0.0]
+    for round_ in range(rounds):
+        for batch in batches:
+            for which in (0, 1) if round_ % 2 == 0 else (1, 0):
+                seconds[which] += sum(train_step(models[which], optimisers[which], batch, precision))
+    return [total / (rounds * len(batches)) for total in seconds]
 
 
 def adam(model: torch.nn.Module) -> torch.optim.Optimizer:

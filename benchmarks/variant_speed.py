@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 
 import torch
-from stage2_speed import adam, stage2_config, train_step, training_batches  # the script's own folder
+from stage2_speed import adam, alternating_seconds, stage2_config, training_batches  # the script's own folder
 
 from latcoop.build import build_model
 
@@ -36,23 +36,11 @@ def main() -> None:
         torch.manual_seed(0)
         models.append(build_model(cfg).train())
     batches = training_batches(configs[0], 4)  # the same batches for both (the variants change the compensator only)
-    optimisers = [adam(m) for m in models]
-
-    def step(which: int, batch) -> float:
-        return sum(train_step(models[which], optimisers[which], batch, args.precision))
-
-    for batch in batches:
-        step(0, batch), step(1, batch)
-    seconds = [0.0, 0.0]
-    for round_ in range(args.rounds):
-        for batch in batches:
-            for which in (0, 1) if round_ % 2 == 0 else (1, 0):
-                seconds[which] += step(which, batch)
-    steps = args.rounds * len(batches)
+    base, variant = alternating_seconds(models, [adam(m) for m in models], batches, args.precision, args.rounds)
     print(
         f"{args.precision}, {args.threads} thread(s): base {' '.join(args.base) or '(defaults)'} "
-        f"{seconds[0] / steps:.3f} s/step, variant {' '.join(args.variant)} {seconds[1] / steps:.3f} s/step; "
-        f"the variant is {seconds[0] / seconds[1]:.2f}x the base's speed"
+        f"{base:.3f} s/step, variant {' '.join(args.variant)} {variant:.3f} s/step; "
+        f"the variant is {base / variant:.2f}x the base's speed"
     )
 
 

@@ -20,4 +20,4 @@ erase: false            # with warp: a learnt gate (1 at the start) clears the c
 shared_squeeze: true    # FASE/SyncNet with input_width: both branches read one squeezed input (false: each its own 1x1 squeeze)
 fuse_attention: true    # FASE/SyncNet: the fuser uses the estimated attention W~ (false: W~ is only supervised; the fuser computes the attention of the estimate)
 feature_reads_attention: true # FASE/SyncNet: the feature branch reads e = F | W as the attention branch does (false: F alone, as VE's)
-lstm_stride: 1          # the LSTM runs on a grid this many times coarser (input average-pooled, hidden state upsampled for the decoders); 1 = the paper's
+lstm_stride: 1          # the LSTM runs on a grid this many times coarser (its squeezed input average-pooled, the decoders' hidden layer upsampled before their last 1x1 conv); 1 = the paper's

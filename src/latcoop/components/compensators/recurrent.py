@@ -355,13 +355,12 @@ class RecurrentCompensator(nn.Module):
         read out at a step are the slice after the ones that go on. No loop runs over links.
         """
         with_attention = received_attention is not None
-        order = torch.argsort(tau, descending=True, stable=True)
-        order = order[: int((tau >= 1).sum())]  # the links being rolled, largest tau first
-        links, link_tau = history[order], tau[order]
-        link_attention = received_attention[order] if with_attention else None
         # rolling[s]: how many links have tau > s (still rolling after step s); one sync for all steps
         steps = torch.arange(max_tau + 1, device=tau.device)
-        rolling = (link_tau.unsqueeze(0) > steps.unsqueeze(1)).sum(1).tolist()
+        rolling = (tau.unsqueeze(0) > steps.unsqueeze(1)).sum(1).tolist()
+        order = torch.argsort(tau, descending=True, stable=True)[: rolling[0]]  # the rolled links, largest tau first
+        links = history[order]
+        link_attention = received_attention[order] if with_attention else None
         state_f = state_w = None
         previous = None
         for q in range(links.shape[1]):  # warm-up (Algorithm 1, first loop, over all k frames)
