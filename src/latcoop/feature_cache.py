@@ -10,8 +10,14 @@ encoder is trainable, so it can never serve features of other weights.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Union
+
 import torch
 from torch import Tensor, nn
+
+# A batch's grids [E, Z, H, W], or a function of row indices [n] returning those rows' grids [n, Z, H, W]
+Grids = Union[Tensor, Callable[[Tensor], Tensor]]
 
 
 class FeatureCache:
@@ -32,23 +38,31 @@ class FeatureCache:
         self.tables.clear()
         self.full.clear()
 
-    def features(self, encoder: nn.Module, grids: Tensor, keys: Tensor, split: str) -> Tensor:
+    def features(self, encoder: nn.Module, grids: Grids, keys: Tensor, split: str) -> Tensor:
         """``encoder(grids).feature`` [E, C, h, w] for grids [E, Z, H, W] named by ``keys`` [E];
         only keys never seen before are encoded (each distinct one once). A negative key names a
-        grid that is not a stored frame (e.g. a re-rendered target): it is encoded every time."""
-        if grids.shape[0] == 0 or split in self.full:
-            return encoder(grids).feature
+        grid that is not a stored frame (e.g. a re-rendered target): it is encoded every time.
+
+        ``grids`` may instead be a function of row indices returning those rows' grids, so that a
+        batch's raw grids are gathered only for the rows that must be encoded (once the cache is
+        warm, hardly any: gathering them all copied a step's worth of raw grids for nothing)."""
+        take = grids.__getitem__ if isinstance(grids, Tensor) else grids
+        every = torch.arange(len(keys), device=keys.device)
+        if len(keys) == 0 or split in self.full:
+            return encoder(take(every)).feature
         fresh = keys < 0
         if fresh.any():
-            encoded = encoder(grids[fresh]).feature
+            rows = every[fresh]
+            encoded = encoder(take(rows)).feature
             out = encoded.new_empty(len(keys), *encoded.shape[1:])
-            out[fresh] = encoded
+            out[rows] = encoded
             if not fresh.all():
-                out[~fresh] = self.features(encoder, grids[~fresh], keys[~fresh], split)
+                stored = every[~fresh]
+                out[stored] = self.features(encoder, lambda r: take(stored[r]), keys[stored], split)
             return out
         unique, inverse = torch.unique(keys, return_inverse=True)
         table, filled = self.tables.get(split, (None, None))
-        if table is not None and table.device != grids.device:
+        if table is not None and table.device != keys.device:
             table = None
         size = int(unique.max()) + 1
         missing = unique if table is None else unique[~_filled(filled, unique)]
@@ -57,11 +71,11 @@ class FeatureCache:
         if len(missing):
             # the first row of each missing key
             first = torch.full((size,), len(keys), dtype=torch.long, device=keys.device)
-            first = first.scatter_reduce(0, keys, torch.arange(len(keys), device=keys.device), "amin")
-            encoded = encoder(grids[first[missing]]).feature
+            first = first.scatter_reduce(0, keys, every, "amin")
+            encoded = encoder(take(first[missing])).feature
             table, filled = self._grow(split, table, filled, size, encoded)
             if table is None:  # over the memory limit: no caching for this split
-                return encoder(grids).feature
+                return encoder(take(every)).feature
             table[missing] = encoded.detach()
             filled[missing] = True
         return table[unique][inverse]

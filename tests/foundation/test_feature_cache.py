@@ -42,6 +42,29 @@ def test_cache_returns_the_encoded_features_and_encodes_each_key_once():
     assert (cache.hits, cache.misses) == (2, 6)
 
 
+def test_grids_given_as_a_function_are_gathered_only_for_the_rows_to_encode():
+    """A warm cache asks for no grid at all; a cold one only for the first row of each missing key
+    (and for every row of a negative key, which is never stored)."""
+    torch.manual_seed(0)
+    encoder, cache = Counting().eval(), FeatureCache(max_gib=1.0)
+    grids = torch.randn(5, 2, 8, 8)
+    grids[3] = grids[0]
+    keys = torch.tensor([4, 1, -1, 4, 2])
+    asked: list[list[int]] = []
+
+    def rows_of(rows):
+        asked.append(rows.tolist())
+        return grids[rows]
+
+    with torch.no_grad():
+        torch.testing.assert_close(cache.features(encoder, rows_of, keys, "train"), encoder.conv(grids))
+        assert sorted(sum(asked, [])) == [0, 1, 2, 4]  # row 3 repeats key 4
+        asked.clear()
+        stored = torch.tensor([0, 1, 4])
+        torch.testing.assert_close(cache.features(encoder, rows_of, keys[stored], "train"), encoder.conv(grids[stored]))
+        assert asked == []
+
+
 def test_over_the_memory_limit_the_split_is_encoded_as_usual():
     encoder = Counting().eval()
     cache = FeatureCache(max_gib=3 * 4 * 4 * 4 * 3 / 2**30)  # room for 3 rows of [3, 4, 4] float32

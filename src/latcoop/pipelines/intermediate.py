@@ -29,15 +29,16 @@ class IntermediatePipeline(Pipeline):
         # A pass-through compensator only reads the newest frame: encoding the k-1 older ones is waste.
         passthrough = self.compensator.passthrough
         k = 1 if passthrough else batch.history
-        history = batch.history_bev[:, :, -k:][mask]  # [E, k, Z, H, W]: only present links are encoded
-        e = history.shape[0]
+        links = mask.nonzero()  # [E, 2]: the (sample, slot) of each present link; only those are encoded
+        e = links.shape[0]
         keys = batch.history_key[:, :, -k:][mask].flatten() if self.caching(batch) else None
         if keys is None:  # ego and all received frames go through the encoder in one call
+            history = batch.history_bev[:, :, -k:][mask]  # [E, k, Z, H, W]
             encoded = self.encoder(torch.cat([batch.ego_bev, history.flatten(0, 1)]))
             sent = encoded.feature[b:]
         else:  # the ego's skips feed the head; the received frames come from the cache
             encoded = self.encoder(batch.ego_bev)
-            sent = self.feature_cache.features(self.encoder, history.flatten(0, 1), keys, split_of(batch))
+            sent = self.feature_cache.features(self.encoder, _grids_of_rows(batch.history_bev, links, k), keys, split_of(batch))
         ego = encoded.feature[:b]
         c, h, w = ego.shape[1:]
         neighbours = ego.new_zeros(b, j, c, h, w)
@@ -46,7 +47,7 @@ class IntermediatePipeline(Pipeline):
         if e > 0:
             poses = batch.history_pose[:, :, -k:][mask].flatten(0, 1)
             received = warp_to_ego(sent, poses, self.range_m).view(e, k, c, h, w)
-            link_ego = ego[mask.nonzero()[:, 0]]
+            link_ego = ego[links[:, 0]]
             if passthrough:
                 estimate = Compensated(feature=received[:, -1])
             else:
@@ -67,7 +68,7 @@ class IntermediatePipeline(Pipeline):
                 if self.oracle == "grid_flow":  # the newest received grid, its cars moved in the sender's frame, encoded
                     newest = poses.view(e, k, 3)[:, -1]
                     flow = flow_in_sender_frame(batch.motion_flow[mask], newest, self.range_m)
-                    grid = grid_moved_by_true_motion(history[:, -1], flow, self.range_m)
+                    grid = grid_moved_by_true_motion(batch.history_bev[:, :, -1][mask], flow, self.range_m)
                     moved = warp_to_ego(self.encoder(grid).feature, newest, self.range_m)
                 else:
                     moved = moved_by_true_motion(received[:, -1], batch.motion_flow[mask], self.range_m, self.oracle)
@@ -87,11 +88,11 @@ class IntermediatePipeline(Pipeline):
         mask = batch.neighbour_mask
         estimate, ego = out["estimate"], out["ego"]
         with torch.no_grad():
-            current = batch.current_bev[mask]
             if self.caching(batch):
+                current = _grids_of_rows(batch.current_bev, mask.nonzero())
                 sent = self.feature_cache.features(self.encoder, current, batch.current_key[mask], split_of(batch))
             else:
-                sent = self.encoder(current).feature
+                sent = self.encoder(batch.current_bev[mask]).feature
             true = warp_to_ego(sent, batch.current_pose[mask], self.range_m)
             true_neighbours = torch.zeros_like(ego).unsqueeze(1).repeat(1, mask.shape[1], 1, 1, 1)
             true_neighbours = put_rows(true_neighbours, (mask,), true)
@@ -114,6 +115,21 @@ class IntermediatePipeline(Pipeline):
             return False
         frozen = not any(p.requires_grad for p in self.encoder.parameters())
         return frozen or (not self.encoder.training and not torch.is_grad_enabled())
+
+
+def _grids_of_rows(grids: Tensor, links: Tensor, k: Optional[int] = None):
+    """A function of row indices returning those rows' raw grids, gathered only when asked for (the
+    feature cache asks only for the rows it lacks). ``grids`` [B, J, Z, H, W] with one row per link
+    (``links`` [E, 2]: sample, slot), or [B, J, K, Z, H, W] with the k newest frames of each link
+    (rows link-major, oldest first)."""
+
+    def rows_of(rows: Tensor) -> Tensor:
+        if k is None:
+            return grids[links[rows, 0], links[rows, 1]]
+        link = links[rows // k]
+        return grids[link[:, 0], link[:, 1], grids.shape[2] - k + rows % k]
+
+    return rows_of
 
 
 def split_of(batch: CollabBatch) -> str:
