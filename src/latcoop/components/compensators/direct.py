@@ -22,7 +22,6 @@ from __future__ import annotations
 from typing import Optional
 
 import torch
-import torch.nn.functional as F
 from torch import Tensor, nn
 
 from latcoop.components.compensators.inputs import check_feature_inputs
@@ -30,6 +29,7 @@ from latcoop.errors import ConfigError
 from latcoop.geometry.warp import sample_flow
 from latcoop.latency import MAX_TAU
 from latcoop.registry import register
+from latcoop.resample import upsample_bilinear
 from latcoop.types import AttentionFn, Compensated
 
 
@@ -143,6 +143,6 @@ class DirectEstimation(nn.Module):
             skips.append(down(skips[-1]))
         x = skips.pop()
         for up, skip in zip(reversed(self.up), reversed(skips), strict=True):
-            x = F.interpolate(x, size=skip.shape[-2:], mode="bilinear", align_corners=False)
+            x = upsample_bilinear(x, skip.shape[-2:])
             x = up(torch.cat([x, skip], dim=1))
         return x

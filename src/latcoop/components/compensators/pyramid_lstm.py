@@ -12,10 +12,10 @@ from __future__ import annotations
 from typing import Optional
 
 import torch
-import torch.nn.functional as F
 from torch import Tensor, nn
 
 from latcoop.errors import ConfigError
+from latcoop.resample import avg_pool, upsample_bilinear
 
 LSTMState = tuple[Tensor, Tensor]
 
@@ -49,8 +49,8 @@ class PyramidConv(nn.Module):
         out = self.convs[0](x)
         for s, conv in enumerate(self.convs[1:], start=1):
             # ceil_mode keeps odd grids working; coarse scales see the global context.
-            coarse = conv(F.avg_pool2d(x, kernel_size=2**s, ceil_mode=True))
-            out = out + F.interpolate(coarse, size=size, mode="bilinear", align_corners=False)
+            coarse = conv(avg_pool(x, 2**s))
+            out = out + upsample_bilinear(coarse, size)
         return out
 
 

@@ -58,7 +58,6 @@ from __future__ import annotations
 from typing import Optional
 
 import torch
-import torch.nn.functional as F
 from torch import Tensor, nn
 
 from latcoop.components.compensators.correlation import local_correlation
@@ -68,6 +67,7 @@ from latcoop.components.compensators.time_modulation import TimeModulation
 from latcoop.errors import ConfigError
 from latcoop.geometry.warp import sample_flow
 from latcoop.latency import MAX_TAU
+from latcoop.resample import avg_pool, upsample_bilinear
 from latcoop.tensors import put_rows
 from latcoop.types import AttentionFn, Compensated
 
@@ -290,7 +290,7 @@ class RecurrentCompensator(nn.Module):
         last, 1x1 conv, so the map it decodes is as fine as ``like``'s."""
         if self.lstm_stride == 1:
             return decoder(hidden)
-        body = F.interpolate(decoder[:-1](hidden), size=like.shape[-2:], mode="bilinear", align_corners=False)
+        body = upsample_bilinear(decoder[:-1](hidden), like.shape[-2:])
         return decoder[-1](body)
 
     def _flow(self, hidden: Tensor, total: Optional[Tensor], like: Tensor) -> tuple[Tensor, Tensor]:
@@ -323,7 +323,7 @@ class RecurrentCompensator(nn.Module):
         """``x`` average-pooled to the LSTM's grid (``lstm_stride``; unchanged at 1)."""
         if self.lstm_stride == 1:
             return x
-        return F.avg_pool2d(x, self.lstm_stride, ceil_mode=True)
+        return avg_pool(x, self.lstm_stride)
 
     def _step(
         self, e: Tensor, state_f: Optional[LSTMState], state_w: Optional[LSTMState], with_attention: bool

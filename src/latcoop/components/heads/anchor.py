@@ -16,6 +16,7 @@ from latcoop.geometry import boxes as box_ops
 from latcoop.geometry.iou import rotated_iou
 from latcoop.geometry.nms import batched_rotated_nms, used_columns
 from latcoop.registry import register
+from latcoop.resample import upsample_bilinear
 from latcoop.types import Detections
 
 # Foreground prior of the classifier at initialisation (focal-loss practice: start near "background").
@@ -176,7 +177,7 @@ class AnchorHead(nn.Module):
         for block in self.context:
             x = x + block(x)
         for step, block in enumerate(self.decoder):
-            x = F.interpolate(x, scale_factor=2.0, mode="bilinear", align_corners=False)
+            x = upsample_bilinear(x, (2 * x.shape[-2], 2 * x.shape[-1]))
             want = self.skip_channels[self.skip_index[step]] if self.skip_index[step] >= 0 else 0
             if want:
                 skip = by_size.get(tuple(x.shape[-2:]))
