@@ -1,0 +1,103 @@
+"""Stage-2 speed of one exact speed-up against the code it replaced, as a ratio within one run.
+
+    python benchmarks/ab_speed.py --init runs/benchmark/train/disconet/checkpoints/last.ckpt resample
+    python benchmarks/ab_speed.py --init ... gather
+
+Two copies of SyncNet's stage 2 on the same frozen DiscoNet (stage2_speed.stage2_config), stepped
+alternately on the same batches (stage2_speed.alternating_seconds): the first with the replaced
+code put back for its forward pass, the second as the package is.
+
+- ``resample``: torch's ``F.interpolate`` (bilinear) and ``F.avg_pool2d`` instead of
+  ``latcoop.resample``'s matrix products, wherever the compensators and the head call them;
+- ``gather``: the feature cache handed every received and current grid of the batch, gathered up
+  front, instead of a function that gathers only the rows it must encode.
+
+Both replaced forms compute the same function (the tests compare them), so the ratio is speed alone.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable
+
+import torch
+import torch.nn.functional as F
+from stage2_speed import adam, alternating_seconds, stage2_config, training_batches  # the script's own folder
+
+import latcoop.components.compensators.direct as direct
+import latcoop.components.compensators.pyramid_lstm as pyramid_lstm
+import latcoop.components.compensators.recurrent as recurrent
+import latcoop.components.heads.anchor as anchor
+import latcoop.pipelines.intermediate as intermediate
+from latcoop import resample
+from latcoop.build import build_model
+
+REPLACED = {"old": False}  # whether the model stepping now runs the replaced code
+
+
+def put_back_torch_resampling() -> None:
+    """Route every caller of latcoop.resample to torch's operators while REPLACED["old"]."""
+
+    def upsample(x, size):
+        if REPLACED["old"]:
+            return F.interpolate(x, size=tuple(size), mode="bilinear", align_corners=False)
+        return resample.upsample_bilinear(x, size)
+
+    def pool(x, kernel):
+        return F.avg_pool2d(x, kernel, ceil_mode=True) if REPLACED["old"] else resample.avg_pool(x, kernel)
+
+    for module in (pyramid_lstm, recurrent, direct, anchor):
+        if hasattr(module, "upsample_bilinear"):
+            module.upsample_bilinear = upsample
+        if hasattr(module, "avg_pool"):
+            module.avg_pool = pool
+
+
+def put_back_eager_gathering() -> None:
+    """While REPLACED["old"], the feature cache gets all of a batch's grids, gathered up front."""
+    lazy = intermediate._grids_of_rows
+
+    def grids_of_rows(grids, links, k=None):
+        rows_of = lazy(grids, links, k)
+        if not REPLACED["old"]:
+            return rows_of
+        return rows_of(torch.arange(links.shape[0] * (k or 1), device=links.device))
+
+    intermediate._grids_of_rows = grids_of_rows
+
+
+CHANGES: dict[str, Callable[[], None]] = {"resample": put_back_torch_resampling, "gather": put_back_eager_gathering}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--init", required=True, help="the trained DiscoNet checkpoint (stage 1)")
+    parser.add_argument("--precision", choices=("32-true", "bf16-mixed"), default="bf16-mixed")
+    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("change", choices=sorted(CHANGES))
+    parser.add_argument("overrides", nargs="*", help="extra config overrides (both copies)")
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    cfg = stage2_config(args.init, overrides=args.overrides)
+    CHANGES[args.change]()
+    models = []
+    for old in (True, False):
+        torch.manual_seed(0)
+        model = build_model(cfg).train()
+        forward = model.forward
+
+        def flagged(batch, forward=forward, old=old):
+            REPLACED["old"] = old
+            return forward(batch)
+
+        model.forward = flagged  # the backward replays what this forward recorded
+        models.append(model)
+    batches = training_batches(cfg, 3)
+    before, after = alternating_seconds(models, [adam(m) for m in models], batches, args.precision, args.rounds)
+    print(f"{args.change} ({args.precision}, {args.threads} thread(s)): the replaced code {before:.3f} s/step, "
+          f"the package's {after:.3f} s/step: {before / after:.2f}x")
+
+
+if __name__ == "__main__":
+    main()
