@@ -3,6 +3,7 @@ encoded, warped into the ego's current frame, brought to the present by the comp
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any, Optional, Union
 
 import torch
@@ -117,7 +118,7 @@ class IntermediatePipeline(Pipeline):
         return frozen or (not self.encoder.training and not torch.is_grad_enabled())
 
 
-def _grids_of_rows(grids: Tensor, links: Tensor, k: Optional[int] = None):
+def _grids_of_rows(grids: Tensor, links: Tensor, k: Optional[int] = None) -> Callable[[Tensor], Tensor]:
     """A function of row indices returning those rows' raw grids, gathered only when asked for (the
     feature cache asks only for the rows it lacks). ``grids`` [B, J, Z, H, W] with one row per link
     (``links`` [E, 2]: sample, slot), or [B, J, K, Z, H, W] with the k newest frames of each link
