@@ -2,6 +2,7 @@
 
     python benchmarks/ab_speed.py --init runs/benchmark/train/disconet/checkpoints/last.ckpt resample
     python benchmarks/ab_speed.py --init ... gather
+    python benchmarks/ab_speed.py --stage1 resample    # DiscoNet's own training step (the head upsamples) instead
 
 Two copies of SyncNet's stage 2 on the same frozen DiscoNet (stage2_speed.stage2_config), stepped
 alternately on the same batches (stage2_speed.alternating_seconds): the first with the replaced
@@ -13,6 +14,7 @@ code put back for its forward pass, the second as the package is.
   front, instead of a function that gathers only the rows it must encode.
 
 Both replaced forms compute the same function (the tests compare them), so the ratio is speed alone.
+``--stage1`` steps DiscoNet's own training (method=disconet, the default world, batches of 8) instead.
 """
 
 from __future__ import annotations
@@ -22,7 +24,15 @@ from collections.abc import Callable
 
 import torch
 import torch.nn.functional as F
-from stage2_speed import adam, alternating_seconds, stage2_config, training_batches  # the script's own folder
+from hydra import compose, initialize_config_dir
+from omegaconf import DictConfig
+from stage2_speed import (  # the script's own folder
+    CONF,
+    adam,
+    alternating_seconds,
+    stage2_config,
+    training_batches,
+)
 
 import latcoop.components.compensators.direct as direct
 import latcoop.components.compensators.pyramid_lstm as pyramid_lstm
@@ -69,9 +79,16 @@ def put_back_eager_gathering() -> None:
 CHANGES: dict[str, Callable[[], None]] = {"resample": put_back_torch_resampling, "gather": put_back_eager_gathering}
 
 
+def detector_config(overrides: list[str]) -> DictConfig:
+    """DiscoNet's own training on the default world, batches of 8."""
+    with initialize_config_dir(config_dir=CONF, version_base=None):
+        return compose("config", overrides=["method=disconet", "data=default", "data.batch_size=8", *overrides])
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--init", required=True, help="the trained DiscoNet checkpoint (stage 1)")
+    parser.add_argument("--init", help="the trained DiscoNet checkpoint (stage 1; not with --stage1)")
+    parser.add_argument("--stage1", action="store_true", help="time DiscoNet's own training step instead of stage 2")
     parser.add_argument("--precision", choices=("32-true", "bf16-mixed"), default="bf16-mixed")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--rounds", type=int, default=3)
@@ -79,7 +96,9 @@ def main() -> None:
     parser.add_argument("overrides", nargs="*", help="extra config overrides (both copies)")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    cfg = stage2_config(args.init, overrides=args.overrides)
+    if args.stage1 == bool(args.init):
+        parser.error("give --init (stage 2 on that DiscoNet) or --stage1, not both")
+    cfg = detector_config(args.overrides) if args.stage1 else stage2_config(args.init, overrides=args.overrides)
     CHANGES[args.change]()
     models = []
     for old in (True, False):
