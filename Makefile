@@ -46,7 +46,7 @@ install: $(COMPILED) ## Create .venv (if missing) and install latcoop with dev t
 demo: $(STAMP) ## Train DiscoNet, then SyncNet on it; test DiscoNet at latency 0 and 5 frames and SyncNet at 5; print the table (the steps: python -m latcoop.tools.demo --print)
 	$(BIN)/python -m latcoop.tools.demo --runs $(RUNS)
 
-benchmark: $(COMPILED) ## The paper's comparison on the default world -> docs/results/ (53 min from a fresh clone on 2 cores, two steps at a time, 2026-12-22; see docs/results/benchmark.md)
+benchmark: $(COMPILED) ## The paper's comparison on the default world -> docs/results/ (38 min from a fresh clone on 2 cores, two steps at a time, 2026-12-24; see docs/results/benchmark.md)
 	$(BIN)/python -m latcoop.benchmark --preset full --out docs/results --jobs $(BENCH_JOBS)
 
 benchmark-quick: $(COMPILED) ## A small version of `make benchmark` for iterating -> runs/benchmark-quick-report/ (12 min at 1 thread beside a second run, 2026-12-18)

@@ -1,7 +1,7 @@
 """Stage-2 step time with oneDNN's kernel cache at its default size (1024) and at latcoop's (8192).
 
     python benchmarks/kernel_cache.py --init runs/benchmark/train/disconet/checkpoints/last.ckpt [--pairs 4] [overrides]
-    python benchmarks/kernel_cache.py --init ... --misses     # also: how many kernels each setting compiles
+    python benchmarks/kernel_cache.py --init ... --misses     # also: how many kernels each setting compiles, and in how long
 
 The cache size is read once per process, so the two settings cannot share one: each measurement is
 a run of ``stage2_speed.py`` (bf16-mixed, one thread) in its own process, the two settings
@@ -45,8 +45,10 @@ def main() -> None:
     if args.misses:
         for size in SIZES:
             output = run(size, args.init, args.overrides, verbose=True)
-            print(f"cache {size}: {output.count('create:cache_miss')} kernels compiled, "
-                  f"{output.count('create:cache_hit')} found in the cache")
+            # oneDNN's verbose line of a made kernel ends with the milliseconds it took
+            compiled = [float(line.rsplit(",", 1)[1]) for line in output.splitlines() if ",create:cache_miss," in line]
+            print(f"cache {size}: {len(compiled)} kernels compiled in {sum(compiled):.0f} ms, "
+                  f"{output.count('create:cache_hit')} found in the cache (6 steps: 3 batches, twice)")
     totals = {size: 0.0 for size in SIZES}
     for pair in range(args.pairs):
         order = SIZES if pair % 2 == 0 else SIZES[::-1]
@@ -55,8 +57,9 @@ def main() -> None:
             totals[size] += times[size]
         print(f"pair {pair + 1}: cache 1024 {times['1024']:.3f} s/step, cache 8192 {times['8192']:.3f} s/step, "
               f"{times['1024'] / times['8192']:.2f}x", flush=True)
-    print(f"mean: {totals['1024'] / args.pairs:.3f} against {totals['8192'] / args.pairs:.3f} s/step, "
-          f"{totals['1024'] / totals['8192']:.2f}x")
+    if args.pairs:
+        print(f"mean: {totals['1024'] / args.pairs:.3f} against {totals['8192'] / args.pairs:.3f} s/step, "
+              f"{totals['1024'] / totals['8192']:.2f}x")
 
 
 if __name__ == "__main__":

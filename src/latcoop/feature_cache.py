@@ -91,10 +91,13 @@ class FeatureCache:
             # shuffled keys reach nearly the largest one in the first batch, so growing by a quarter
             # keeps both the copies and the unused rows few
             rows = min(max(size, rows + rows // 4), most)
-            grown = encoded.new_zeros(rows, *encoded.shape[1:])
+            # uninitialised: only filled rows are ever read, and the pages of rows never filled are
+            # never touched, so they cost no memory (a split's table is ~1.6 GB once every frame is in)
+            grown = encoded.new_empty(rows, *encoded.shape[1:])
             grown_filled = torch.zeros(rows, dtype=torch.bool, device=encoded.device)
             if table is not None:
-                grown[: table.shape[0]] = table
+                kept = filled.nonzero().flatten()
+                grown[kept] = table[kept]
                 grown_filled[: filled.shape[0]] = filled
             table, filled = grown, grown_filled
             self.tables[split] = (table, filled)

@@ -65,6 +65,19 @@ def test_grids_given_as_a_function_are_gathered_only_for_the_rows_to_encode():
         assert asked == []
 
 
+def test_a_growing_table_keeps_its_rows():
+    """Keys beyond the table grow it (its new rows left uninitialised): the rows filled before stay."""
+    torch.manual_seed(0)
+    encoder, cache = Counting().eval(), FeatureCache(max_gib=1.0)
+    grids = torch.randn(3, 2, 8, 8)
+    with torch.no_grad():
+        cache.features(encoder, grids[:2], torch.tensor([0, 1]), "train")
+        cache.features(encoder, grids[2:], torch.tensor([50]), "train")  # far beyond the 2 rows
+        assert cache.tables["train"][0].shape[0] >= 51 and encoder.rows == [2, 1]
+        torch.testing.assert_close(cache.features(encoder, grids, torch.tensor([0, 1, 50]), "train"), encoder.conv(grids))
+    assert encoder.rows == [2, 1]
+
+
 def test_over_the_memory_limit_the_split_is_encoded_as_usual():
     encoder = Counting().eval()
     cache = FeatureCache(max_gib=3 * 4 * 4 * 4 * 3 / 2**30)  # room for 3 rows of [3, 4, 4] float32

@@ -20,7 +20,8 @@ from latcoop.types import CollabBatch, Compensated
 
 class IntermediatePipeline(Pipeline):
     """Encoder -> warp -> compensator -> fuser -> head; ``out`` also carries what the losses and the
-    skill read: ``estimate`` (Compensated), ``link_ego``, ``stale``, ``ego``, ``fused``."""
+    skill read: ``estimate`` (Compensated), ``link_ego``, ``stale``, ``ego``, ``fused``, and
+    ``links`` ([E, 2]: the sample and slot of each link)."""
 
     stage = "feature"
 
@@ -54,7 +55,7 @@ class IntermediatePipeline(Pipeline):
             else:
                 attention_fn = self.fuser.attention if self.fuser.has_attention else None
                 estimate = self.compensator(received, batch.tau[mask], link_ego, attention_fn)
-            out.update(estimate=estimate, link_ego=link_ego, stale=received[:, -1], ego=ego)
+            out.update(estimate=estimate, link_ego=link_ego, stale=received[:, -1], ego=ego, links=links)
             if isinstance(self.oracle, float):  # a fraction s of the way from the stale map to the target
                 stale = received[:, -1]
                 estimate = Compensated(feature=stale + self.oracle * (self.targets(batch, out)["feature"] - stale))
@@ -90,7 +91,7 @@ class IntermediatePipeline(Pipeline):
         estimate, ego = out["estimate"], out["ego"]
         with torch.no_grad():
             if self.caching(batch):
-                current = _grids_of_rows(batch.current_bev, mask.nonzero())
+                current = _grids_of_rows(batch.current_bev, out["links"])
                 sent = self.feature_cache.features(self.encoder, current, batch.current_key[mask], split_of(batch))
             else:
                 sent = self.encoder(batch.current_bev[mask]).feature
