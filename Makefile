@@ -67,7 +67,7 @@ benchmark-robustness: $(COMPILED) ## AP against pose error (std 0-0.6 m / deg) a
 benchmark-bandwidth: $(COMPILED) ## Latency from message size: DiscoNet per compression / precision (and SyncNet) against link rate, two steps at a time, 41 min on 2 cores (reuses `make benchmark`'s DiscoNet) -> docs/results/bandwidth/
 	$(BIN)/python -m latcoop.benchmark --preset bandwidth --out docs/results/bandwidth --jobs 2
 
-benchmark-e2e: $(COMPILED) ## SyncNet end to end (experiment=syncnet_e2e, the recipe that meets the tau = 5 target) and its fair baseline, swept at tau = 0-10, 36 min on 2 cores (reuses `make benchmark`'s DiscoNet; 2026-12-24, see docs/results/e2e/benchmark.md) -> docs/results/e2e/
+benchmark-e2e: $(COMPILED) ## SyncNet end to end (experiment=syncnet_e2e, the recipe that meets the tau = 5 target) and its fair baseline, swept at tau = 0-10, 35 min on 2 cores (reuses `make benchmark`'s DiscoNet; 2026-12-24, see docs/results/e2e/benchmark.md) -> docs/results/e2e/
 	$(BIN)/python -m latcoop.benchmark --preset e2e --out docs/results/e2e
 
 bench-cost: $(COMPILED) ## Parameters and forward time per ego frame of every compensator -> docs/results/compensator_cost.txt

@@ -1,5 +1,5 @@
 # @package _global_
-# The recipe that wins back 62-64 % of DiscoNet's AP@0.5 loss at tau = 5 (round ddp_long and
+# The recipe that wins back 61-64 % of DiscoNet's AP@0.5 loss at tau = 5 (round ddp_long and
 # make benchmark-e2e, docs/results/findings.md): SyncNet's estimation and time modulation around
 # the one-pass U-Net (method=disconet_syncnet_direct), trained on a trained DiscoNet end to end (its encoder frozen,
 # fuser and head fine-tuned at a tenth of the lr) towards the extrapolated target, 1200 steps of 8
