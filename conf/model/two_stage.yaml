@@ -3,5 +3,5 @@
 defaults:
   - default
   - _self_
-init_from: ???
+init_from: null   # required: the trained detector's checkpoint (`latcoop fit` refuses a frozen part that nothing loads)
 freeze: [encoder, fuser, head]

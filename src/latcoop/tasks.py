@@ -51,6 +51,8 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         cfg = with_checkpoint_config(cfg, checkpoint, cfg.ckpt_path, HydraConfig.get().overrides.task)
     if task == "fit":
         cfg = with_learnable_latency(cfg, HydraConfig.get().overrides.task)
+        if checkpoint is None:
+            check_frozen_parts_load(cfg)
         if cfg.trainer.get("max_epochs") == 0:
             log.warning("trainer.max_epochs=0: nothing is trained; the run validates%s the initial weights.",
                         " and tests" if cfg.get("test_after_fit", True) else "")
@@ -114,6 +116,20 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         atomic_write_text(run_dir / "results.json", json.dumps(results, indent=2))
         print_results(results)
     return results
+
+
+def check_frozen_parts_load(cfg: DictConfig) -> None:
+    """A fit that freezes parts (``model.freeze``, e.g. ``model=two_stage``) must load them from
+    ``model.init_from``: frozen at their random initial weights, they would train a compensator
+    on a detector that detects nothing, silently."""
+    frozen = list(cfg.model.get("freeze") or [])
+    if frozen and not cfg.model.get("init_from"):
+        raise ConfigError(
+            f"model.freeze=[{', '.join(frozen)}] freezes parts that nothing loads: model.init_from is not set, "
+            "so they would stay at their random initial weights. Pass the trained detector, e.g. "
+            "model.init_from=runs/fit/<date>/checkpoints/last.ckpt (from `latcoop fit method=disconet`), "
+            "or model.freeze=[] to train every part from scratch."
+        )
 
 
 def with_learnable_latency(cfg: DictConfig, overrides: list[str]) -> DictConfig:

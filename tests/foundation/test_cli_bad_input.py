@@ -43,6 +43,10 @@ CASES = {
     "unknown precision": (["fit", *QUICK, "encoder.precision=int4"], "encoder.precision='int4' is not a message precision"),
     "weights in half precision": (["fit", *QUICK, "trainer.precision=bf16-true"], "Use trainer.precision=bf16-mixed"),
     "rate unit misspelt": (["fit", *QUICK, "channel=bandwidth", "channel.rate_mbps=10"], "did you mean channel.rate_mbit_s="),
+    # a frozen part must come from a trained detector, not stay at its random initial weights
+    "two-stage without its detector": (["fit", *QUICK, "compensator=syncnet", "model=two_stage"],
+                                       "model.freeze=[encoder, fuser, head] freezes parts that nothing loads"),
+    "frozen encoder without a checkpoint": (["fit", *QUICK, "model.freeze=[encoder]"], "model.init_from is not set"),
 }
 
 

@@ -106,8 +106,6 @@ def test_yaml_states_exactly_the_constructor_arguments(group, stem):
 def test_yaml_composes_and_builds_its_component(group, stem, tmp_path):
     folder = FOLDERS[group]
     overrides = [f"{folder}={stem}"]
-    if (group, stem) == ("model", "two_stage"):
-        overrides.append("model.init_from=null")  # `???`: the trained detector is the user's to give
     cfg = compose_config(overrides, tmp_path)  # interpolations resolve against the whole run config
     args = plain(cfg[folder])
     if group == "model":
