@@ -1,0 +1,63 @@
+"""What ``latcoop fit`` checks and adjusts in its config before it trains: the parts it freezes
+must be loaded from a trained detector, and a learnable compensator must train under a latency."""
+
+from __future__ import annotations
+
+import logging
+
+from omegaconf import DictConfig, OmegaConf, open_dict
+
+from latcoop.errors import ConfigError
+
+log = logging.getLogger("latcoop")
+
+
+def check_frozen_parts_load(cfg: DictConfig) -> None:
+    """A fit that freezes parts (``model.freeze``, e.g. ``model=two_stage``) must load them from
+    ``model.init_from``: frozen at their random initial weights, they would train a compensator
+    on a detector that detects nothing, silently."""
+    frozen = list(cfg.model.get("freeze") or [])
+    if frozen and not cfg.model.get("init_from"):
+        raise ConfigError(
+            f"model.freeze=[{', '.join(frozen)}] freezes parts that nothing loads: model.init_from is not set, "
+            "so they would stay at their random initial weights. Pass the trained detector, e.g. "
+            "model.init_from=runs/fit/<date>/checkpoints/last.ckpt (from `latcoop fit method=disconet`), "
+            "or model.freeze=[] to train every part from scratch."
+        )
+
+
+def with_learnable_latency(cfg: DictConfig, overrides: list[str]) -> DictConfig:
+    """A learnable compensator trained without latency returns its input and learns nothing.
+
+    When the command line does not choose a channel, such a run trains under the paper's random
+    latency (``channel=exponential``) instead of ``ideal``; when it chose ``ideal``, say so in one line.
+    """
+    from importlib import resources
+
+    from latcoop.registry import REGISTRY
+
+    curriculum = "latency_curriculum" in (cfg.get("callbacks") or {})
+    if curriculum or cfg.channel.get("name") != "ideal":
+        return cfg
+    fuser, compensator = REGISTRY.get("fuser", cfg.fuser.name), REGISTRY.get("compensator", cfg.compensator.name)
+    # early and late fusion carry no features; a detection compensator (Kalman) has no passthrough
+    if fuser.stage != "feature" or compensator.level != "feature" or compensator.passthrough:
+        return cfg
+    named = any(o.lstrip("+~").split("=", 1)[0] in ("channel", "experiment") for o in overrides)
+    if named:
+        log.warning(
+            "compensator=%s trains under channel=ideal (tau = 0 on every link): it returns the received "
+            "feature unchanged and learns nothing. Use channel=exponential or callbacks=curriculum.",
+            cfg.compensator.name,
+        )
+        return cfg
+    exponential = OmegaConf.load(str(resources.files("latcoop.conf") / "channel" / "exponential.yaml"))
+    cfg = cfg.copy()
+    with open_dict(cfg):
+        cfg.channel = exponential  # its max_tau interpolates this run's latency block
+    log.info(
+        "note: compensator=%s learns nothing at tau = 0, so it trains under channel=exponential (mean %s "
+        "frames, clipped to %s); name channel=... to choose another.",
+        cfg.compensator.name, cfg.channel.mean, cfg.channel.max_tau,
+    )
+    return cfg
