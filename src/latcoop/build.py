@@ -48,14 +48,14 @@ def build_model(cfg: DictConfig, warm_start: bool = True) -> CollaborativeDetect
     metric = plain(cfg.metric) if cfg.get("metric") is not None else None
     return CollaborativeDetector(
         **parts, **model_args, metric=metric, config=stored_part(cfg),
-        init_loader=init_from_checkpoint, teacher_loader=model_from_checkpoint,
+        init_loader=init_from_checkpoint, teacher_loader=teacher_from_checkpoint,
     )
 
 
 def init_from_checkpoint(model: nn.Module, path: str) -> set[str]:
     """``model.init_from``: load the checkpoint's tensors that ``model`` has with the same shape
     (non-strict), say what was loaded and what starts fresh, and return the loaded names."""
-    state = load_checkpoint(path)["state_dict"]
+    state = load_checkpoint(path, key="model.init_from")["state_dict"]
     own = model.state_dict()
     usable = {k: v for k, v in state.items() if k in own and own[k].shape == v.shape}
     model.load_state_dict(usable, strict=False)
@@ -82,6 +82,11 @@ def model_from_checkpoint(path: str, checkpoint: dict | None = None) -> Collabor
     model = build_model(cfg, warm_start=False)
     model.load_state_dict(checkpoint["state_dict"])
     return model
+
+
+def teacher_from_checkpoint(path: str) -> CollaborativeDetector:
+    """``model.teacher``: the distillation teacher, rebuilt from its checkpoint."""
+    return model_from_checkpoint(path, load_checkpoint(path, key="model.teacher"))
 
 
 def checkpoint_validation(path: str, channel: dict, model_keys: dict | None = None) -> tuple[CollaborativeDetector, Any]:

@@ -15,12 +15,12 @@ from latcoop.errors import DataError
 OVERRIDES_KEY = "latcoop_overrides"
 
 
-def load_checkpoint(path: str | Path) -> dict[str, Any]:
+def load_checkpoint(path: str | Path, key: str = "ckpt_path") -> dict[str, Any]:
     """Load a Lightning checkpoint on the CPU (tensors and plain data only); a missing, unreadable
-    or unsafe file is a DataError."""
+    or unsafe file is a DataError. ``key``: the config key that named the file, for the message."""
     path = Path(path).expanduser()
     if not path.is_file():
-        raise DataError(f"Checkpoint not found: {path}. Pass ckpt_path=<run folder>/checkpoints/last.ckpt of a finished run.")
+        raise DataError(f"Checkpoint not found: {path}. Pass {key}=<run folder>/checkpoints/last.ckpt of a finished run.")
     try:
         # weights_only: only tensors and plain data are unpickled, so a crafted file cannot run code
         # (latcoop's own checkpoints hold nothing else)

@@ -47,6 +47,10 @@ CASES = {
     "two-stage without its detector": (["fit", *QUICK, "compensator=syncnet", "model=two_stage"],
                                        "model.freeze=[encoder, fuser, head] freezes parts that nothing loads"),
     "frozen encoder without a checkpoint": (["fit", *QUICK, "model.freeze=[encoder]"], "model.init_from is not set"),
+    "detector checkpoint missing": (["fit", *QUICK, "model.init_from=/nonexistent/last.ckpt"],
+                                    "Checkpoint not found: /nonexistent/last.ckpt. Pass model.init_from="),
+    "teacher checkpoint missing": (["fit", *QUICK, "model.teacher=/nonexistent/last.ckpt"],
+                                   "Checkpoint not found: /nonexistent/last.ckpt. Pass model.teacher="),
 }
 
 
