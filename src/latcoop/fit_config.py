@@ -1,9 +1,10 @@
-"""What ``latcoop fit`` checks and adjusts in its config before it trains: the parts it freezes
+"""What ``latcoop fit`` checks and adjusts before it trains: the parts it freezes
 must be loaded from a trained detector, and a learnable compensator must train under a latency."""
 
 from __future__ import annotations
 
 import logging
+from typing import Any, Optional
 
 from omegaconf import DictConfig, OmegaConf, open_dict
 
@@ -12,18 +13,26 @@ from latcoop.errors import ConfigError
 log = logging.getLogger("latcoop")
 
 
-def check_frozen_parts_load(cfg: DictConfig) -> None:
+def check_frozen_parts_load(model: Any, init_from: Optional[str]) -> None:
     """A fit that freezes parts (``model.freeze``, e.g. ``model=two_stage``) must load them from
     ``model.init_from``: frozen at their random initial weights, they would train a compensator
-    on a detector that detects nothing, silently."""
-    frozen = list(cfg.model.get("freeze") or [])
-    if frozen and not cfg.model.get("init_from"):
+    on a detector that detects nothing, silently. ``model``: the built CollaborativeDetector."""
+    unloaded = model.frozen_but_not_loaded()
+    if not unloaded:
+        return
+    frozen = f"model.freeze=[{', '.join(model.frozen)}]"
+    if not init_from:
         raise ConfigError(
-            f"model.freeze=[{', '.join(frozen)}] freezes parts that nothing loads: model.init_from is not set, "
+            f"{frozen} freezes parts that nothing loads: model.init_from is not set, "
             "so they would stay at their random initial weights. Pass the trained detector, e.g. "
             "model.init_from=runs/fit/<date>/checkpoints/last.ckpt (from `latcoop fit method=disconet`), "
             "or model.freeze=[] to train every part from scratch."
         )
+    raise ConfigError(
+        f"{frozen} freezes {', '.join(unloaded)}, which model.init_from={init_from} does not hold (a detector "
+        "with another component or shape there), so it would stay at its random initial weights. Pass a "
+        f"checkpoint of the same {', '.join(unloaded)}, or leave {', '.join(unloaded)} out of model.freeze."
+    )
 
 
 def with_learnable_latency(cfg: DictConfig, overrides: list[str]) -> DictConfig:

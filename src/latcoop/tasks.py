@@ -52,8 +52,6 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         cfg = with_checkpoint_config(cfg, checkpoint, cfg.ckpt_path, HydraConfig.get().overrides.task)
     if task == "fit":
         cfg = with_learnable_latency(cfg, HydraConfig.get().overrides.task)
-        if checkpoint is None:
-            check_frozen_parts_load(cfg)
         if cfg.trainer.get("max_epochs") == 0:
             log.warning("trainer.max_epochs=0: nothing is trained; the run validates%s the initial weights.",
                         " and tests" if cfg.get("test_after_fit", True) else "")
@@ -69,6 +67,8 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     model = build_model(cfg, warm_start=checkpoint is None or task == "fit")  # resuming needs init_lr_scale's groups
     if checkpoint is not None:
         check_fits(model, checkpoint["state_dict"], cfg.ckpt_path)
+    elif task == "fit":  # a resumed fit restores every tensor from its checkpoint
+        check_frozen_parts_load(model, cfg.model.get("init_from"))
     earlier_metrics = _metrics_before_resume(run_dir, cfg.ckpt_path, checkpoint) if task == "fit" else None
     quiet = not cfg.get("verbose", False)
     if quiet:

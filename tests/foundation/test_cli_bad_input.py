@@ -76,6 +76,16 @@ def test_a_checkpoint_of_another_architecture_is_one_line(capsys, isolated_runs,
     _check(["test", *QUICK, f"ckpt_path={ckpt}", "fuser=v2vnet"], "does not fit the model", capsys, isolated_runs)
 
 
+def test_freezing_a_part_the_checkpoint_lacks_is_one_line(capsys, isolated_runs, tmp_path):
+    """A detector trained with the parameterless mean fuser holds no DiscoNet fuser to freeze."""
+    assert main(["fit", *QUICK, "fuser=mean", f"hydra.run.dir={tmp_path / 'trained'}"]) == 0
+    ckpt = tmp_path / "trained" / "checkpoints" / "last.ckpt"
+    fit = ["fit", *QUICK, "fuser=disconet", f"model.init_from={ckpt}"]
+    _check([*fit, "model.freeze=[encoder,fuser,head]"], f"freezes fuser, which model.init_from={ckpt} does not hold",
+           capsys, isolated_runs)
+    assert main([*fit, "model.freeze=[encoder,head]", f"hydra.run.dir={tmp_path / 'stage2'}"]) == 0
+
+
 def test_a_key_of_the_checkpoints_own_component_says_how_to_set_it(capsys, isolated_runs, tmp_path):
     """Evaluating a FASE run, `compensator.fuse_attention=false` alone names a key of FASE, which
     the default compensator this command line composes lacks: one line says to name the group too,
