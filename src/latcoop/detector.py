@@ -188,14 +188,6 @@ class CollaborativeDetector(L.LightningModule):
             getattr(self, part).eval()
         return self
 
-    def frozen_but_not_loaded(self) -> list[str]:
-        """The frozen parts with a parameter that ``init_from`` did not load (all of them without it):
-        frozen at their random initial weights, they would never learn."""
-        return [
-            part for part in self.frozen
-            if any(f"{part}.{name}" not in self.initialised for name, _ in getattr(self, part).named_parameters())
-        ]
-
     def _freeze(self, part: str) -> None:
         if part not in PARTS:
             raise ConfigError(f"model.freeze names '{part}', which is not a part; use any of {', '.join(PARTS)}.")

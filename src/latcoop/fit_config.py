@@ -17,7 +17,10 @@ def check_frozen_parts_load(model: Any, init_from: Optional[str]) -> None:
     """A fit that freezes parts (``model.freeze``, e.g. ``model=two_stage``) must load them from
     ``model.init_from``: frozen at their random initial weights, they would train a compensator
     on a detector that detects nothing, silently. ``model``: the built CollaborativeDetector."""
-    unloaded = model.frozen_but_not_loaded()
+    unloaded = [  # frozen parts with a parameter init_from did not load (all of them without it)
+        part for part in model.frozen
+        if any(f"{part}.{name}" not in model.initialised for name, _ in getattr(model, part).named_parameters())
+    ]
     if not unloaded:
         return
     frozen = f"model.freeze=[{', '.join(model.frozen)}]"
