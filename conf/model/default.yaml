@@ -20,6 +20,10 @@ estimate_weight: 1.0
 # A warping compensator's flow trained on the world's own motion (latcoop.flow_loss; synthetic data,
 # which knows where every car was): mean flow error in cells on moved cells + static_weight x static.
 flow_weight: 0.0
+# A forward-moving compensator's displacement (bev_flow) trained on the tracks' future
+# (latcoop.data.motion.forward_motion, what annotated tracks give): mean error in feature cells on
+# the cells a car covers + static_weight x elsewhere.
+motion_weight: 0.0
 # Received grids of a frozen (two-stage) or evaluating encoder are encoded once and looked up by
 # agent-frame after that (latcoop.feature_cache): at most this many GiB per split; 0 = off.
 feature_cache_gib: 4.0
@@ -44,3 +48,8 @@ distill_weight: 1.0
 # A number s in (0, 1): the stale map moved a fraction s of the way to the target (skill 1 - (1 - s)^2):
 # how good an estimate the detector needs.
 oracle: false
+# Evaluation only: the same checkpoint with its compensator bypassed (the newest received message
+# goes to the fuser, or late fusion, as it is; every other weight unchanged), so that
+# `latcoop test ckpt_path=... model.bypass_compensator=true` beside the plain test measures what the
+# compensator itself adds. fit refuses it; a model without a compensator has nothing to bypass.
+bypass_compensator: false

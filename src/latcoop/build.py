@@ -155,6 +155,8 @@ def build_datamodule(cfg: DictConfig) -> L.LightningDataModule:
     model = cfg.get("model") or {}
     if _takes("data", data_name, "motion_flow") and (float(model.get("flow_weight") or 0) > 0 or model.get("oracle") in MOTION_ORACLES):
         extra["motion_flow"] = True
+    if _takes("data", data_name, "forward_motion") and float(model.get("motion_weight") or 0) > 0:
+        extra["forward_motion"] = True  # the tracks' future supervises (and, at test, scores) the motion estimate
     return registry.build("data", plain(cfg.data), **extra)
 
 

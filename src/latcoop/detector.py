@@ -19,7 +19,9 @@ from latcoop.contracts import Parts
 from latcoop.errors import ConfigError
 from latcoop.feature_cache import FeatureCache
 from latcoop.losses import Distillation, Objective, TeacherLoader
+from latcoop.latency import FRAME_S
 from latcoop.metrics import split_metrics
+from latcoop.motion_error import MotionError
 from latcoop.optim import OptimiserSettings
 from latcoop.pairing import check_parts
 from latcoop.pictures.predictions import batch_records, link_maps
@@ -60,9 +62,11 @@ class CollaborativeDetector(L.LightningModule):
         static_weight: float = 0.5,
         estimate_weight: float = 1.0,
         flow_weight: float = 0.0,
+        motion_weight: float = 0.0,
         feature_cache_gib: float = 4.0,
         metric: Optional[dict] = None,
         oracle: Union[bool, str, float] = False,
+        bypass_compensator: bool = False,
         config: Optional[dict] = None,
         init_loader: Optional[InitLoader] = None,
         teacher_loader: Optional[TeacherLoader] = None,
@@ -78,7 +82,7 @@ class CollaborativeDetector(L.LightningModule):
         self.optimiser = OptimiserSettings(lr, weight_decay, lr_milestones, lr_gamma, init_lr_scale)
         self.initialised: set[str] = set()  # parameter names loaded by init_from
         weights = dict(detection=detection_weight, fused=fused_weight, feature=feature_weight,
-                       attention=attention_weight, estimate=estimate_weight, flow=flow_weight)
+                       attention=attention_weight, estimate=estimate_weight, flow=flow_weight, motion=motion_weight)
         # Knowledge distillation (DiscoNet): an early-fusion checkpoint, loaded at the first training step.
         distillation = Distillation(teacher, distill_weight, encoder.channels, range_m, teacher_loader) if teacher else None
         self.objective = Objective(head, compensator, weights, feature_loss, static_weight, range_m, distillation)
@@ -87,9 +91,15 @@ class CollaborativeDetector(L.LightningModule):
         mode = oracle_mode(oracle)
         # A frozen (or evaluating) encoder's features of received grids, by agent-frame key.
         self.feature_cache = FeatureCache(feature_cache_gib) if feature_cache_gib > 0 else None
-        self.pipeline = make_pipeline(parts, range_m, mode, self.feature_cache)
+        if bypass_compensator and compensator.passthrough:
+            raise ConfigError(
+                "model.bypass_compensator=true evaluates a checkpoint without its compensator, but this model's "
+                "compensator passes the message on already (none): there is nothing to bypass."
+            )
+        self.pipeline = make_pipeline(parts, range_m, mode, self.feature_cache, bool(bypass_compensator))
         self.metrics = split_metrics(metric)
         self.skill = nn.ModuleDict({s: FeatureSkill() for s in ("val", "test")})
+        self.motion_error = nn.ModuleDict({s: MotionError(range_m, FRAME_S) for s in ("val", "test")})
         if init_from:
             if init_loader is None:
                 raise ConfigError(f"model.init_from={init_from} needs a checkpoint loader; build the detector with latcoop.build.build_model.")
@@ -141,6 +151,9 @@ class CollaborativeDetector(L.LightningModule):
             true, moving = targets["feature"], targets["moving"]
             self.skill[stage].update(batch.tau[batch.neighbour_mask], squared_errors(estimate.feature.detach(), true, moving),
                                      squared_errors(out["stale"], true, moving), estimate.confidence, moving)
+            if estimate.displacement is not None and batch.forward_motion is not None:  # latcoop.motion_error
+                mask = batch.neighbour_mask
+                self.motion_error[stage].update(estimate.displacement, batch.forward_motion[mask], batch.tau[mask])
 
     def validation_step(self, batch: CollabBatch, batch_idx: int) -> None:
         self._evaluate(batch, "val")
@@ -162,6 +175,10 @@ class CollaborativeDetector(L.LightningModule):
             # compute() is synchronised across DDP ranks, so every rank logs the same keys
             self.log_dict({f"{stage}/{k}": v for k, v in skill.compute().items() if not torch.isnan(v)})
         skill.reset()
+        motion = self.motion_error[stage]
+        if motion.update_called:
+            self.log_dict({f"{stage}/{k}": v for k, v in motion.compute().items()})
+        motion.reset()
 
     def _forget_features(self) -> None:
         """A trainable encoder changes between epochs: its cached features must not outlive them."""

@@ -38,6 +38,17 @@ def check_frozen_parts_load(model: Any, init_from: Optional[str]) -> None:
     )
 
 
+def check_no_bypass(cfg: DictConfig) -> None:
+    """``model.bypass_compensator`` is an evaluation switch: a fit with it would train the detector
+    without the compensator it saves."""
+    if (cfg.get("model") or {}).get("bypass_compensator"):
+        raise ConfigError(
+            "model.bypass_compensator=true is for evaluating a checkpoint (latcoop test / validate / predict "
+            "ckpt_path=...): fit would train without the compensator it saves. Drop it, or use compensator=none "
+            "to train without one."
+        )
+
+
 def with_learnable_latency(cfg: DictConfig, overrides: list[str]) -> DictConfig:
     """A learnable compensator trained without latency returns its input and learns nothing.
 

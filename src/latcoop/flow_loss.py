@@ -117,3 +117,28 @@ def grid_moved_by_true_motion(grid: Tensor, motion_flow: Tensor, range_m: float)
     Nearest-cell reads: occupancy stays 0 or 1, as the encoder knows it."""
     cell_m = 2 * range_m / grid.shape[-1]
     return sample_flow(grid, motion_flow[:, :2] / cell_m, mode="nearest") * motion_flow[:, 2:3]
+
+
+def target_displacement(forward_motion: Tensor, size: tuple[int, int], range_m: float) -> tuple[Tensor, Tensor]:
+    """The tracks' future at the feature map's resolution: ``forward_motion`` [E, 3, H, W] (x, y
+    metres and covered, per grid cell) -> (displacement [E, 2, h, w] in feature cells, covered
+    [E, 1, h, w]: the share of the cell a car covers at t - tau)."""
+    covered = F.adaptive_avg_pool2d(forward_motion[:, 2:3], size)
+    moved = F.adaptive_avg_pool2d(forward_motion[:, :2] * forward_motion[:, 2:3], size)
+    cell_m = 2 * range_m / size[1]
+    return moved / covered.clamp_min(1e-6) / cell_m, covered
+
+
+def motion_loss(displacement: Tensor, forward_motion: Tensor, range_m: float, static_weight: float) -> Tensor:
+    """``model.motion_weight``: mean absolute displacement error (cells) on the cells a car covers
+    (moving or parked), plus ``static_weight`` times the mean on the others (target 0).
+    ``displacement`` [E, 2, h, w] as ``Compensated.displacement``."""
+    target, covered = target_displacement(forward_motion, tuple(displacement.shape[-2:]), range_m)
+    error = (displacement - target).abs().sum(1, keepdim=True)
+    car = covered > 0.25
+    loss = error.new_zeros(())
+    if car.any():
+        loss = loss + error[car].mean()
+    if (~car).any():
+        loss = loss + static_weight * error[~car].mean()
+    return loss

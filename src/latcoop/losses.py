@@ -11,7 +11,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from latcoop.errors import ConfigError
-from latcoop.flow_loss import flow_loss
+from latcoop.flow_loss import flow_loss, motion_loss
 from latcoop.geometry.warp import warp_to_ego
 from latcoop.types import CollabBatch
 
@@ -74,7 +74,7 @@ class Objective:
     """The weighted sum of every loss of a batch, and each loss by name (what training logs).
 
     Args:
-        weights: by loss name: detection, fused, feature, attention, estimate, flow.
+        weights: by loss name: detection, fused, feature, attention, estimate, flow, motion.
         feature_loss / static_weight: how a feature estimate is scored (:meth:`feature_loss`).
         distillation: the teacher's loss, or None.
     """
@@ -101,7 +101,7 @@ class Objective:
             total = self.weights["detection"] * det["loss"]
         estimate = out.get("estimate")
         if estimate is not None and any(p.requires_grad for p in self.compensator.parameters()):
-            supervision = self.supervision(batch, out, targets(batch, out))
+            supervision = self.supervision(batch, out, targets)
             for name, value in supervision.items():
                 losses[name] = value
                 total = total + self.weights[name] * value
@@ -122,10 +122,25 @@ class Objective:
             return F.mse_loss(value, target)
         return motion_feature_loss(value, stale, target, moving, self.static_weight)
 
-    def supervision(self, batch: CollabBatch, out: dict[str, Any], targets: dict[str, Optional[Tensor]]) -> dict[str, Tensor]:
+    def supervision(self, batch: CollabBatch, out: dict[str, Any], targets: Targets) -> dict[str, Tensor]:
         """Feature, attention and fused-feature losses against the neighbours' true current frames,
-        and the feature loss of the estimate before time modulation (so the estimator keeps learning
-        while the confidence M is low)."""
+        the feature loss of the estimate before time modulation (so the estimator keeps learning
+        while the confidence M is low), and the flow's and the displacement's against the world's
+        motion. The targets pass (an encoder and fuser pass) runs only when a feature loss counts."""
+        estimate = out["estimate"]
+        losses: dict[str, Tensor] = {}
+        if any(self.weights[name] > 0 for name in ("feature", "fused", "estimate", "attention")):
+            losses.update(self.feature_supervision(batch, out, targets(batch, out)))
+        if self.weights["flow"] > 0 and estimate.flow is not None and batch.motion_flow is not None:
+            motion = batch.motion_flow[batch.neighbour_mask]
+            losses["flow"] = flow_loss(estimate.flow, motion, self.range_m, self.static_weight)
+        if self.weights["motion"] > 0 and estimate.displacement is not None and batch.forward_motion is not None:
+            future = batch.forward_motion[batch.neighbour_mask]
+            losses["motion"] = motion_loss(estimate.displacement, future, self.range_m, self.static_weight)
+        return losses
+
+    def feature_supervision(self, batch: CollabBatch, out: dict[str, Any], targets: dict[str, Optional[Tensor]]) -> dict[str, Tensor]:
+        """The feature, fused-feature, estimate and attention losses (``supervision``'s first part)."""
         estimate, stale = out["estimate"], out["stale"]
         true, moving = targets["feature"], targets["moving"]
         losses = {
@@ -136,7 +151,4 @@ class Objective:
             losses["estimate"] = self.feature_loss(estimate.estimate, stale, true, moving)
         if estimate.attention is not None:
             losses["attention"] = F.mse_loss(estimate.attention, targets["attention"][batch.neighbour_mask])
-        if self.weights["flow"] > 0 and estimate.flow is not None and batch.motion_flow is not None:
-            motion = batch.motion_flow[batch.neighbour_mask]
-            losses["flow"] = flow_loss(estimate.flow, motion, self.range_m, self.static_weight)
         return losses

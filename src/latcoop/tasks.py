@@ -27,7 +27,7 @@ from latcoop.callbacks.throughput import run_speed
 from latcoop.checkpoint_config import with_checkpoint_config
 from latcoop.checkpoints import check_fits, load_checkpoint
 from latcoop.errors import ConfigError
-from latcoop.fit_config import check_frozen_parts_load, with_learnable_latency
+from latcoop.fit_config import check_frozen_parts_load, check_no_bypass, with_learnable_latency
 from latcoop.io import atomic_write_text
 from latcoop.message_size import message_bytes
 from latcoop.pictures.predictions import write_predictions
@@ -51,6 +51,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     if checkpoint is not None and task != "fit":
         cfg = with_checkpoint_config(cfg, checkpoint, cfg.ckpt_path, HydraConfig.get().overrides.task)
     if task == "fit":
+        check_no_bypass(cfg)
         cfg = with_learnable_latency(cfg, HydraConfig.get().overrides.task)
         if cfg.trainer.get("max_epochs") == 0:
             log.warning("trainer.max_epochs=0: nothing is trained; the run validates%s the initial weights.",
@@ -190,7 +191,8 @@ def describe(cfg: DictConfig) -> str:
     fraction = f" x{mode:g}" if isinstance(mode, float) else ""  # part of the way to the target
     oracle = "" if not mode else f"+oracle({mode})" if mode in MOTION_ORACLES else f"+oracle({cfg.data.get('supervision', 'current')}{fraction})"
     tag = f" [{cfg.tag}]" if cfg.get("tag") else ""
-    return f"{cfg.encoder.name}/{cfg.fuser.name}+{cfg.compensator.name}/{cfg.head.name}{distilled}{oracle}{tag}"
+    compensator = f"{cfg.compensator.name}(bypassed)" if cfg.model.get("bypass_compensator") else cfg.compensator.name
+    return f"{cfg.encoder.name}/{cfg.fuser.name}+{compensator}/{cfg.head.name}{distilled}{oracle}{tag}"
 
 
 def protocol(cfg: DictConfig, model: Any) -> dict[str, Any]:

@@ -43,6 +43,10 @@ class CollabBatch:
         motion_flow: optional [B, J, 3, H, W] float, in the ego's grid at t: where each cell's content
             was at t - tau_j minus the cell (x, y, metres), and 1 where that is known (0 on cells a
             moved car vacated) (``latcoop.data.motion.motion_flow``); None as ``motion_mask``.
+        forward_motion: optional [B, J, 3, H, W] float, in the ego's grid at t: where the content of
+            each cell at t - tau_j is at t (x, y metres, the point's rigid motion with the car covering
+            it), and 1 where a car covers the cell at t - tau_j (``latcoop.data.motion.forward_motion``,
+            what annotated tracks give); None as ``motion_mask``.
         history_key: optional [B, J, k] int64, an id of each received grid (one per agent-frame of
             the split): equal keys are equal grids, so a frozen encoder's features can be cached.
         current_key: optional [B, J] int64, the id of each neighbour's grid at time t.
@@ -62,6 +66,7 @@ class CollabBatch:
     history_gt_mask: Optional[Tensor] = None
     motion_mask: Optional[Tensor] = None
     motion_flow: Optional[Tensor] = None
+    forward_motion: Optional[Tensor] = None
     history_key: Optional[Tensor] = None
     current_key: Optional[Tensor] = None
     meta: dict = field(default_factory=dict)
@@ -114,6 +119,8 @@ class Compensated:
         confidence: optional [E, 1, h, w] time modulation's confidence M in the estimate.
         flow: optional [E, 2, h, w] the backward flow the estimate was moved along (cells, x then
             y: the estimate at p reads the newest received map at p + flow), for flow supervision.
+        displacement: optional [E, 2, h, w] where each cell of the newest received map moves by the
+            ego's present (cells, x then y; a forward-moving compensator), for motion supervision.
         fuse_attention: whether the fuser weighs the neighbours by ``attention`` (false: it is only
             supervised, and the fuser computes the attention of ``feature``).
     """
@@ -124,6 +131,7 @@ class Compensated:
     estimate: Optional[Tensor] = None
     confidence: Optional[Tensor] = None
     flow: Optional[Tensor] = None
+    displacement: Optional[Tensor] = None
     fuse_attention: bool = True
 
 

@@ -3,7 +3,7 @@
 import numpy as np
 from shapely.geometry import Point, Polygon
 
-from latcoop.data.motion import MARGIN, MIN_MOVE, motion_flow, motion_mask
+from latcoop.data.motion import MARGIN, MIN_MOVE, forward_motion, motion_flow, motion_mask
 from latcoop.data.world.boxes import corners, to_frame
 from latcoop.data.world.config import GridConfig
 
@@ -73,3 +73,33 @@ def test_flow_moves_each_covered_cell_rigidly_into_the_earlier_footprint():
             else:
                 assert known == 1 and dx == 0 and dy == 0  # static (the parked and creeping cars too)
     assert covered >= 6 and vacated >= 3
+
+
+def test_forward_motion_sends_each_covered_cell_rigidly_into_the_later_footprint():
+    boxes = _cars()
+    boxes[:, 0, 4] = 0.3 + 0.1 * np.arange(6)  # the driving car turns as well
+    ego_pose = np.array([1.0, -1.0, 0.4])
+    t, tau = 5, np.array([0, 3])
+    future = forward_motion(boxes, t, tau, ego_pose, GRID)
+    assert future.shape == (2, 3, 32, 32) and future.dtype == np.float32
+    assert np.allclose(future[0, :2], 0, atol=1e-5) and future[0, 2].sum() > 0  # tau = 0: cars covered, none moves
+    centres = (np.arange(32) + 0.5) * GRID.cell - GRID.range
+    polys = [(Polygon(corners(to_frame(boxes[t - 3, n], ego_pose))).buffer(1e-9),
+              Polygon(corners(to_frame(boxes[t, n], ego_pose))).buffer(1e-9), n) for n in range(3)]
+    driving = 0
+    for r, y in enumerate(centres):
+        for c, x in enumerate(centres):
+            dx, dy, covered = future[1, :, r, c]
+            owner = [(then, now, n) for then, now, n in polys if then.contains(Point(x, y))]
+            if not owner:
+                assert covered == 0 and dx == 0 and dy == 0
+                continue
+            then, now, n = owner[0]
+            assert covered == 1 and now.contains(Point(x + dx, y + dy))
+            if n == 0:
+                driving += 1
+                t0, t1 = to_frame(boxes[t - 3, 0], ego_pose), to_frame(boxes[t, 0], ego_pose)
+                assert np.isclose(np.hypot(x - t0[0], y - t0[1]), np.hypot(x + dx - t1[0], y + dy - t1[1]), atol=1e-4)
+            elif n == 1:
+                assert np.hypot(dx, dy) < 1e-5  # parked
+    assert driving >= 6

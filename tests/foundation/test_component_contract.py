@@ -36,7 +36,7 @@ FOLDERS = {**{group: group for group in registry.GROUPS}, "model": "model"}
 # Arguments a builder of latcoop.build passes itself, so that a YAML must not state them.
 INJECTED = {
     "channel": {"message_bytes"},  # build_channel: the bytes per message follow from the model config
-    "data": {"channel", "pose_error", "motion_flow"},  # build_datamodule: from channel=, pose_error=, model=
+    "data": {"channel", "pose_error", "motion_flow", "forward_motion"},  # build_datamodule: from channel=, pose_error=, model=
     # build_model: the parts, root metric, run config, and the checkpoint loaders of init_from and teacher
     "model": {"encoder", "compensator", "fuser", "head", "metric", "config", "init_loader", "teacher_loader"},
 }

@@ -51,6 +51,7 @@ def collate(samples: list[dict]) -> CollabBatch:
         **stacked,
         motion_mask=_stack_optional(samples, "motion_mask"),
         motion_flow=_stack_optional(samples, "motion_flow"),
+        forward_motion=_stack_optional(samples, "forward_motion"),
         history_key=_stack_optional(samples, "history_key"),
         current_key=_stack_optional(samples, "current_key"),
         gt_boxes=gt_boxes,

@@ -70,6 +70,42 @@ def motion_flow(
     return flow
 
 
+def forward_motion(
+    car_boxes: np.ndarray, t: int, tau: np.ndarray, ego_pose: np.ndarray, grid: GridConfig
+) -> np.ndarray:
+    """Float32 [J, 3, H, W]: where the content of each cell at t - tau_j goes by t (the tracks' future).
+
+    The supervision of an estimator that moves the newest received map forward (``bev_flow``): a
+    real dataset gives the same from its annotated tracks. In the ego's frame at t (as the received
+    maps are warped). Channels 0, 1: the displacement (x, y, metres) between t - tau_j and t of the
+    point of the car covering the cell at t - tau_j (its rigid motion: the box's translation and
+    turn), 0 elsewhere; channel 2: 1 where a car (moving or parked) covers the cell at t - tau_j, 0
+    elsewhere. Same arguments as :func:`motion_mask`; a link with tau 0 has zero displacement.
+    """
+    tau = np.asarray(tau, dtype=np.int64)
+    out = np.zeros((len(tau), 3, grid.cells, grid.cells), dtype=np.float32)
+    if len(tau) == 0 or car_boxes.shape[1] == 0:
+        return out
+    pose = np.asarray(ego_pose, dtype=np.float64)
+    cars = car_boxes.shape[1]
+    link = np.repeat(np.arange(len(tau)), cars)
+    then = to_frame(car_boxes[t - tau].astype(np.float64).reshape(-1, 5), pose)  # [J*N, 5]
+    now = to_frame(car_boxes[np.full(len(tau), t)].astype(np.float64).reshape(-1, 5), pose)
+    near = _reaches(then, grid)
+    if not near.any():
+        return out
+    then, now, link = then[near], now[near], link[near]
+    which, rows, cols, along, across = _footprint_cells(then, grid, 0.0)
+    owner = link[which]
+    c1, s1 = np.cos(now[which, 4]), np.sin(now[which, 4])
+    x = (cols + 0.5) * grid.cell - grid.range
+    y = (rows + 0.5) * grid.cell - grid.range
+    out[owner, 0, rows, cols] = now[which, 0] + c1 * along - s1 * across - x
+    out[owner, 1, rows, cols] = now[which, 1] + s1 * along + c1 * across - y
+    out[owner, 2, rows, cols] = 1.0
+    return out
+
+
 def _moved_boxes(car_boxes: np.ndarray, t: int, tau: np.ndarray, ego_pose: np.ndarray, grid: GridConfig):
     """(boxes at t, boxes at t - tau, link) in the ego's frame, of every (link, car) that moved and can
     reach the grid; None if none did."""

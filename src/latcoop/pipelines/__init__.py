@@ -14,6 +14,8 @@ from latcoop.pipelines.late import LatePipeline
 PIPELINES: dict[str, type[Pipeline]] = {p.stage: p for p in (IntermediatePipeline, EarlyPipeline, LatePipeline)}
 
 
-def make_pipeline(parts: Parts, range_m: float, oracle: Union[str, float, None], feature_cache: Optional[FeatureCache]) -> Pipeline:
+def make_pipeline(
+    parts: Parts, range_m: float, oracle: Union[str, float, None], feature_cache: Optional[FeatureCache], bypass: bool = False
+) -> Pipeline:
     """The pipeline of the fuser's stage (the contract check has made sure it is one of them)."""
-    return PIPELINES[parts.fuser.stage](parts, range_m, oracle, feature_cache)
+    return PIPELINES[parts.fuser.stage](parts, range_m, oracle, feature_cache, bypass)

@@ -21,9 +21,15 @@ class Pipeline(ABC):
 
     stage: str
 
-    def __init__(self, parts: Parts, range_m: float, oracle: Union[str, float, None], feature_cache: Optional[FeatureCache]) -> None:
+    def __init__(
+        self, parts: Parts, range_m: float, oracle: Union[str, float, None], feature_cache: Optional[FeatureCache],
+        bypass: bool = False,
+    ) -> None:
         self.encoder, self.compensator, self.fuser, self.head = parts
         self.range_m, self.oracle, self.feature_cache = range_m, oracle, feature_cache
+        # model.bypass_compensator: the newest received message goes to the fuser as it is, the
+        # compensator's weights stay loaded and unused (what the compensator itself adds)
+        self.bypass = bool(bypass)
 
     @abstractmethod
     def forward(self, batch: CollabBatch, skip_head: bool) -> dict[str, Any]:

@@ -29,7 +29,7 @@ class IntermediatePipeline(Pipeline):
         mask = batch.neighbour_mask
         b, j = mask.shape
         # A pass-through compensator only reads the newest frame: encoding the k-1 older ones is waste.
-        passthrough = self.compensator.passthrough
+        passthrough = self.compensator.passthrough or self.bypass
         k = 1 if passthrough else batch.history
         links = mask.nonzero()  # [E, 2]: the (sample, slot) of each present link; only those are encoded
         e = links.shape[0]

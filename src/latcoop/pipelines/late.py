@@ -43,7 +43,7 @@ class LatePipeline(Pipeline):
         raw = out["raw"]
         mask = batch.neighbour_mask
         b, j = mask.shape
-        level = self.compensator.level
+        level = "bypassed" if self.bypass else self.compensator.level
         k = batch.history if level == "detection" else 1
         e = int(mask.sum())
         if e > 0:

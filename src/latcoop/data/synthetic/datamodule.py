@@ -64,10 +64,12 @@ class SyntheticDataModule(CollabDataModule):
         supervision: str = "current",
         pose_error: Optional[PoseError] = None,
         motion_flow: bool = False,
+        forward_motion: bool = False,
         frame_s: float = FRAME_S,
     ) -> None:
         super().__init__(channel, history, max_tau, batch_size, num_workers, cache_dir, shuffle_seed, pose_error, frame_s)
         self.motion_flow = bool(motion_flow)  # batches carry the world's motion (latcoop.data.motion.motion_flow)
+        self.forward_motion = bool(forward_motion)  # ... and the tracks' future (latcoop.data.motion.forward_motion)
         self.supervision = supervision
         self.world: WorldConfig = world_config(frames=frames, town=town, traffic=traffic, agents=agents, lidar=lidar, grid=grid)
         self.plan = split_plan(scenes or {"train": 8, "val": 2, "test": 2}, seeds or {"train": 0, "val": 1, "test": 2})
@@ -95,5 +97,5 @@ class SyntheticDataModule(CollabDataModule):
     def make_dataset(self, split: str, channel: Channel) -> SyntheticCollabDataset:
         return SyntheticCollabDataset(
             self.load_split(split), self.world, split, self.history, self.reach, channel, self.gt_rule,
-            self.supervision, self.pose_error, self.motion_flow,
+            self.supervision, self.pose_error, self.motion_flow, self.forward_motion,
         )

@@ -26,7 +26,7 @@ from torch.utils.data import Dataset
 
 from latcoop.data.channel.base import Channel
 from latcoop.data.groundtruth import check_rule, compact, ground_truth
-from latcoop.data.motion import motion_flow, motion_mask
+from latcoop.data.motion import forward_motion, motion_flow, motion_mask
 from latcoop.data.pose_error.base import PoseError
 from latcoop.data.pose_error.none import NoPoseError
 from latcoop.data.resumable import sample_key
@@ -60,9 +60,11 @@ class SyntheticCollabDataset(Dataset):
         supervision: str = "current",
         pose_error: Optional[PoseError] = None,
         motion_flow: bool = False,
+        forward_motion: bool = False,
     ) -> None:
         self.pose_error = pose_error if pose_error is not None else NoPoseError()
         self.with_motion_flow = bool(motion_flow)  # only flow supervision and the flow oracle read it
+        self.with_forward_motion = bool(forward_motion)  # only motion supervision (model.motion_weight) reads it
         if supervision not in SUPERVISION:
             raise ConfigError(f"data.supervision={supervision!r}: use one of {', '.join(SUPERVISION)}.")
         self.supervision = supervision
@@ -155,6 +157,9 @@ class SyntheticCollabDataset(Dataset):
             "motion_flow": torch.from_numpy(
                 motion_flow(scene["car_boxes"], t, np.where(delivered, tau, 0), ego_pose, grid)
             ) if self.with_motion_flow else None,
+            "forward_motion": torch.from_numpy(
+                forward_motion(scene["car_boxes"], t, np.where(delivered, tau, 0), ego_pose, grid)
+            ) if self.with_forward_motion else None,
             "meta": {"scene": s, "t": t, "ego": ego, "neighbours": neighbours, "index": i, "split": self.split},
         }
 

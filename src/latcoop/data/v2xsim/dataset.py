@@ -71,7 +71,7 @@ class V2XSimCollabDataset(SyntheticCollabDataset):
         for name in ("history_bev", "history_pose", "current_bev", "current_pose", "tau"):
             item[name][gone] = 0
         item["neighbour_mask"] = torch.from_numpy(usable)
-        item["motion_mask"] = item["motion_flow"] = None  # V2X-Sim boxes carry no identity across frames: motion is unknown
+        item["motion_mask"] = item["motion_flow"] = item["forward_motion"] = None  # V2X-Sim boxes carry no identity across frames: motion is unknown
 
         limit = self.world.grid.range + RELEASE_MARGIN
         gt, gt_mask = compact(*_in_square(scene["agent_boxes"][ego, t][None], scene["agent_box_mask"][ego, t][None], limit))

@@ -1,0 +1,111 @@
+"""``bev_flow``: move the objects of the newest received map to where they are now.
+
+The estimator reads the k received maps (warped to the ego's present), their frame differences,
+the latency map T = tau / max_tau and (``ego``) the ego's current map, and outputs each cell's
+velocity v (feature cells per frame, tanh-bounded by ``max_flow``) *where the content is* in the
+newest received map. That map is then splatted forward along ``tau * v``
+(``latcoop.geometry.splat``): a car's cells land where the car is now, a moving cell outweighs
+the static one it lands on (``moving_weight``) and the cells a car left, which nothing lands on,
+are cleared to a learnt "empty" feature (zero at the start). CoBEVFlow's BEV flow, dense and
+forward rather than per region of interest.
+
+The velocity is supervised by the tracks' future (``model.motion_weight``,
+``latcoop.data.motion.forward_motion``): what a real dataset's annotated tracks give, no
+re-rendered scene needed. Its output layer starts at zero, so an untrained ``bev_flow`` returns the
+stale map exactly (it equals ``none``).
+"""
+
+from __future__ import annotations
+
+from typing import Optional
+
+import torch
+from torch import Tensor, nn
+
+from latcoop.components.compensators.inputs import check_feature_inputs
+from latcoop.components.compensators.unet import UNet
+from latcoop.errors import ConfigError
+from latcoop.geometry.splat import forward_splat
+from latcoop.latency import MAX_TAU
+from latcoop.registry import register
+from latcoop.types import AttentionFn, Compensated
+
+
+@register("compensator", "bev_flow")
+class BEVFlow(nn.Module):
+    """The newest received map with every object moved along its estimated motion.
+
+    Args:
+        channels: C of the collaboration-layer feature (``${encoder.channels}``).
+        history: k received frames per link (``${data.history}``).
+        width: channels of the estimator's U-Net at full resolution.
+        levels: its stride-2 levels below full resolution.
+        max_tau: latency (frames) that maps to 1.0 in the latency map T.
+        max_flow: the largest velocity, feature cells per frame (tanh bound).
+        ego: the estimator also reads the ego's current map.
+        moving_weight: the splatting weight of a cell moving a cell or more (a static one weighs
+            1), so that a car outweighs the road it lands on.
+    """
+
+    level = "feature"
+    passthrough = False
+
+    def __init__(
+        self,
+        channels: int,
+        history: int,
+        width: int = 32,
+        levels: int = 2,
+        max_tau: int = MAX_TAU,
+        max_flow: float = 2.0,
+        ego: bool = True,
+        moving_weight: float = 20.0,
+    ) -> None:
+        super().__init__()
+        for key, value in (("channels", channels), ("history", history), ("width", width), ("max_tau", max_tau)):
+            if value < 1:
+                raise ConfigError(f"compensator.{key}={value}: it must be a positive integer.")
+        if levels < 0:
+            raise ConfigError(f"compensator.levels={levels}: use 0 (full resolution only) or more.")
+        if not max_flow > 0:
+            raise ConfigError(f"compensator.max_flow={max_flow}: it must be positive (cells per frame).")
+        if not moving_weight >= 1:
+            raise ConfigError(f"compensator.moving_weight={moving_weight}: use 1 (no preference) or more.")
+        self.channels, self.history, self.max_tau, self.max_flow = channels, history, float(max_tau), float(max_flow)
+        self.ego, self.moving_weight = bool(ego), float(moving_weight)
+        inputs = channels * (2 * history - 1) + 1 + (channels if self.ego else 0)
+        self.estimator = UNet(inputs, width, levels)
+        self.velocity = nn.Conv2d(width, 2, 1)
+        nn.init.zeros_(self.velocity.weight)  # no motion at the start: the estimate is the stale map
+        nn.init.zeros_(self.velocity.bias)
+        self.empty = nn.Parameter(torch.zeros(channels))  # what a vacated cell holds
+
+    def forward(
+        self, history: Tensor, tau: Tensor, ego: Tensor, attention_fn: Optional[AttentionFn] = None
+    ) -> Compensated:
+        """history [E,k,C,h,w] (warped to the ego's now, oldest first), tau [E], ego [E,C,h,w]."""
+        check_feature_inputs("bev_flow", history, tau, ego, self.channels, self.history)
+        newest = history[:, -1]
+        if not history.shape[0]:
+            return Compensated(feature=newest)
+        frames = tau.to(newest.dtype).view(-1, 1, 1, 1)
+        displacement = self.displacement(history, frames, ego)
+        size = displacement.norm(dim=1, keepdim=True).clamp(max=1.0)
+        moved, coverage = forward_splat(newest, displacement, 1.0 + (self.moving_weight - 1.0) * size)
+        moved = moved + (1.0 - coverage.clamp(max=1.0)) * self.empty.view(1, -1, 1, 1)
+        late = (tau > 0).view(-1, 1, 1, 1)
+        return Compensated(feature=torch.where(late, moved, newest), displacement=displacement)
+
+    def displacement(self, history: Tensor, frames: Tensor, ego: Tensor) -> Tensor:
+        """Where each cell of the newest received map goes in ``frames`` [E, 1, 1, 1] frames:
+        [E, 2, h, w] feature cells, x then y (zero where tau is 0)."""
+        newest = history[:, -1]
+        parts = [
+            history.flatten(1, 2),
+            (history[:, 1:] - history[:, :-1]).flatten(1, 2),
+            (frames / self.max_tau).expand(-1, 1, *newest.shape[-2:]),
+        ]
+        if self.ego:
+            parts.append(ego)
+        velocity = self.max_flow * torch.tanh(self.velocity(self.estimator(torch.cat(parts, dim=1))))
+        return velocity * frames
