@@ -103,3 +103,15 @@ def test_forward_motion_sends_each_covered_cell_rigidly_into_the_later_footprint
             elif n == 1:
                 assert np.hypot(dx, dy) < 1e-5  # parked
     assert driving >= 6
+
+
+def test_forward_motion_leaves_out_the_cars_a_sender_did_not_see():
+    boxes = _cars()
+    ego_pose = np.array([1.0, -1.0, 0.4])
+    both = forward_motion(boxes, 5, np.array([3, 3]), ego_pose, GRID)
+    seen = np.array([[True, True, True], [False, True, True]])  # the second sender missed the driving car
+    partial = forward_motion(boxes, 5, np.array([3, 3]), ego_pose, GRID, seen=seen)
+    assert np.array_equal(partial[0], both[0])
+    driving = both[0, 2].astype(bool) & (np.hypot(both[0, 0], both[0, 1]) > 1)
+    assert driving.sum() >= 6 and (partial[1][:, driving] == 0).all()
+    assert np.array_equal(partial[1][:, ~driving], both[1][:, ~driving])

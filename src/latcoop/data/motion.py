@@ -9,6 +9,8 @@ sender's change of viewpoint and resampling, which no compensator can predict.
 
 from __future__ import annotations
 
+from typing import Optional
+
 import numpy as np
 
 from latcoop.data.world.boxes import to_frame
@@ -71,7 +73,8 @@ def motion_flow(
 
 
 def forward_motion(
-    car_boxes: np.ndarray, t: int, tau: np.ndarray, ego_pose: np.ndarray, grid: GridConfig
+    car_boxes: np.ndarray, t: int, tau: np.ndarray, ego_pose: np.ndarray, grid: GridConfig,
+    seen: Optional[np.ndarray] = None,
 ) -> np.ndarray:
     """Float32 [J, 3, H, W]: where the content of each cell at t - tau_j goes by t (the tracks' future).
 
@@ -80,7 +83,10 @@ def forward_motion(
     maps are warped). Channels 0, 1: the displacement (x, y, metres) between t - tau_j and t of the
     point of the car covering the cell at t - tau_j (its rigid motion: the box's translation and
     turn), 0 elsewhere; channel 2: 1 where a car (moving or parked) covers the cell at t - tau_j, 0
-    elsewhere. Same arguments as :func:`motion_mask`; a link with tau 0 has zero displacement.
+    elsewhere. Same arguments as :func:`motion_mask`, and ``seen`` [J, N] bool: the cars each sender
+    saw in its newest received frame (the others are not in its message, so nothing of them can
+    move: their cells count as empty); None counts every car. A link with tau 0 has zero
+    displacement.
     """
     tau = np.asarray(tau, dtype=np.int64)
     out = np.zeros((len(tau), 3, grid.cells, grid.cells), dtype=np.float32)
@@ -92,6 +98,8 @@ def forward_motion(
     then = to_frame(car_boxes[t - tau].astype(np.float64).reshape(-1, 5), pose)  # [J*N, 5]
     now = to_frame(car_boxes[np.full(len(tau), t)].astype(np.float64).reshape(-1, 5), pose)
     near = _reaches(then, grid)
+    if seen is not None:
+        near &= np.asarray(seen, dtype=bool).reshape(-1)
     if not near.any():
         return out
     then, now, link = then[near], now[near], link[near]

@@ -158,7 +158,8 @@ class SyntheticCollabDataset(Dataset):
                 motion_flow(scene["car_boxes"], t, np.where(delivered, tau, 0), ego_pose, grid)
             ) if self.with_motion_flow else None,
             "forward_motion": torch.from_numpy(
-                forward_motion(scene["car_boxes"], t, np.where(delivered, tau, 0), ego_pose, grid)
+                forward_motion(scene["car_boxes"], t, np.where(delivered, tau, 0), ego_pose, grid,
+                               seen=scene["counts"][neighbours, frames[:, -1]] >= 1)
             ) if self.with_forward_motion else None,
             "meta": {"scene": s, "t": t, "ego": ego, "neighbours": neighbours, "index": i, "split": self.split},
         }
