@@ -11,3 +11,6 @@ max_tau: ${latency.max_tau} # latency (frames) that maps to 1.0 in the latency m
 max_flow: 2.0           # largest velocity, feature cells per frame (tanh bound; 2 cells of 2 m per 0.2 s = 20 m/s)
 ego: true               # also read the ego's current map
 moving_weight: 20.0     # splatting weight of a cell that moves >= 1 cell (a static one: 1)
+source: feature         # who estimates the velocity: feature (the receiver, from the received maps) | grid (each sender, from its own grids; 2 more channels per message)
+z_cells: ${data.grid.z_cells}   # source=grid: the grid's height cells
+stride: ${encoder.stride}       # source=grid: the collaboration layer's stride

@@ -91,7 +91,7 @@ class CollaborativeDetector(L.LightningModule):
         mode = oracle_mode(oracle)
         # A frozen (or evaluating) encoder's features of received grids, by agent-frame key.
         self.feature_cache = FeatureCache(feature_cache_gib) if feature_cache_gib > 0 else None
-        if bypass_compensator and compensator.passthrough:
+        if bypass_compensator and getattr(compensator, "passthrough", False):
             raise ConfigError(
                 "model.bypass_compensator=true evaluates a checkpoint without its compensator, but this model's "
                 "compensator passes the message on already (none): there is nothing to bypass."

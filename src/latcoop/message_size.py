@@ -89,5 +89,9 @@ def message_bytes(cfg: Any) -> Optional[int]:
     if "channels" not in encoder or "stride" not in encoder:
         return None
     channels = int(encoder["channels"]) // 2 ** int(encoder.get("compression", 0))
+    compensator = cfg.get("compensator")
+    if compensator is not None and compensator.get("name") is not None:  # what a compensator adds to the message
+        sent = getattr(REGISTRY.get("compensator", compensator.name), "sent_channels", None)
+        channels += sent(OmegaConf.to_container(compensator, resolve=True)) if sent is not None else 0
     side = cells // int(encoder["stride"])
     return feature_message_bytes(channels, side, side, encoder.get("precision", "float32"))

@@ -74,3 +74,12 @@ def sample_flow(maps: Tensor, flow: Tensor, padding: str = "zeros", mode: str = 
     y = (2 * (ys + flow[:, 1]) + 1) / h - 1
     grid = torch.stack([x, y], dim=-1)
     return F.grid_sample(maps, grid, mode=mode, padding_mode=padding, align_corners=False)
+
+
+def vectors_to_ego(field: Tensor, pose: Tensor, range_m: float) -> Tensor:
+    """A vector field [N, 2, H, W] (x, y components in each source frame) resampled into the ego
+    frame as ``warp_to_ego`` does, its vectors turned by the source frame's yaw (``pose`` [N, 3])."""
+    moved = warp_to_ego(field, pose, range_m)
+    c, s = torch.cos(pose[:, 2]).view(-1, 1, 1), torch.sin(pose[:, 2]).view(-1, 1, 1)
+    vx, vy = moved[:, 0], moved[:, 1]
+    return torch.stack([c * vx - s * vy, s * vx + c * vy], dim=1)

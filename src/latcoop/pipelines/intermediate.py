@@ -12,7 +12,7 @@ from torch import Tensor
 
 from latcoop.errors import ConfigError, is_number
 from latcoop.flow_loss import flow_in_sender_frame, grid_moved_by_true_motion, moved_by_true_motion
-from latcoop.geometry.warp import warp_to_ego
+from latcoop.geometry.warp import vectors_to_ego, warp_to_ego
 from latcoop.pipelines.base import Pipeline
 from latcoop.tensors import put_rows
 from latcoop.types import CollabBatch, Compensated
@@ -52,6 +52,11 @@ class IntermediatePipeline(Pipeline):
             link_ego = ego[links[:, 0]]
             if passthrough:
                 estimate = Compensated(feature=received[:, -1])
+            elif getattr(self.compensator, "reads_grids", False):  # each sender's velocity from its own grids
+                grid_poses = poses.view(e, k, 3)
+                sent_velocity = self.compensator.sender(batch.history_bev[:, :, -k:][mask], grid_poses, self.range_m)
+                velocity = vectors_to_ego(sent_velocity, grid_poses[:, -1], self.range_m)
+                estimate = self.compensator(received, batch.tau[mask], link_ego, velocity=velocity)
             else:
                 attention_fn = self.fuser.attention if self.fuser.has_attention else None
                 estimate = self.compensator(received, batch.tau[mask], link_ego, attention_fn)

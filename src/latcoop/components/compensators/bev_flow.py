@@ -9,6 +9,11 @@ the static one it lands on (``moving_weight``) and the cells a car left, which n
 are cleared to a learnt "empty" feature (zero at the start). CoBEVFlow's BEV flow, dense and
 forward rather than per region of interest.
 
+``source`` says who estimates the velocity: ``feature``, the receiver, from the k received maps
+(nothing more is sent); ``grid``, each sender, from its own last k LiDAR grids at full resolution
+(``grid_velocity``), sent beside its features as two more channels (``message_size`` counts them)
+and moved into the ego's present with them.
+
 The velocity is supervised by the tracks' future (``model.motion_weight``,
 ``latcoop.data.motion.forward_motion``): what a real dataset's annotated tracks give, no
 re-rendered scene needed. Its output layer starts at zero, so an untrained ``bev_flow`` returns the
@@ -22,13 +27,16 @@ from typing import Optional
 import torch
 from torch import Tensor, nn
 
+from latcoop.components.compensators.grid_velocity import GridVelocity
 from latcoop.components.compensators.inputs import check_feature_inputs
 from latcoop.components.compensators.unet import UNet
-from latcoop.errors import ConfigError
+from latcoop.errors import ConfigError, DataError
 from latcoop.geometry.splat import forward_splat
 from latcoop.latency import MAX_TAU
 from latcoop.registry import register
 from latcoop.types import AttentionFn, Compensated
+
+SOURCES = ("feature", "grid")
 
 
 @register("compensator", "bev_flow")
@@ -45,6 +53,10 @@ class BEVFlow(nn.Module):
         ego: the estimator also reads the ego's current map.
         moving_weight: the splatting weight of a cell moving a cell or more (a static one weighs
             1), so that a car outweighs the road it lands on.
+        source: ``feature`` (the receiver estimates the velocity from the received maps) or
+            ``grid`` (each sender from its own grids, sent with the message).
+        z_cells: the grid's height cells (``${data.grid.z_cells}``; ``source=grid``).
+        stride: the collaboration layer's stride (``${encoder.stride}``; ``source=grid``).
     """
 
     level = "feature"
@@ -60,6 +72,9 @@ class BEVFlow(nn.Module):
         max_flow: float = 2.0,
         ego: bool = True,
         moving_weight: float = 20.0,
+        source: str = "feature",
+        z_cells: int = 8,
+        stride: int = 4,
     ) -> None:
         super().__init__()
         for key, value in (("channels", channels), ("history", history), ("width", width), ("max_tau", max_tau)):
@@ -72,24 +87,47 @@ class BEVFlow(nn.Module):
         if not moving_weight >= 1:
             raise ConfigError(f"compensator.moving_weight={moving_weight}: use 1 (no preference) or more.")
         self.channels, self.history, self.max_tau, self.max_flow = channels, history, float(max_tau), float(max_flow)
-        self.ego, self.moving_weight = bool(ego), float(moving_weight)
-        inputs = channels * (2 * history - 1) + 1 + (channels if self.ego else 0)
-        self.estimator = UNet(inputs, width, levels)
-        self.velocity = nn.Conv2d(width, 2, 1)
-        nn.init.zeros_(self.velocity.weight)  # no motion at the start: the estimate is the stale map
-        nn.init.zeros_(self.velocity.bias)
+        if source not in SOURCES:
+            raise ConfigError(f"compensator.source={source!r}: use {' or '.join(SOURCES)} (who estimates the velocity).")
+        if source == "grid" and (stride < 1 or stride & (stride - 1)):
+            raise ConfigError(f"compensator.stride={stride}: the collaboration layer's stride must be a power of 2.")
+        self.ego, self.moving_weight, self.source = bool(ego), float(moving_weight), source
+        self.reads_grids = source == "grid"  # the pipeline hands forward() each sender's velocity
+        if self.reads_grids:
+            self.sender = GridVelocity(int(z_cells), history, int(stride), width // 2, self.max_flow)
+        else:
+            inputs = channels * (2 * history - 1) + 1 + (channels if self.ego else 0)
+            self.estimator = UNet(inputs, width, levels)
+            self.velocity = nn.Conv2d(width, 2, 1)
+            nn.init.zeros_(self.velocity.weight)  # no motion at the start: the estimate is the stale map
+            nn.init.zeros_(self.velocity.bias)
         self.empty = nn.Parameter(torch.zeros(channels))  # what a vacated cell holds
 
+    @staticmethod
+    def sent_channels(args: dict) -> int:
+        """Channels each message carries beside the features (``latcoop.message_size``)."""
+        return 2 if args.get("source") == "grid" else 0
+
     def forward(
-        self, history: Tensor, tau: Tensor, ego: Tensor, attention_fn: Optional[AttentionFn] = None
+        self, history: Tensor, tau: Tensor, ego: Tensor, attention_fn: Optional[AttentionFn] = None,
+        velocity: Optional[Tensor] = None,
     ) -> Compensated:
-        """history [E,k,C,h,w] (warped to the ego's now, oldest first), tau [E], ego [E,C,h,w]."""
+        """history [E,k,C,h,w] (warped to the ego's now, oldest first), tau [E], ego [E,C,h,w];
+        ``source=grid``: velocity [E,2,h,w], the senders' own (``sender``), in the ego's frame."""
         check_feature_inputs("bev_flow", history, tau, ego, self.channels, self.history)
         newest = history[:, -1]
         if not history.shape[0]:
             return Compensated(feature=newest)
         frames = tau.to(newest.dtype).view(-1, 1, 1, 1)
-        displacement = self.displacement(history, frames, ego)
+        if self.reads_grids:
+            if velocity is None or velocity.shape != (newest.shape[0], 2, *newest.shape[-2:]):
+                raise DataError(
+                    "compensator 'bev_flow' with source=grid needs each sender's velocity [E, 2, h, w] "
+                    f"(the pipeline computes it from the grids), got {None if velocity is None else tuple(velocity.shape)}."
+                )
+            displacement = velocity * frames
+        else:
+            displacement = self.displacement(history, frames, ego)
         size = displacement.norm(dim=1, keepdim=True).clamp(max=1.0)
         moved, coverage = forward_splat(newest, displacement, 1.0 + (self.moving_weight - 1.0) * size)
         moved = moved + (1.0 - coverage.clamp(max=1.0)) * self.empty.view(1, -1, 1, 1)
