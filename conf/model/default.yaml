@@ -24,6 +24,10 @@ flow_weight: 0.0
 # (latcoop.data.motion.forward_motion, what annotated tracks give): mean error in feature cells on
 # the cells a car covers + static_weight x elsewhere.
 motion_weight: 0.0
+# ... and its weight on the cells no car covers (target 0): small, because a car covers 2-3 feature
+# cells of 2 m whose edges mix car and road, and a large weight there shrinks the cars' estimated
+# motion (0.5: the estimate's median length was a third of the true one on validation).
+motion_static_weight: 0.05
 # Received grids of a frozen (two-stage) or evaluating encoder are encoded once and looked up by
 # agent-frame after that (latcoop.feature_cache): at most this many GiB per split; 0 = off.
 feature_cache_gib: 4.0

@@ -63,6 +63,7 @@ class CollaborativeDetector(L.LightningModule):
         estimate_weight: float = 1.0,
         flow_weight: float = 0.0,
         motion_weight: float = 0.0,
+        motion_static_weight: float = 0.05,
         feature_cache_gib: float = 4.0,
         metric: Optional[dict] = None,
         oracle: Union[bool, str, float] = False,
@@ -85,7 +86,8 @@ class CollaborativeDetector(L.LightningModule):
                        attention=attention_weight, estimate=estimate_weight, flow=flow_weight, motion=motion_weight)
         # Knowledge distillation (DiscoNet): an early-fusion checkpoint, loaded at the first training step.
         distillation = Distillation(teacher, distill_weight, encoder.channels, range_m, teacher_loader) if teacher else None
-        self.objective = Objective(head, compensator, weights, feature_loss, static_weight, range_m, distillation)
+        self.objective = Objective(head, compensator, weights, feature_loss, static_weight, range_m, distillation,
+                                   motion_static_weight)
         # Evaluation only: the neighbours' features are replaced by the supervision target, what a
         # perfect compensator would send (the ceiling of compensation for that target).
         mode = oracle_mode(oracle)

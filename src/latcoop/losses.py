@@ -81,7 +81,7 @@ class Objective:
 
     def __init__(
         self, head: nn.Module, compensator: nn.Module, weights: dict[str, float], feature_loss: str,
-        static_weight: float, range_m: float, distillation: Optional[Distillation],
+        static_weight: float, range_m: float, distillation: Optional[Distillation], motion_static_weight: float = 0.05,
     ) -> None:
         if feature_loss not in FEATURE_LOSSES or not 0.0 <= static_weight <= 1.0:
             raise ConfigError(
@@ -91,6 +91,7 @@ class Objective:
         self.head, self.compensator, self.weights = head, compensator, weights
         self.kind, self.static_weight, self.range_m = feature_loss, float(static_weight), range_m
         self.distillation = distillation
+        self.motion_static_weight = float(motion_static_weight)
 
     def __call__(self, batch: CollabBatch, out: dict[str, Any], targets: Targets, training: bool, device: torch.device) -> dict[str, Tensor]:
         if out["raw"] is None:  # the head was skipped: no detection loss
@@ -136,7 +137,7 @@ class Objective:
             losses["flow"] = flow_loss(estimate.flow, motion, self.range_m, self.static_weight)
         if self.weights["motion"] > 0 and estimate.displacement is not None and batch.forward_motion is not None:
             future = batch.forward_motion[batch.neighbour_mask]
-            losses["motion"] = motion_loss(estimate.displacement, future, self.range_m, self.static_weight)
+            losses["motion"] = motion_loss(estimate.displacement, future, self.range_m, self.motion_static_weight)
         return losses
 
     def feature_supervision(self, batch: CollabBatch, out: dict[str, Any], targets: dict[str, Optional[Tensor]]) -> dict[str, Tensor]:
