@@ -3,7 +3,7 @@
 import numpy as np
 from shapely.geometry import Point, Polygon
 
-from latcoop.data.motion import MARGIN, MIN_MOVE, forward_motion, motion_flow, motion_mask
+from latcoop.data.motion import FORWARD_MARGIN, MARGIN, MIN_MOVE, forward_motion, motion_flow, motion_mask
 from latcoop.data.world.boxes import corners, to_frame
 from latcoop.data.world.config import GridConfig
 
@@ -84,8 +84,12 @@ def test_forward_motion_sends_each_covered_cell_rigidly_into_the_later_footprint
     assert future.shape == (2, 3, 32, 32) and future.dtype == np.float32
     assert np.allclose(future[0, :2], 0, atol=1e-5) and future[0, 2].sum() > 0  # tau = 0: cars covered, none moves
     centres = (np.arange(32) + 0.5) * GRID.cell - GRID.range
-    polys = [(Polygon(corners(to_frame(boxes[t - 3, n], ego_pose))).buffer(1e-9),
-              Polygon(corners(to_frame(boxes[t, n], ego_pose))).buffer(1e-9), n) for n in range(3)]
+    def grown(box):
+        box = box.copy()
+        box[2:4] += 2 * FORWARD_MARGIN
+        return Polygon(corners(box)).buffer(1e-9)
+
+    polys = [(grown(to_frame(boxes[t - 3, n], ego_pose)), grown(to_frame(boxes[t, n], ego_pose)), n) for n in range(3)]
     driving = 0
     for r, y in enumerate(centres):
         for c, x in enumerate(centres):

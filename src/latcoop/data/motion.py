@@ -18,6 +18,10 @@ from latcoop.data.world.config import GridConfig
 
 MIN_MOVE = 0.5  # metres between t - tau and t
 MARGIN = 0.5  # metres added around each footprint
+# metres added around each footprint of forward_motion: a car spans 2-3 feature cells of 2 m whose
+# edges mix car and road; labelling the edges with the car's motion keeps an estimate from hedging
+# there (without it the estimated motion's median length was a third of the true one on validation)
+FORWARD_MARGIN = 1.0
 
 
 def motion_mask(
@@ -83,7 +87,7 @@ def forward_motion(
     maps are warped). Channels 0, 1: the displacement (x, y, metres) between t - tau_j and t of the
     point of the car covering the cell at t - tau_j (its rigid motion: the box's translation and
     turn), 0 elsewhere; channel 2: 1 where a car (moving or parked) covers the cell at t - tau_j, 0
-    elsewhere. Same arguments as :func:`motion_mask`, and ``seen`` [J, N] bool: the cars each sender
+    elsewhere (footprints grown by ``FORWARD_MARGIN``). Same arguments as :func:`motion_mask`, and ``seen`` [J, N] bool: the cars each sender
     saw in its newest received frame (the others are not in its message, so nothing of them can
     move: their cells count as empty); None counts every car. A link with tau 0 has zero
     displacement.
@@ -103,7 +107,7 @@ def forward_motion(
     if not near.any():
         return out
     then, now, link = then[near], now[near], link[near]
-    which, rows, cols, along, across = _footprint_cells(then, grid, 0.0)
+    which, rows, cols, along, across = _footprint_cells(then, grid, FORWARD_MARGIN)
     owner = link[which]
     c1, s1 = np.cos(now[which, 4]), np.sin(now[which, 4])
     x = (cols + 0.5) * grid.cell - grid.range
