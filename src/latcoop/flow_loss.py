@@ -129,12 +129,19 @@ def target_displacement(forward_motion: Tensor, size: tuple[int, int], range_m: 
     return moved / covered.clamp_min(1e-6) / cell_m, covered
 
 
-def motion_loss(displacement: Tensor, forward_motion: Tensor, range_m: float, static_weight: float) -> Tensor:
-    """``model.motion_weight``: mean absolute displacement error (cells) on the cells a car covers
-    (moving or parked), plus ``static_weight`` times the mean on the others (target 0).
-    ``displacement`` [E, 2, h, w] as ``Compensated.displacement``."""
+def motion_loss(
+    displacement: Tensor, forward_motion: Tensor, range_m: float, static_weight: float, tau: Tensor
+) -> Tensor:
+    """``model.motion_weight``: mean absolute error of the displacement per frame of latency (cells
+    per frame: a velocity error, so that long latencies, whose future the history cannot tell, do
+    not drown the short ones) on the cells a car covers (moving or parked), plus ``static_weight``
+    times the mean on the others (target 0). ``displacement`` [E, 2, h, w] as
+    ``Compensated.displacement``; links with tau 0 are left out."""
+    late = tau > 0
+    displacement, forward_motion = displacement[late], forward_motion[late]
     target, covered = target_displacement(forward_motion, tuple(displacement.shape[-2:]), range_m)
-    error = (displacement - target).abs().sum(1, keepdim=True)
+    frames = tau[late].to(displacement.dtype).view(-1, 1, 1, 1)
+    error = (displacement - target).abs().sum(1, keepdim=True) / frames
     car = covered > 0.25
     loss = error.new_zeros(())
     if car.any():

@@ -136,8 +136,8 @@ class Objective:
             motion = batch.motion_flow[batch.neighbour_mask]
             losses["flow"] = flow_loss(estimate.flow, motion, self.range_m, self.static_weight)
         if self.weights["motion"] > 0 and estimate.displacement is not None and batch.forward_motion is not None:
-            future = batch.forward_motion[batch.neighbour_mask]
-            losses["motion"] = motion_loss(estimate.displacement, future, self.range_m, self.motion_static_weight)
+            future, tau = batch.forward_motion[batch.neighbour_mask], batch.tau[batch.neighbour_mask]
+            losses["motion"] = motion_loss(estimate.displacement, future, self.range_m, self.motion_static_weight, tau)
         return losses
 
     def feature_supervision(self, batch: CollabBatch, out: dict[str, Any], targets: dict[str, Optional[Tensor]]) -> dict[str, Tensor]:

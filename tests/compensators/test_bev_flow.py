@@ -102,7 +102,7 @@ def test_velocity_learns_the_tracks_future():
     optimiser = torch.optim.Adam(module.parameters(), lr=3e-3)
     for _ in range(300):
         history, tau, target = moving_blobs(32, generator)
-        loss = motion_loss(module(history, tau, torch.zeros_like(target)).displacement, blob_motion(history, tau, target), size / 2, 0.1)
+        loss = motion_loss(module(history, tau, torch.zeros_like(target)).displacement, blob_motion(history, tau, target), size / 2, 0.1, tau)
         optimiser.zero_grad()
         loss.backward()
         optimiser.step()
@@ -110,7 +110,7 @@ def test_velocity_learns_the_tracks_future():
     truth = blob_motion(history, tau, target)
     with torch.no_grad():
         out = module(history, tau, torch.zeros_like(target))
-        trained = motion_loss(out.displacement, truth, size / 2, 0.0)
-        untrained = motion_loss(torch.zeros_like(out.displacement), truth, size / 2, 0.0)
+        trained = motion_loss(out.displacement, truth, size / 2, 0.0, tau)
+        untrained = motion_loss(torch.zeros_like(out.displacement), truth, size / 2, 0.0, tau)
     assert trained < 0.1 * untrained, (trained, untrained)
     assert (out.feature - target).square().mean() < (history[:, -1] - target).square().mean()
