@@ -16,7 +16,7 @@ TEST_JOBS ?= 2
 BENCH_JOBS ?= 2
 
 .DEFAULT_GOAL := help
-.PHONY: help install demo test test-slow lint benchmark benchmark-quick benchmark-fusers benchmark-coarse benchmark-long benchmark-robustness benchmark-bandwidth benchmark-e2e bench-cost world-stats clean
+.PHONY: help install demo test test-slow lint benchmark benchmark-objects benchmark-quick benchmark-fusers benchmark-coarse benchmark-long benchmark-robustness benchmark-bandwidth benchmark-e2e bench-cost world-stats clean
 
 help: ## List the targets
 	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-12s %s\n", $$1, $$2}'
@@ -66,6 +66,9 @@ benchmark-robustness: $(COMPILED) ## AP against pose error (std 0-0.6 m / deg) a
 
 benchmark-bandwidth: $(COMPILED) ## Latency from message size: DiscoNet per compression / precision (and SyncNet) against link rate, two steps at a time, 41 min on 2 cores (reuses `make benchmark`'s DiscoNet) -> docs/results/bandwidth/
 	$(BIN)/python -m latcoop.benchmark --preset bandwidth --out docs/results/bandwidth --jobs 2
+
+benchmark-objects: $(COMPILED) ## Objects moved (bev_flow) two-stage and end to end, each beside its compensator bypassed, the fine-tuned baseline, late + Kalman, random latency, the fresh world (reuses `make benchmark`'s DiscoNet) -> docs/results/objects/
+	$(BIN)/python -m latcoop.benchmark --preset objects --out docs/results/objects --jobs $(BENCH_JOBS)
 
 benchmark-e2e: $(COMPILED) ## SyncNet end to end (experiment=syncnet_e2e, the recipe that meets the tau = 5 target) and its fair baseline, swept at tau = 0-10, 35 min on 2 cores (reuses `make benchmark`'s DiscoNet; 2026-12-24, see docs/results/e2e/benchmark.md) -> docs/results/e2e/
 	$(BIN)/python -m latcoop.benchmark --preset e2e --out docs/results/e2e

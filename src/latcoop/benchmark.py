@@ -28,7 +28,7 @@ import sys
 import time
 from pathlib import Path
 
-from latcoop import benchmark_bandwidth
+from latcoop import benchmark_bandwidth, benchmark_objects
 from latcoop.benchmark_presets import COMMON, PRESETS, Preset
 from latcoop.benchmark_runner import arg_value, finished, recorded_wall, run_plan
 from latcoop.io import atomic_write_text
@@ -48,6 +48,8 @@ def steps(preset: Preset, runs: Path, evaluate: Path) -> list[tuple[str, list[st
         plan.append((f"train-{name}", ["fit", f"method={name}", *COMMON, *preset.detector, f"hydra.run.dir={train / name}"]))
     if preset.end_to_end:
         return plan + end_to_end_steps(preset, ckpt["disconet"], train, evaluate)
+    if preset.objects:
+        return plan + benchmark_objects.steps(preset, train, evaluate, COMMON)
     distilled = []
     if preset.distill:
         if "early" not in preset.fusers:
@@ -168,7 +170,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.jobs < 1:
         parser.error(f"--jobs {args.jobs}: at least 1 step must run at a time")
     # full and fusers share one folder so that fusers reuses full's single and DiscoNet training
-    shared = "benchmark" if args.preset in ("full", "fusers", "robustness", "bandwidth", "e2e") else f"benchmark-{args.preset}"
+    shared = "benchmark" if args.preset in ("full", "fusers", "robustness", "bandwidth", "e2e", "objects") else f"benchmark-{args.preset}"
     runs = (args.runs or Path(os.environ.get("LATCOOP_RUNS", "runs")) / shared).resolve()
     out = args.out.resolve()
     evaluate = runs / f"eval-{args.preset}"
@@ -211,6 +213,9 @@ def main(argv: list[str] | None = None) -> int:
     if preset.end_to_end:
         stage2 = {name: runs / "train" / name for name in E2E_TRAININGS}
     trade_off = ""
+    if preset.objects:
+        stage2 = {name: runs / "train" / name for name in benchmark_objects.TRAININGS}
+        trade_off = benchmark_objects.recovery_section(evaluate, out, preset.taus)
     if preset.rates_mbit_s:
         folders = [Path(arg_value(a, "hydra.run.dir")) for n, a in plan if n.startswith("train-syncnet-")]
         stage2 = {folder.name: folder for folder in folders}

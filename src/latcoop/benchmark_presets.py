@@ -28,6 +28,10 @@ class Preset:
     # The end-to-end recipe instead (experiment=syncnet_e2e on the DiscoNet, beside its fair baseline:
     # the same fine-tuning with no compensator), swept at ``taus``
     end_to_end: bool = False
+    # The object-motion comparison instead (latcoop.benchmark_objects): BEV flow two-stage and end to
+    # end with its bypassed twin, the fine-tuned baseline, late fusion and Kalman, at ``taus``, under
+    # random latency, and on the fresh test world
+    objects: bool = False
 
 
 COMMON = ["data=default", "data.batch_size=8", "logger=csv", "test_after_fit=false"]
@@ -91,6 +95,9 @@ PRESETS = {
     # DiscoNet (reused from its run folder), and DiscoNet fine-tuned the same way without a compensator.
     "e2e": Preset(detector=DETECTOR, compensator=[], test=[], taus=[0, 1, 3, 5, 7, 10], ablation_taus=[], compensators=[],
                   end_to_end=True),
+    # Objects moved (bev_flow): on the full preset's DiscoNet and single-agent detector (reused)
+    "objects": Preset(detector=DETECTOR, compensator=[], test=[], taus=[0, 1, 3, 5, 10], ablation_taus=[], compensators=[],
+                      objects=True),
     "quick": Preset(
         detector=["trainer.max_epochs=1", "trainer.limit_train_batches=40", "trainer.limit_val_batches=4"],
         compensator=["trainer.max_epochs=1", "trainer.limit_train_batches=15", "trainer.limit_val_batches=2"],

@@ -9,11 +9,15 @@ from latcoop.resample import upsample_bilinear
 
 
 def conv_block(in_channels: int, out_channels: int, stride: int = 1) -> nn.Sequential:
-    """Two 3x3 convolutions with ReLU, the first with ``stride``."""
+    """Two 3x3 convolutions, each with batch norm and a leaky ReLU, the first with ``stride``.
+    (Without the norms the estimator's regression trained several times slower: the received
+    maps' scale is the encoder's, not one the estimator chose.)"""
     return nn.Sequential(
-        nn.Conv2d(in_channels, out_channels, 3, stride=stride, padding=1),
+        nn.Conv2d(in_channels, out_channels, 3, stride=stride, padding=1, bias=False),
+        nn.BatchNorm2d(out_channels),
         nn.LeakyReLU(0.1, inplace=True),
-        nn.Conv2d(out_channels, out_channels, 3, padding=1),
+        nn.Conv2d(out_channels, out_channels, 3, padding=1, bias=False),
+        nn.BatchNorm2d(out_channels),
         nn.LeakyReLU(0.1, inplace=True),
     )
 
@@ -28,7 +32,8 @@ class UNet(nn.Module):
         self.inputs = conv_block(inputs, width)
         self.down = nn.ModuleList(conv_block(widths[i], widths[i + 1], stride=2) for i in range(levels))
         self.up = nn.ModuleList(
-            nn.Sequential(nn.Conv2d(widths[i + 1] + widths[i], widths[i], 3, padding=1), nn.LeakyReLU(0.1, inplace=True))
+            nn.Sequential(nn.Conv2d(widths[i + 1] + widths[i], widths[i], 3, padding=1, bias=False),
+                          nn.BatchNorm2d(widths[i]), nn.LeakyReLU(0.1, inplace=True))
             for i in range(levels)
         )
 

@@ -1,0 +1,104 @@
+"""`make benchmark-objects`: the compensators that move objects, against the frozen DiscoNet, the
+same DiscoNet fine-tuned without a compensator, and late fusion with and without Kalman; every
+compensated row beside its bypassed twin (the same checkpoint, ``model.bypass_compensator=true``).
+
+Its steps reuse `make benchmark`'s DiscoNet and single-agent detector (the same run folders).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from latcoop.benchmark_presets import Preset
+
+# run folder -> (experiment, the checkpoint its model.init_from names: a run folder or "disconet")
+TRAININGS = {
+    "bev_flow": ("bev_flow", "disconet"),
+    "bev_flow_e2e": ("bev_flow_e2e", "bev_flow"),
+    "disconet_e2e": ("finetune_e2e", "disconet"),
+}
+# evaluation family -> (checkpoint's run folder, extra overrides); the tag keeps a fine-tuned
+# DiscoNet apart from the frozen one in the report (same components)
+SWEEPS = {
+    "disconet": ("disconet", []),
+    "disconet_bev_flow": ("bev_flow", []),
+    "disconet_bev_flow_e2e": ("bev_flow_e2e", ["tag=e2e"]),
+    "disconet_bev_flow_e2e_bypassed": ("bev_flow_e2e", ["tag=e2e", "model.bypass_compensator=true"]),
+    "disconet_e2e": ("disconet_e2e", ["tag=e2e"]),
+    "late": ("single", ["method=late"]),
+    "late_kalman": ("single", ["method=late_kalman"]),
+}
+# the families also evaluated under random latency (channel=exponential, mean 5) and on the fresh world
+RANDOM = ("disconet", "disconet_bev_flow_e2e", "disconet_bev_flow_e2e_bypassed", "disconet_e2e")
+FRESH = ("disconet", "disconet_bev_flow", "disconet_bev_flow_e2e", "disconet_bev_flow_e2e_bypassed", "disconet_e2e")
+# the report's rows: (family, label) and each compensated family's bypassed twin
+ROWS = [
+    ("disconet", "DiscoNet (`none`)"),
+    ("disconet_bev_flow", "DiscoNet + `bev_flow`, two-stage (DiscoNet frozen)"),
+    ("disconet_e2e", "DiscoNet fine-tuned under latency, no compensator (fair baseline)"),
+    ("disconet_bev_flow_e2e_bypassed", "DiscoNet + `bev_flow` end to end, compensator bypassed"),
+    ("disconet_bev_flow_e2e", "DiscoNet + `bev_flow` end to end (`experiment=bev_flow_e2e`)"),
+    ("late", "late fusion (newest boxes)"),
+    ("late_kalman", "late fusion + `kalman`"),
+]
+# (two-stage bev_flow bypassed is the frozen DiscoNet itself: the same weights)
+TWINS = {"disconet_bev_flow": "disconet", "disconet_bev_flow_e2e": "disconet_bev_flow_e2e_bypassed", "late_kalman": "late"}
+
+
+def steps(preset: Preset, train: Path, evaluate: Path, common: list[str]) -> list[tuple[str, list[str]]]:
+    """The trainings (after the detectors) and every evaluation of the preset."""
+    ckpt = lambda name: train / name / "checkpoints" / "last.ckpt"  # noqa: E731
+    plan = []
+    for name, (experiment, source) in TRAININGS.items():
+        plan.append((f"train-{name}", [
+            "fit", f"experiment={experiment}", f"model.init_from={ckpt(source)}", "logger=csv", "test_after_fit=false",
+            f"hydra.run.dir={train / name}",
+        ]))
+    taus = ",".join(str(t) for t in preset.taus)
+    for name, (source, extra) in SWEEPS.items():
+        plan.append((f"test-{name}", [
+            "test", "-m", f"ckpt_path={ckpt(source)}", *extra, "channel=fixed", f"channel.tau={taus}", "logger=none",
+            *preset.test, f"hydra.sweep.dir={evaluate / name}",
+        ]))
+    for name in RANDOM:
+        source, extra = SWEEPS[name]
+        plan.append((f"test-{name}-exponential", [
+            "test", f"ckpt_path={ckpt(source)}", *extra, "channel=exponential", "logger=none", *preset.test,
+            f"hydra.run.dir={evaluate / (name + '-exponential')}",
+        ]))
+    for name in FRESH:
+        source, extra = SWEEPS[name]
+        plan.append((f"test-{name}-fresh", [
+            "test", "-m", f"ckpt_path={ckpt(source)}", *extra, "data=fresh", "channel=fixed", f"channel.tau={taus}",
+            "logger=none", *preset.test, f"hydra.sweep.dir={evaluate.parent / 'eval-objects-fresh' / name}",
+        ]))
+    return plan
+
+
+def recovery_section(evaluate: Path, out: Path, taus: list[int]) -> str:
+    """The recovery tables (AP@0.5 and AP@0.7, each with the recovery of the frozen DiscoNet's loss
+    and the compensator's own share against its bypassed twin), the random-latency rows, and the
+    fresh world's tables (its own report, ``<out>/fresh/``, since another world cannot share one)."""
+    from latcoop.recovery import recovery_markdown
+    from latcoop.report import collect, write_report
+
+    rows = collect(evaluate)
+    text = "## Recovery (the frozen DiscoNet's loss won back; own: the compensator's, against its bypassed twin)\n\n"
+    for key in ("ap@0.5", "ap@0.7"):
+        text += f"{key.upper()}, test split:\n\n" + recovery_markdown(rows, ROWS, "disconet", TWINS, taus, key) + "\n"
+    random = [r for r in rows if r["channel"] == "exponential"]
+    if random:
+        text += "Under random latency (`channel=exponential`, mean 5 frames, clipped to 10):\n\n| row | AP@0.5 | AP@0.7 |\n|---|---:|---:|\n"
+        text += "".join(f"| {family_of(r)} | {100 * r['ap@0.5']:.1f} | {100 * r['ap@0.7']:.1f} |\n" for r in random) + "\n"
+    fresh = evaluate.parent / "eval-objects-fresh"
+    if fresh.is_dir() and any(fresh.rglob("results.json")):
+        write_report(fresh, out / "fresh")
+        rows = collect(fresh)
+        text += "### The fresh test world (`data=fresh`, declared before this run; [fresh/report.md](fresh/report.md))\n\n"
+        for key in ("ap@0.5", "ap@0.7"):
+            text += f"{key.upper()}:\n\n" + recovery_markdown(rows, ROWS, "disconet", TWINS, taus, key) + "\n"
+    return text
+
+
+def family_of(row: dict) -> str:
+    return str(row["run"]).split("/", 1)[0]
