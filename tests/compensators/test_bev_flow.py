@@ -57,8 +57,9 @@ def test_moves_content_forward_by_tau_times_the_velocity_and_clears_behind(make_
 
 
 def test_links_do_not_influence_each_other(make_inputs):
+    """At evaluation (batch norm's running statistics; in training its batch couples the links)."""
     history, ego = make_inputs(E=4, k=K, C=C, h=8, w=8)
-    module = build()
+    module = build().eval()
     torch.nn.init.normal_(module.velocity.weight, std=0.3)
     tau = torch.tensor([1, 2, 5, 0])
     together = module(history, tau, ego).feature
