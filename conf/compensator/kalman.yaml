@@ -7,3 +7,4 @@ velocity_variance: 100.0 # initial variance of a new track's velocity (m^2/s^2);
 gate: 4.0                # largest centre distance (m) for associating a detection with a track
 max_coast: 0             # also output tracks missed for up to this many of the newest frames
 min_speed: 3.0           # static prior: tracks slower than this (m/s) are not moved; 0 = off
+heading: false           # predict along each box's heading only (the filtered velocity projected on its yaw axis)

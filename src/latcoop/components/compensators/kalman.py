@@ -77,6 +77,9 @@ class KalmanCompensator(nn.Module):
             move. Over k = 3 frames of 0.2 s with r = 0.25 m^2 a parked car's velocity estimate has a
             standard deviation of about 1.8 m/s, so without the prior parked cars drift at prediction
             time. 0 disables it.
+        heading: predict along the box's heading only (a car moves where it points): the filtered
+            velocity is projected on the carried box's yaw axis, so the noise across the car, which
+            at 1 s of prediction moves a box off its lane, is dropped.
     """
 
     level = "detection"
@@ -89,6 +92,7 @@ class KalmanCompensator(nn.Module):
         gate: float = 4.0,
         max_coast: int = 0,
         min_speed: float = 3.0,
+        heading: bool = False,
     ) -> None:
         super().__init__()
         for key, value in (
@@ -103,7 +107,7 @@ class KalmanCompensator(nn.Module):
             raise ConfigError(f"compensator.max_coast={max_coast}: it must be >= 0 frames.")
         if min_speed < 0:
             raise ConfigError(f"compensator.min_speed={min_speed}: it must be >= 0 m/s (0 disables the static prior).")
-        self.min_speed = float(min_speed)
+        self.min_speed, self.heading = float(min_speed), bool(heading)
         self.process_noise, self.measurement_noise = float(process_noise), float(measurement_noise)
         self.velocity_variance, self.gate, self.max_coast = (
             float(velocity_variance),
@@ -172,6 +176,9 @@ class KalmanCompensator(nn.Module):
         horizon = (tau.to(f64) * dt).view(E, 1, 1)
         velocity = state[..., 2:]
         velocity = torch.where(velocity.norm(dim=-1, keepdim=True) < self.min_speed, torch.zeros_like(velocity), velocity)
+        if self.heading:  # along the car's axis (either way: a box's yaw is defined up to pi)
+            axis = torch.stack([torch.cos(carried[..., 2]), torch.sin(carried[..., 2])], dim=-1)
+            velocity = (velocity * axis).sum(-1, keepdim=True) * axis
         centre_now = state[..., :2] + velocity * horizon
         out_boxes = torch.cat([centre_now, carried[..., :3]], dim=-1).to(out_dtype)
         out_mask = alive & (k - 1 - last_seen <= self.max_coast)
