@@ -111,6 +111,24 @@ def test_constant_velocity_object_lands_on_its_true_position():
     torch.testing.assert_close(out[0][m[0]][0, :2], truth, atol=1e-3, rtol=0)
 
 
+@pytest.mark.parametrize("yaw", [0.3, 0.3 + np.pi])  # a box's yaw is defined up to pi
+def test_heading_predicts_along_the_box_axis_only(yaw):
+    """A car driving along its axis at 10 m/s whose detections also drift 2 m/s across it: with
+    heading, the prediction keeps the along-axis motion and drops the drift; without, it extrapolates both."""
+    k, tau = 3, torch.tensor([5])
+    axis = torch.tensor([np.cos(0.3), np.sin(0.3)], dtype=torch.float64)
+    across = torch.tensor([-axis[1], axis[0]])
+    velocity = 10.0 * axis + 2.0 * across
+    boxes = torch.zeros(1, k, 1, 5, dtype=torch.float64)
+    boxes[0, :, 0, :2] = torch.stack([velocity * DT * q for q in range(k)])
+    boxes[0, :, 0, 2:] = torch.tensor([4.5, 1.9, yaw], dtype=torch.float64)
+    run = lambda heading: KalmanCompensator(process_noise=1e-6, measurement_noise=1e-6, heading=heading)(  # noqa: E731
+        boxes, torch.ones(1, k, 1), torch.ones(1, k, 1, dtype=torch.bool), tau, DT)[0][0, :, :2][0]
+    last = boxes[0, -1, 0, :2]
+    torch.testing.assert_close(run(True), last + 10.0 * axis * DT * 5, atol=1e-3, rtol=0)
+    torch.testing.assert_close(run(False), last + velocity * DT * 5, atol=1e-3, rtol=0)
+
+
 def test_static_prior_keeps_noisy_parked_cars_still_and_moves_moving_ones():
     # 200 links, each with one parked car (true centre 0) and one moving at 8 m/s, detected with 0.5 m noise
     gen = torch.Generator().manual_seed(0)
