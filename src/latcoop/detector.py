@@ -146,7 +146,8 @@ class CollaborativeDetector(L.LightningModule):
         # the dataset's sample indices key the frames, so frame-sorted AP does not depend on DDP sharding
         index = batch.meta.get("index")
         frame_ids = torch.as_tensor(index) if index is not None else None
-        self.metrics[stage].update(self.detect(batch, out), batch.gt_boxes, batch.gt_mask, frame_ids)
+        scenes = batch.meta.get("scene") if stage == "test" else None  # the bootstrap interval resamples scenes
+        self.metrics[stage].update(self.detect(batch, out), batch.gt_boxes, batch.gt_mask, frame_ids, scenes)
         estimate = out.get("estimate")
         if estimate is not None and not self.compensator.passthrough:  # latcoop.skill
             targets = self._targets(batch, out)

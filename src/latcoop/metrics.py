@@ -141,6 +141,9 @@ class BEVAveragePrecision(Metric):
         self.add_state("tp", default=[], dist_reduce_fx="cat")
         self.add_state("frame", default=[], dist_reduce_fx="cat")
         self.add_state("n_gt", default=[], dist_reduce_fx="cat")
+        # the scene of every detection and frame, when update is given one (test): the bootstrap interval
+        self.add_state("det_group", default=[], dist_reduce_fx="cat")
+        self.add_state("gt_group", default=[], dist_reduce_fx="cat")
         # AP by distance from the ego: boxes (detections and ground truth alike) whose centre lies at
         # a Euclidean distance in [edge_i, edge_i+1) m, the last bin open-ended, each bin matched alone.
         edges = [float(x) for x in (distance_bins or [])]
@@ -175,12 +178,17 @@ class BEVAveragePrecision(Metric):
         rank = dist.get_rank() if dist.is_available() and dist.is_initialized() else 0
         return rank << 40
 
-    def update(self, det: Detections, gt_boxes: Tensor, gt_mask: Tensor, frame_ids: Optional[Tensor] = None) -> None:
+    def update(
+        self, det: Detections, gt_boxes: Tensor, gt_mask: Tensor, frame_ids: Optional[Tensor] = None,
+        groups: Optional[Tensor] = None,
+    ) -> None:
         """Match one batch of detections against its ground truth and store the ranked flags.
 
         ``frame_ids`` [B] (optional, e.g. the dataset's sample indices) key the frames for
         ``sort="frame"``; with them the frame order, and so the AP, is the same however the split is
         sharded over DDP ranks. Without them frames are keyed by arrival order on each rank.
+        ``groups`` [B] (optional, e.g. the scene of each frame) adds a bootstrap interval over
+        groups to ``compute`` (``ap@<iou>_lo`` / ``_hi``, global sort only; ``latcoop.bootstrap``).
         """
         boxes, scores, mask = det.boxes, det.scores, det.mask.bool()
         b = gt_boxes.shape[0]
@@ -214,6 +222,10 @@ class BEVAveragePrecision(Metric):
             raise DataError(f"BEVAveragePrecision.update needs frame_ids [B] = [{b}], got {tuple(frame_ids.shape)}.")
         self._frames_seen += b
         self._store("", scores, order, valid, tp, frame, gt_mask)
+        if groups is not None:
+            groups = torch.as_tensor(groups, device=scores.device).long().view(b)
+            self.det_group.append(groups.unsqueeze(1).expand_as(valid)[valid])
+            self.gt_group.append(groups)
         if self.distance_edges:
             edges = torch.tensor([*self.distance_edges, float("inf")], device=scores.device, dtype=boxes.dtype)
             det_bin = torch.bucketize(boxes[..., :2].detach().norm(dim=-1), edges, right=True) - 1
@@ -233,6 +245,8 @@ class BEVAveragePrecision(Metric):
         """AP per threshold over everything seen since the last reset; with distance bins also
         ``ap@<iou>/<bin>`` and the bin's ground-truth count ``gt/<bin>``."""
         out = self._average_precisions("")
+        if not _empty(self.gt_group) and self.sort == "global":
+            out.update(self._intervals())
         for i, label in enumerate(self.bin_labels()):
             for key, value in self._average_precisions(f"_bin{i}").items():
                 out[f"{key}/{label}"] = value
@@ -256,6 +270,20 @@ class BEVAveragePrecision(Metric):
             self._key(x): average_precision(tp[:, i], n_gt).to(torch.float32)
             for i, x in enumerate(self.iou_thresholds)
         }
+
+    def _intervals(self) -> dict[str, Tensor]:
+        """The 95 % bootstrap interval of every AP over the groups update was given."""
+        from latcoop.bootstrap import ap_interval
+
+        n_t = len(self.iou_thresholds)
+        scores, group = dim_zero_cat(self.scores), dim_zero_cat(self.det_group)
+        tp = dim_zero_cat(self.tp).reshape(-1, n_t)
+        rank = torch.sort(scores, descending=True, stable=True).indices
+        out = {}
+        for i, x in enumerate(self.iou_thresholds):
+            low, high = ap_interval(tp[rank, i], group[rank], dim_zero_cat(self.n_gt), dim_zero_cat(self.gt_group))
+            out[f"{self._key(x)}_lo"], out[f"{self._key(x)}_hi"] = low.float().to(self.device), high.float().to(self.device)
+        return out
 
     @staticmethod
     def _key(threshold: float) -> str:

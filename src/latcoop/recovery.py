@@ -28,8 +28,10 @@ def family(row: dict[str, Any]) -> str:
 
 
 def by_latency(rows: list[dict[str, Any]], name: str, key: str) -> dict[float, float]:
-    """{latency: AP in per cent} of the family ``name`` (fixed-latency runs only)."""
-    return {float(r["latency"]): 100 * float(r[key]) for r in rows if family(r) == name and r["channel"] == "fixed"}
+    """{latency: AP in per cent} of the family ``name`` (fixed-latency runs only; ``key`` may name
+    an interval's end, ``ap@0.5_lo``; rows without it are left out)."""
+    return {float(r["latency"]): 100 * float(r[key]) for r in rows
+            if family(r) == name and r["channel"] == "fixed" and key in r}
 
 
 def share(value: float, reference: dict[float, float], tau: float) -> Optional[float]:
@@ -44,8 +46,9 @@ def recovery_markdown(
     rows: list[dict[str, Any]], families: list[tuple[str, str]], reference: str, twins: dict[str, str],
     taus: list[float], key: str = "ap@0.5",
 ) -> str:
-    """A table: one line per (family, label), ``key`` at each tau with the recovery against
-    ``reference`` and, for families in ``twins``, the own share against the twin, in brackets."""
+    """A table: one line per (family, label), ``key`` at each tau with its bootstrap interval over
+    test scenes (where logged), the recovery against ``reference`` and, for families in ``twins``,
+    the own share against the twin."""
     ref = by_latency(rows, reference, key)
     head = "| " + " | ".join(["row", *[f"tau = {t:g}" for t in taus]]) + " |"
     lines = [head, "|---|" + "---:|" * len(taus)]
@@ -54,13 +57,14 @@ def recovery_markdown(
         if not values:
             continue
         twin = by_latency(rows, twins[name], key) if name in twins else None
+        low, high = by_latency(rows, name, f"{key}_lo"), by_latency(rows, name, f"{key}_hi")
         cells = []
         for tau in taus:
             value = values.get(float(tau))
             if value is None:
                 cells.append("")
                 continue
-            parts = [f"{value:.1f}"]
+            parts = [f"{value:.1f}" + (f" [{low[float(tau)]:.1f}, {high[float(tau)]:.1f}]" if float(tau) in low else "")]
             recovered = share(value, ref, float(tau)) if name != reference else None
             if recovered is not None:
                 parts.append(f"{100 * recovered:.0f} %")

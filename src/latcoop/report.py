@@ -119,6 +119,9 @@ def collect(folder: Path, mixed: bool = False) -> list[dict[str, Any]]:
             "bytes_per_message": size,
             "pose_error_m": pose_error_m(protocol.get("pose_error")),
             **{key: metrics.get(f"{stage}/{key}", float("nan")) for key in AP_KEYS},
+            # the bootstrap interval over test scenes (latcoop.bootstrap), where the run logged one
+            **{f"{key}_{end}": metrics[f"{stage}/{key}_{end}"] for key in AP_KEYS for end in ("lo", "hi")
+               if f"{stage}/{key}_{end}" in metrics},
             **{key: metrics.get(f"{stage}/{key}", float("nan")) for key in SKILL_KEYS + REGION_CONFIDENCE_KEYS},
             # AP@0.5 by distance from the ego (test runs with metric.distance_bins): "ap@0.5/0-10m", ...
             **{k.split("/", 1)[1]: v for k, v in metrics.items() if k.startswith(f"{stage}/ap@0.5/")},
