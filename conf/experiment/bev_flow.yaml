@@ -1,8 +1,9 @@
 # @package _global_
 # BEV flow's estimator on a trained DiscoNet (two-stage: encoder, fuser and head frozen): its
 # velocity learns the tracks' future alone (model.motion_weight), no feature or detection loss, so
-# a step costs the cached encoder features and the estimator only. 400 steps of 8 under the
-# paper's random latency. Pass the DiscoNet:
+# a step costs the cached encoder features and the estimator only. 2000 steps of 8 under the
+# paper's random latency (40 short epochs, each followed by a validation that logs the motion
+# error; the lr steps down for the last 8), about 11 minutes on 2 CPU cores. Pass the DiscoNet:
 #   latcoop fit experiment=bev_flow model.init_from=runs/.../disconet/checkpoints/last.ckpt
 # Then experiment=bev_flow_e2e fine-tunes the fuser and head on the moved maps.
 defaults:
@@ -19,8 +20,8 @@ model:
   fused_weight: 0.0
   attention_weight: 0.0
   estimate_weight: 0.0
-  lr_milestones: [6]
+  lr_milestones: [32]
 trainer:
-  max_epochs: 8
+  max_epochs: 40
   limit_train_batches: 50
   limit_val_batches: 6
