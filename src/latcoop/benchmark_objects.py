@@ -27,6 +27,7 @@ SWEEPS = {
     "disconet_e2e": ("disconet_e2e", ["tag=e2e"]),
     "late": ("single", ["method=late"]),
     "late_kalman": ("single", ["method=late_kalman"]),
+    "late_kalman_heading": ("single", ["method=late_kalman_heading"]),
 }
 # the families also evaluated under random latency (channel=exponential, mean 5) and on the fresh world
 RANDOM = ("disconet", "disconet_bev_flow_e2e", "disconet_bev_flow_e2e_bypassed", "disconet_e2e")
@@ -40,9 +41,10 @@ ROWS = [
     ("disconet_bev_flow_e2e", "DiscoNet + `bev_flow` end to end (`experiment=bev_flow_e2e`)"),
     ("late", "late fusion (newest boxes)"),
     ("late_kalman", "late fusion + `kalman`"),
+    ("late_kalman_heading", "late fusion + `kalman` along the heading (`method=late_kalman_heading`)"),
 ]
 # (two-stage bev_flow bypassed is the frozen DiscoNet itself: the same weights)
-TWINS = {"disconet_bev_flow": "disconet", "disconet_bev_flow_e2e": "disconet_bev_flow_e2e_bypassed", "late_kalman": "late"}
+TWINS = {"disconet_bev_flow": "disconet", "disconet_bev_flow_e2e": "disconet_bev_flow_e2e_bypassed", "late_kalman": "late", "late_kalman_heading": "late"}
 
 
 def steps(preset: Preset, train: Path, evaluate: Path, common: list[str]) -> list[tuple[str, list[str]]]:
