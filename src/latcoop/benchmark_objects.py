@@ -30,7 +30,7 @@ SWEEPS = {
     "late_kalman_heading": ("single", ["method=late_kalman_heading"]),
 }
 # the families also evaluated under random latency (channel=exponential, mean 5) and on the fresh world
-RANDOM = ("disconet", "disconet_bev_flow_e2e", "disconet_bev_flow_e2e_bypassed", "disconet_e2e")
+RANDOM = ("disconet", "disconet_bev_flow", "disconet_bev_flow_e2e", "disconet_bev_flow_e2e_bypassed", "disconet_e2e")
 FRESH = ("disconet", "disconet_bev_flow", "disconet_bev_flow_e2e", "disconet_bev_flow_e2e_bypassed", "disconet_e2e")
 # the report's rows: (family, label) and each compensated family's bypassed twin
 ROWS = [

@@ -1,5 +1,6 @@
-"""`make demo`: train DiscoNet, then SyncNet on it; test DiscoNet at latency 0 and 5 frames and
-DiscoNet + SyncNet at 5; print the report table.
+"""`make demo`: train DiscoNet, then BEV flow's estimator on it (``bev_flow``: the objects of the
+late messages moved along their estimated motion); test DiscoNet at latency 0 and 5 frames and
+DiscoNet + BEV flow at 5; print the report table.
 
     python -m latcoop.tools.demo [--runs runs]    # what `make demo` runs
     python -m latcoop.tools.demo --print          # the same steps as latcoop commands, to copy
@@ -20,14 +21,14 @@ from typing import Optional
 def steps(runs: str = "runs") -> list[list[str]]:
     """The demo's latcoop command lines (without the program name), run folders under ``runs``."""
     place = [f"runs_dir={runs}"]
-    fit, syncnet = f"{runs}/demo/fit/checkpoints/last.ckpt", f"{runs}/demo/syncnet/checkpoints/last.ckpt"
+    fit, compensated = f"{runs}/demo/fit/checkpoints/last.ckpt", f"{runs}/demo/bev_flow/checkpoints/last.ckpt"
     return [
         ["fit", "experiment=demo", *place],
-        ["fit", "experiment=demo_syncnet", f"model.init_from={fit}", *place],
+        ["fit", "experiment=demo_bev_flow", f"model.init_from={fit}", *place],
         ["test", "-m", f"ckpt_path={fit}", "channel=fixed", "channel.tau=0,5", "logger=none",
          f"hydra.sweep.dir={runs}/demo/latency/disconet", *place],
-        ["test", f"ckpt_path={syncnet}", "channel=fixed", "channel.tau=5", "logger=none",
-         f"hydra.run.dir={runs}/demo/latency/disconet_syncnet", *place],
+        ["test", f"ckpt_path={compensated}", "channel=fixed", "channel.tau=5", "logger=none",
+         f"hydra.run.dir={runs}/demo/latency/disconet_bev_flow", *place],
         ["report", f"{runs}/demo/latency"],
     ]
 

@@ -8,9 +8,9 @@ cells at half the grid's resolution (1 m: +-4 m per 0.2 s frame is 20 m/s), says
 moved; a small strided CNN reads the cost volumes beside the aligned grids and outputs the velocity
 of every cell of the collaboration layer (feature cells per frame, x then y, in the sender's newest
 frame), zero at the start. At 0.5 m a car moves 4-7 cells per frame, which the 2 m feature cells
-blur. (The cost volume's soft arg-max alone, untrained, was tried as the estimate: 5.0 m of error
-at tau = 5 on ten validation batches, parked cars moved by 3.1 m; the sparse LiDAR returns of a car
-overlap too little from frame to frame.)
+blur. (The cost volume's soft arg-max alone, untrained, was tried as the estimate during the round
+of 2026-12-25 and not kept: on ten validation batches it erred more than the learnt estimators and
+moved parked cars; a car's sparse LiDAR returns overlap little from frame to frame.)
 """
 
 from __future__ import annotations
