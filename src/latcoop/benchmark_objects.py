@@ -17,6 +17,8 @@ TRAININGS = {
     "bev_flow_e2e": ("bev_flow_e2e", "bev_flow"),
     "disconet_e2e": ("finetune_e2e", "disconet"),
 }
+# the end-to-end stage again with other seeds (the same stage-1 estimator): its spread
+SEEDS = (43, 44)
 # evaluation family -> (checkpoint's run folder, extra overrides); the tag keeps a fine-tuned
 # DiscoNet apart from the frozen one in the report (same components)
 SWEEPS = {
@@ -56,7 +58,19 @@ def steps(preset: Preset, train: Path, evaluate: Path, common: list[str]) -> lis
             "fit", f"experiment={experiment}", f"model.init_from={ckpt(source)}", "logger=csv", "test_after_fit=false",
             f"hydra.run.dir={train / name}",
         ]))
+    for seed in SEEDS:
+        plan.append((f"train-bev_flow_e2e_s{seed}", [
+            "fit", "experiment=bev_flow_e2e", f"model.init_from={ckpt('bev_flow')}", f"seed={seed}", "logger=csv",
+            "test_after_fit=false", f"hydra.run.dir={train / f'bev_flow_e2e_s{seed}'}",
+        ]))
     taus = ",".join(str(t) for t in preset.taus)
+    for seed in SEEDS:
+        for suffix, extra in (("", []), ("_bypassed", ["model.bypass_compensator=true"])):
+            plan.append((f"test-disconet_bev_flow_e2e_s{seed}{suffix}", [
+                "test", "-m", f"ckpt_path={ckpt(f'bev_flow_e2e_s{seed}')}", "tag=e2e", *extra, "channel=fixed",
+                f"channel.tau={taus}", "logger=none", *preset.test,
+                f"hydra.sweep.dir={evaluate.parent / 'eval-objects-seeds' / f'disconet_bev_flow_e2e_s{seed}{suffix}'}",
+            ]))
     for name, (source, extra) in SWEEPS.items():
         plan.append((f"test-{name}", [
             "test", "-m", f"ckpt_path={ckpt(source)}", *extra, "channel=fixed", f"channel.tau={taus}", "logger=none",
@@ -92,6 +106,9 @@ def recovery_section(evaluate: Path, out: Path, taus: list[int]) -> str:
     if random:
         text += "Under random latency (`channel=exponential`, mean 5 frames, clipped to 10):\n\n| row | AP@0.5 | AP@0.7 |\n|---|---:|---:|\n"
         text += "".join(f"| {family_of(r)} | {100 * r['ap@0.5']:.1f} | {100 * r['ap@0.7']:.1f} |\n" for r in random) + "\n"
+    seeds = evaluate.parent / "eval-objects-seeds"
+    if seeds.is_dir() and any(seeds.rglob("results.json")):
+        text += seed_table(rows, collect(seeds), taus)
     fresh = evaluate.parent / "eval-objects-fresh"
     if fresh.is_dir() and any(fresh.rglob("results.json")):
         write_report(fresh, out / "fresh")
@@ -100,6 +117,36 @@ def recovery_section(evaluate: Path, out: Path, taus: list[int]) -> str:
         for key in ("ap@0.5", "ap@0.7"):
             text += f"{key.upper()}:\n\n" + recovery_markdown(rows, ROWS, "disconet", TWINS, taus, key) + "\n"
     return text
+
+
+def seed_table(rows: list[dict], seed_rows: list[dict], taus: list[int]) -> str:
+    """Mean and range over the seeds (42, the main run, and SEEDS) of the end-to-end row's AP@0.5,
+    its recovery and its own share."""
+    from latcoop.recovery import by_latency, share
+
+    reference = by_latency(rows, "disconet", "ap@0.5")
+    runs = [("disconet_bev_flow_e2e", rows)] + [(f"disconet_bev_flow_e2e_s{s}", seed_rows) for s in SEEDS]
+    lines = ["| tau | AP@0.5 | recovery | own share |", "|---:|---|---|---|"]
+    for tau in taus:
+        ap, rec, own = [], [], []
+        for name, source in runs:
+            value = by_latency(source, name, "ap@0.5").get(float(tau))
+            twin = by_latency(source, name + "_bypassed", "ap@0.5")
+            if value is None:
+                continue
+            ap.append(value)
+            rec.append(share(value, reference, float(tau)))
+            own.append(share(value, twin, float(tau)))
+
+        def spread(values: list, scale: float = 1.0, unit: str = "") -> str:
+            values = [v * scale for v in values if v is not None]
+            if not values:
+                return ""
+            return f"{sum(values) / len(values):.1f}{unit} ({min(values):.1f}-{max(values):.1f})"
+
+        lines.append(f"| {tau} | {spread(ap)} | {spread(rec, 100, ' %')} | {spread(own, 100, ' %')} |")
+    return (f"Seeds of the end-to-end stage ({', '.join(map(str, (42, *SEEDS)))}; the same stage-1 estimator), "
+            "mean (min-max):\n\n" + "\n".join(lines) + "\n\n")
 
 
 def family_of(row: dict) -> str:
