@@ -15,7 +15,8 @@ from latcoop.benchmark_presets import Preset
 TRAININGS = {
     "bev_flow": ("bev_flow", "disconet"),
     "bev_flow_e2e": ("bev_flow_e2e", "bev_flow"),
-    "disconet_e2e": ("finetune_e2e", "disconet"),
+    # not "disconet_e2e": make benchmark-e2e's fair baseline (another recipe) has that folder
+    "finetune_e2e": ("finetune_e2e", "disconet"),
 }
 # the end-to-end stage again with other seeds (the same stage-1 estimator): its spread
 SEEDS = (43, 44)
@@ -26,7 +27,7 @@ SWEEPS = {
     "disconet_bev_flow": ("bev_flow", []),
     "disconet_bev_flow_e2e": ("bev_flow_e2e", ["tag=e2e"]),
     "disconet_bev_flow_e2e_bypassed": ("bev_flow_e2e", ["tag=e2e", "model.bypass_compensator=true"]),
-    "disconet_e2e": ("disconet_e2e", ["tag=e2e"]),
+    "disconet_e2e": ("finetune_e2e", ["tag=e2e"]),
     "late": ("single", ["method=late"]),
     "late_kalman": ("single", ["method=late_kalman"]),
     "late_kalman_heading": ("single", ["method=late_kalman_heading"]),

@@ -28,9 +28,9 @@ def arg_value(args: list[str], key: str) -> str | None:
 
 def finished(args: list[str]) -> bool:
     """A step whose outputs already exist, so that a rerun (after an interruption, or after deleting
-    one sweep's folder to re-evaluate it) reuses it: a training run folder with its results.json,
+    one sweep's folder to re-evaluate it) reuses it: a training (or single test) run folder with its results.json,
     or, for a sweep, one finished job per point of the sweep (see ``sweep_jobs``)."""
-    if args[0] == "fit":
+    if args[0] == "fit" or (args[0] == "test" and "-m" not in args):  # one run in its own folder
         folder = arg_value(args, "hydra.run.dir")
         return folder is not None and (Path(folder) / "results.json").is_file()
     jobs = sweep_jobs(args)
