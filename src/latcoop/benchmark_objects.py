@@ -107,6 +107,7 @@ def recovery_section(evaluate: Path, out: Path, taus: list[int]) -> str:
     if random:
         text += "Under random latency (`channel=exponential`, mean 5 frames, clipped to 10):\n\n| row | AP@0.5 | AP@0.7 |\n|---|---:|---:|\n"
         text += "".join(f"| {family_of(r)} | {100 * r['ap@0.5']:.1f} | {100 * r['ap@0.7']:.1f} |\n" for r in random) + "\n"
+    text += motion_error_section(evaluate, out)
     seeds = evaluate.parent / "eval-objects-seeds"
     if seeds.is_dir() and any(seeds.rglob("results.json")):
         text += seed_table(rows, collect(seeds), taus)
@@ -118,6 +119,36 @@ def recovery_section(evaluate: Path, out: Path, taus: list[int]) -> str:
         for key in ("ap@0.5", "ap@0.7"):
             text += f"{key.upper()}:\n\n" + recovery_markdown(rows, ROWS, "disconet", TWINS, taus, key) + "\n"
     return text
+
+
+def motion_error_section(evaluate: Path, out: Path) -> str:
+    """How well the estimators know where each car goes (``latcoop.motion_error``, test split): the
+    two-stage and end-to-end sweeps' motion errors by latency, written to ``<out>/motion_error.json``."""
+    import json
+
+    from latcoop.io import atomic_write_text
+
+    table: dict[str, dict[str, dict[str, float]]] = {}
+    for family in ("disconet_bev_flow", "disconet_bev_flow_e2e"):
+        for path in sorted((evaluate / family).glob("*/results.json")):
+            results = json.loads(path.read_text())
+            tau = results["protocol"]["channel"].get("tau")
+            metrics = {k.split("/", 1)[1]: round(v, 4) for k, v in results["metrics"].items()
+                       if k.startswith("test/") and ("motion_error" in k or "velocity_error" in k)}
+            if tau and metrics:
+                table.setdefault(family, {})[f"tau{tau}"] = metrics
+    if not table:
+        return ""
+    atomic_write_text(out / "motion_error.json", json.dumps(table, indent=2) + "\n")
+    keys = ("motion_error_m", "velocity_error_mps", "motion_error_m@speed1-5", "motion_error_m@speed5-10",
+            "motion_error_m@speed10-15", "motion_error_m@speed15+", "motion_error_m_parked")
+    lines = ["| row | tau | " + " | ".join(keys) + " |", "|---|---:|" + "---:|" * len(keys)]
+    for family, by_tau in table.items():
+        for tau, metrics in by_tau.items():
+            lines.append(f"| {family} | {tau[3:]} | " + " | ".join(f"{metrics[k]:.2f}" if k in metrics else "" for k in keys) + " |")
+    return ("How well the estimate knows where each car goes (test split, the moving cars' cells; metres at "
+            "the ego's present, m/s per second of latency; [motion_error.json](motion_error.json)):\n\n"
+            + "\n".join(lines) + "\n\n")
 
 
 def seed_table(rows: list[dict], seed_rows: list[dict], taus: list[int]) -> str:

@@ -8,11 +8,12 @@ def test_cost_command_prints_every_compensator(monkeypatch, capsys):
     cost.main(["--preset", "cpu", "--repeats", "1", "--links", "2", "--tau", "2", "--boxes", "4"])
     lines = capsys.readouterr().out.splitlines()
     names = [line.split()[2] for line in lines[2:]]
-    assert names == ["none", "ve", "fase", "syncnet", "direct", "syncnet_direct", "kalman"]
+    assert names == ["none", "ve", "fase", "syncnet", "direct", "syncnet_direct", "bev_flow", "kalman"]
     params = {line.split()[2]: int(line.split()[3].replace(",", "")) for line in lines[2:]}
     assert (
         params["none"] == 0
         and params["kalman"] == 0
         and 0 < params["ve"] < params["fase"] < params["syncnet"]
         and 0 < params["direct"] < params["syncnet_direct"]
+        and 0 < params["bev_flow"]
     )

@@ -18,6 +18,7 @@ import time
 import torch
 from torch import nn
 
+from latcoop.components.compensators.bev_flow import BEVFlow
 from latcoop.components.compensators.direct import DirectEstimation
 from latcoop.components.compensators.fase import FeatureAttentionSymbioticEstimation
 from latcoop.components.compensators.kalman import KalmanCompensator
@@ -31,7 +32,8 @@ from latcoop.latency import FRAME_S
 _CPU = {"hidden": 16, "scales": 2, "modulation_hidden": 16}  # conf/compensator/*.yaml
 _PAPER = {"hidden": 64, "scales": 3, "modulation_hidden": 32}  # conf/experiment/paper_v2xsim.yaml
 PRESETS = {  # name: (channels C, feature map size h = w, conv-LSTM sizes)
-    "cpu": (64, 16, _CPU),  # the default world with encoder=bev_unet: 64 @ 16 x 16
+    "default": (64, 32, _CPU),  # today's encoder=bev_unet on the default world: 64 @ 32 x 32
+    "cpu": (64, 16, _CPU),  # the earlier coarse encoder (stride 8): 64 @ 16 x 16
     "paper": (64, 32, _PAPER),  # the release's compressed messages: 64 @ 32 x 32
     "paper256": (256, 32, _PAPER),  # uncompressed collaboration layer: 256 @ 32 x 32
 }
@@ -42,6 +44,7 @@ FEATURE = {
     "syncnet": SyncNet,
     "direct": DirectEstimation,
     "syncnet_direct": SyncNetDirect,
+    "bev_flow": BEVFlow,
 }
 
 
