@@ -3,7 +3,7 @@
 # velocity learns the tracks' future alone (model.motion_weight), no feature or detection loss, so
 # a step costs the cached encoder features and the estimator only. 2000 steps of 8 under the
 # paper's random latency (40 short epochs, each followed by a validation that logs the motion
-# error; the lr steps down for the last 8), about 11 minutes on 2 CPU cores. Pass the DiscoNet:
+# error; the lr steps down for the last 8): 23 minutes on 2 CPU cores beside other runs. Pass the DiscoNet:
 #   latcoop fit experiment=bev_flow model.init_from=runs/.../disconet/checkpoints/last.ckpt
 # Then experiment=bev_flow_e2e fine-tunes the fuser and head on the moved maps.
 defaults:
