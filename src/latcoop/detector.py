@@ -17,17 +17,16 @@ from torch import Tensor, nn
 
 from latcoop.contracts import Parts
 from latcoop.errors import ConfigError
+from latcoop.estimate_metrics import EstimateMetrics
 from latcoop.feature_cache import FeatureCache
-from latcoop.losses import Distillation, Objective, TeacherLoader
 from latcoop.latency import FRAME_S
+from latcoop.losses import Distillation, Objective, TeacherLoader
 from latcoop.metrics import split_metrics
-from latcoop.motion_error import MotionError
 from latcoop.optim import OptimiserSettings
 from latcoop.pairing import check_parts
 from latcoop.pictures.predictions import batch_records, link_maps
 from latcoop.pipelines import make_pipeline
 from latcoop.pipelines.intermediate import oracle_mode
-from latcoop.skill import FeatureSkill, squared_errors
 from latcoop.types import CollabBatch, Detections
 
 # model.init_from: (the detector, the checkpoint's path) -> the names of the tensors it loaded.
@@ -93,15 +92,9 @@ class CollaborativeDetector(L.LightningModule):
         mode = oracle_mode(oracle)
         # A frozen (or evaluating) encoder's features of received grids, by agent-frame key.
         self.feature_cache = FeatureCache(feature_cache_gib) if feature_cache_gib > 0 else None
-        if bypass_compensator and getattr(compensator, "passthrough", False):
-            raise ConfigError(
-                "model.bypass_compensator=true evaluates a checkpoint without its compensator, but this model's "
-                "compensator passes the message on already (none): there is nothing to bypass."
-            )
         self.pipeline = make_pipeline(parts, range_m, mode, self.feature_cache, bool(bypass_compensator))
         self.metrics = split_metrics(metric)
-        self.skill = nn.ModuleDict({s: FeatureSkill() for s in ("val", "test")})
-        self.motion_error = nn.ModuleDict({s: MotionError(range_m, FRAME_S) for s in ("val", "test")})
+        self.estimate_metrics = EstimateMetrics(range_m, FRAME_S)
         if init_from:
             if init_loader is None:
                 raise ConfigError(f"model.init_from={init_from} needs a checkpoint loader; build the detector with latcoop.build.build_model.")
@@ -148,15 +141,8 @@ class CollaborativeDetector(L.LightningModule):
         frame_ids = torch.as_tensor(index) if index is not None else None
         scenes = batch.meta.get("scene") if stage == "test" else None  # the bootstrap interval resamples scenes
         self.metrics[stage].update(self.detect(batch, out), batch.gt_boxes, batch.gt_mask, frame_ids, scenes)
-        estimate = out.get("estimate")
-        if estimate is not None and not self.compensator.passthrough:  # latcoop.skill
-            targets = self._targets(batch, out)
-            true, moving = targets["feature"], targets["moving"]
-            self.skill[stage].update(batch.tau[batch.neighbour_mask], squared_errors(estimate.feature.detach(), true, moving),
-                                     squared_errors(out["stale"], true, moving), estimate.confidence, moving)
-            if estimate.displacement is not None and batch.forward_motion is not None:  # latcoop.motion_error
-                mask = batch.neighbour_mask
-                self.motion_error[stage].update(estimate.displacement, batch.forward_motion[mask], batch.tau[mask])
+        if out.get("estimate") is not None and self._estimates():
+            self.estimate_metrics.update(stage, batch, out, self._targets)
 
     def validation_step(self, batch: CollabBatch, batch_idx: int) -> None:
         self._evaluate(batch, "val")
@@ -166,22 +152,18 @@ class CollaborativeDetector(L.LightningModule):
 
     def predict_step(self, batch: CollabBatch, batch_idx: int) -> list[dict]:
         out = self(batch)  # one record per ego frame (latcoop.pictures), with a compensator's feature maps
-        estimated = out.get("estimate") is not None and not self.compensator.passthrough
+        estimated = out.get("estimate") is not None and self._estimates()
         return batch_records(batch, self.detect(batch, out), link_maps(out, self._targets(batch, out)) if estimated else None)
 
     def _log_metrics(self, stage: str) -> None:
         metric = self.metrics[stage]
         self.log_dict({f"{stage}/{k}": v for k, v in metric.compute().items()}, prog_bar=stage == "val")
         metric.reset()
-        skill = self.skill[stage]
-        if self.stage == "feature" and not self.compensator.passthrough:  # a compensator estimates features
-            # compute() is synchronised across DDP ranks, so every rank logs the same keys
-            self.log_dict({f"{stage}/{k}": v for k, v in skill.compute().items() if not torch.isnan(v)})
-        skill.reset()
-        motion = self.motion_error[stage]
-        if motion.update_called:
-            self.log_dict({f"{stage}/{k}": v for k, v in motion.compute().items()})
-        motion.reset()
+        self.log_dict({f"{stage}/{k}": v for k, v in self.estimate_metrics.compute(stage).items()})
+
+    def _estimates(self) -> bool:
+        """Whether a compensator estimates the neighbours' features (not none, not bypassed)."""
+        return self.stage == "feature" and not self.compensator.passthrough and not self.pipeline.bypass
 
     def _forget_features(self) -> None:
         """A trainable encoder changes between epochs: its cached features must not outlive them."""

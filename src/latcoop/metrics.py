@@ -178,10 +178,8 @@ class BEVAveragePrecision(Metric):
         rank = dist.get_rank() if dist.is_available() and dist.is_initialized() else 0
         return rank << 40
 
-    def update(
-        self, det: Detections, gt_boxes: Tensor, gt_mask: Tensor, frame_ids: Optional[Tensor] = None,
-        groups: Optional[Tensor] = None,
-    ) -> None:
+    def update(self, det: Detections, gt_boxes: Tensor, gt_mask: Tensor, frame_ids: Optional[Tensor] = None,
+               groups: Optional[Tensor] = None) -> None:
         """Match one batch of detections against its ground truth and store the ranked flags.
 
         ``frame_ids`` [B] (optional, e.g. the dataset's sample indices) key the frames for
@@ -281,8 +279,8 @@ class BEVAveragePrecision(Metric):
         rank = torch.sort(scores, descending=True, stable=True).indices
         out = {}
         for i, x in enumerate(self.iou_thresholds):
-            low, high = ap_interval(tp[rank, i], group[rank], dim_zero_cat(self.n_gt), dim_zero_cat(self.gt_group))
-            out[f"{self._key(x)}_lo"], out[f"{self._key(x)}_hi"] = low.float().to(self.device), high.float().to(self.device)
+            ends = ap_interval(tp[rank, i], group[rank], dim_zero_cat(self.n_gt), dim_zero_cat(self.gt_group))
+            out.update({f"{self._key(x)}_{end}": v.float().to(self.device) for end, v in zip(("lo", "hi"), ends, strict=True)})
         return out
 
     @staticmethod

@@ -62,7 +62,7 @@ class MotionError(Metric):
             out[f"motion_error_m@tau{t}"] = (self.by_tau[t, 0] / self.by_tau[t, 1]).float()
         if self.by_speed[:, 2].sum() > 0:
             out["velocity_error_mps"] = (self.by_speed[:, 1].sum() / self.by_speed[:, 2].sum()).float()
-        labels = [f"{int(lo)}-{int(hi)}" for lo, hi in zip(SPEED_BINS, SPEED_BINS[1:])] + [f"{int(SPEED_BINS[-1])}+"]
+        labels = [f"{int(lo)}-{int(hi)}" for lo, hi in zip(SPEED_BINS[:-1], SPEED_BINS[1:], strict=True)] + [f"{int(SPEED_BINS[-1])}+"]
         for b, label in enumerate(labels):
             if self.by_speed[b, 2] > 0:
                 out[f"motion_error_m@speed{label}"] = (self.by_speed[b, 0] / self.by_speed[b, 2]).float()

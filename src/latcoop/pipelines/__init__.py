@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Optional, Union
 
 from latcoop.contracts import Parts
+from latcoop.errors import ConfigError
 from latcoop.feature_cache import FeatureCache
 from latcoop.pipelines.base import Pipeline
 from latcoop.pipelines.early import EarlyPipeline
@@ -18,4 +19,9 @@ def make_pipeline(
     parts: Parts, range_m: float, oracle: Union[str, float, None], feature_cache: Optional[FeatureCache], bypass: bool = False
 ) -> Pipeline:
     """The pipeline of the fuser's stage (the contract check has made sure it is one of them)."""
+    if bypass and getattr(parts.compensator, "passthrough", False):
+        raise ConfigError(
+            "model.bypass_compensator=true evaluates a checkpoint without its compensator, but this model's "
+            "compensator passes the message on already (none): there is nothing to bypass."
+        )
     return PIPELINES[parts.fuser.stage](parts, range_m, oracle, feature_cache, bypass)
