@@ -18,7 +18,9 @@ TRAININGS = {
     # not "disconet_e2e": make benchmark-e2e's fair baseline (another recipe) has that folder
     "finetune_e2e": ("finetune_e2e", "disconet"),
 }
-# the end-to-end stage again with other seeds (the same stage-1 estimator): its spread
+# the end-to-end stage again with other seeds (the same stage-1 estimator): its spread. The global
+# seed alone changes nothing here (every weight is loaded; the data order and the latency draws have
+# seeds of their own: seeds 43 and 44 trained bit-identical models), so all three move together.
 SEEDS = (43, 44)
 # evaluation family -> (checkpoint's run folder, extra overrides); the tag keeps a fine-tuned
 # DiscoNet apart from the frozen one in the report (same components)
@@ -61,7 +63,8 @@ def steps(preset: Preset, train: Path, evaluate: Path, common: list[str]) -> lis
         ]))
     for seed in SEEDS:
         plan.append((f"train-bev_flow_e2e_s{seed}", [
-            "fit", "experiment=bev_flow_e2e", f"model.init_from={ckpt('bev_flow')}", f"seed={seed}", "logger=csv",
+            "fit", "experiment=bev_flow_e2e", f"model.init_from={ckpt('bev_flow')}", f"seed={seed}",
+            f"data.shuffle_seed={seed}", f"channel.seed={seed}", "logger=csv",
             "test_after_fit=false", f"hydra.run.dir={train / f'bev_flow_e2e_s{seed}'}",
         ]))
     taus = ",".join(str(t) for t in preset.taus)
