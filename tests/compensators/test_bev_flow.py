@@ -115,3 +115,29 @@ def test_velocity_learns_the_tracks_future():
         untrained = motion_loss(torch.zeros_like(out.displacement), truth, size / 2, 0.0, tau)
     assert trained < 0.1 * untrained, (trained, untrained)
     assert (out.feature - target).square().mean() < (history[:, -1] - target).square().mean()
+
+
+def test_sender_source_moves_by_the_velocity_it_is_handed(make_inputs):
+    """source=grid: the displacement is tau times the velocity the pipeline hands over (the senders'
+    own, in the ego's frame); without one it refuses in one paragraph."""
+    history, ego = make_inputs(E=2, k=K, C=C, h=10, w=10)
+    module = build(source="grid", z_cells=4, stride=4)
+    velocity = torch.zeros(2, 2, 10, 10)
+    velocity[:, 0] = 1.0
+    out = module(history, torch.tensor([2, 3]), ego, velocity=velocity)
+    assert torch.allclose(out.displacement[:, 0, 0, 0], torch.tensor([2.0, 3.0]))
+    assert torch.allclose(out.feature[0, :, :, 2:], history[0, -1, :, :, :-2], atol=1e-5)
+    with pytest.raises(DataError, match="velocity"):
+        module(history, torch.tensor([2, 3]), ego)
+
+
+def test_sent_channels_are_counted_in_the_message(tmp_path):
+    from helpers import compose_config
+
+    from latcoop.message_size import message_bytes
+
+    base = ["fuser=disconet", "compensator=bev_flow"]
+    receiver = message_bytes(compose_config(base, tmp_path))
+    sender = message_bytes(compose_config([*base, "compensator.source=grid"], tmp_path))
+    channels = compose_config(base, tmp_path).encoder.channels
+    assert sender == receiver * (channels + 2) // channels  # two velocity channels more

@@ -59,3 +59,20 @@ def test_nothing_to_bypass_and_fit_refuse_in_one_line(tmp_path):
         build_model(compose_config([*LATE_LINKS, "compensator=none", "model.bypass_compensator=true"], tmp_path))
     with pytest.raises(ConfigError, match="for evaluating a checkpoint"):
         check_no_bypass(compose_config([*LATE_LINKS, "compensator=bev_flow", "model.bypass_compensator=true"], tmp_path))
+
+
+def test_the_sender_source_trains_through_the_pipeline(tmp_path):
+    """bev_flow source=grid with DiscoNet: each sender's grids reach its velocity net, and the motion
+    loss (here on a hand-made forward motion) gives every sender parameter a gradient."""
+    overrides = [*LATE_LINKS, "compensator=bev_flow", "compensator.source=grid", "model.motion_weight=1.0"]
+    model = build_model(compose_config(overrides, tmp_path))
+    with torch.no_grad():
+        torch.nn.init.normal_(model.compensator.sender.out.weight, std=0.1)
+    batch = first_batch(compose_config(LATE_LINKS, tmp_path))
+    b, j, _, _, h, w = batch.history_bev.shape
+    batch.forward_motion = torch.zeros(b, j, 3, h, w)
+    batch.forward_motion[:, :, 0] = 3.0  # every cell moves 3 m along x
+    batch.forward_motion[:, :, 2] = 1.0
+    losses = model._losses(batch, model(batch))
+    losses["motion"].backward()
+    assert all(p.grad is not None and p.grad.abs().sum() > 0 for p in model.compensator.sender.parameters())

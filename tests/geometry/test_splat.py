@@ -59,3 +59,17 @@ def test_gradients_reach_maps_and_displacement():
 def test_bad_shapes_are_one_paragraph():
     with pytest.raises(DataError, match="displacement"):
         forward_splat(torch.zeros(1, 2, 4, 4), torch.zeros(1, 1, 4, 4), torch.ones(1, 1, 4, 4))
+
+
+def test_vectors_turn_with_the_frame():
+    """A field of unit x vectors in a source frame turned by 90 degrees points along y in the ego's."""
+    import math
+
+    from latcoop.geometry.warp import vectors_to_ego
+
+    field = torch.zeros(1, 2, 8, 8)
+    field[:, 0] = 1.0
+    turned = vectors_to_ego(field, torch.tensor([[0.0, 0.0, math.pi / 2]]), 16.0)
+    inner = turned[0, :, 2:-2, 2:-2]
+    assert torch.allclose(inner[0], torch.zeros_like(inner[0]), atol=1e-5)
+    assert torch.allclose(inner[1], torch.ones_like(inner[1]), atol=1e-5)
