@@ -73,9 +73,9 @@ benchmark-objects: $(COMPILED) ## Objects moved (bev_flow) two-stage and end to 
 benchmark-e2e: $(COMPILED) ## SyncNet end to end (experiment=syncnet_e2e, the recipe that meets the tau = 5 target) and its fair baseline, swept at tau = 0-10, 35 min on 2 cores (reuses `make benchmark`'s DiscoNet; 2026-12-24, see docs/results/e2e/benchmark.md) -> docs/results/e2e/
 	$(BIN)/python -m latcoop.benchmark --preset e2e --out docs/results/e2e
 
-bench-cost: $(COMPILED) ## Parameters and forward time per ego frame of every compensator -> docs/results/compensator_cost.txt
+bench-cost: $(COMPILED) ## Parameters and forward time per ego frame (1 thread) of every compensator -> docs/results/compensator_cost.txt
 	@mkdir -p docs/results
-	$(BIN)/python -m latcoop.tools.compensator_cost --repeats 5 > docs/results/.compensator_cost.tmp
+	$(BIN)/python -m latcoop.tools.compensator_cost --repeats 5 --threads 1 > docs/results/.compensator_cost.tmp
 	@mv docs/results/.compensator_cost.tmp docs/results/compensator_cost.txt && cat docs/results/compensator_cost.txt
 
 world-stats: $(COMPILED) ## Who sees what and how far cars move in the default world -> docs/results/world_stats.json (docs/world.md)

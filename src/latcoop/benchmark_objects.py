@@ -113,7 +113,8 @@ def recovery_section(evaluate: Path, out: Path, taus: list[int]) -> str:
     text += motion_error_section(evaluate, out)
     seeds = evaluate.parent / "eval-objects-seeds"
     if seeds.is_dir() and any(seeds.rglob("results.json")):
-        text += seed_table(rows, collect(seeds), taus)
+        # mixed: results written before shuffle_seed left the world fingerprint name one world per seed
+        text += seed_table(rows, collect(seeds, mixed=True), taus)
     fresh = evaluate.parent / "eval-objects-fresh"
     if fresh.is_dir() and any(fresh.rglob("results.json")):
         write_report(fresh, out / "fresh")

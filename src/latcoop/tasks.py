@@ -217,7 +217,8 @@ def protocol(cfg: DictConfig, model: Any) -> dict[str, Any]:
 # Data keys that change how samples are loaded or supervised, not which scenes and frames they are;
 # and frame_s, which the data module only checks (it admits one value: the fingerprints of results
 # written before the key existed stay the same).
-_LOADING_KEYS = ("batch_size", "num_workers", "cache_dir", "supervision", "frame_s")
+# (shuffle_seed orders the training samples; the world it draws them from is the same)
+_LOADING_KEYS = ("batch_size", "num_workers", "cache_dir", "supervision", "frame_s", "shuffle_seed")
 
 
 def world_fingerprint(data: dict[str, Any]) -> str:

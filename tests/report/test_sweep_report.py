@@ -103,6 +103,7 @@ def test_runs_on_different_worlds_do_not_share_a_report(sweep, tmp_path, capsys)
     # the fingerprint follows the world, not how it is loaded
     base = {"name": "synthetic", "frames": 20, "town": {"blocks": 2}, "batch_size": 4}
     assert world_fingerprint(base) == world_fingerprint({**base, "batch_size": 16, "num_workers": 2})
+    assert world_fingerprint(base) == world_fingerprint({**base, "shuffle_seed": 43})  # the order, not the world
     assert world_fingerprint(base) != world_fingerprint({**base, "town": {"blocks": 3}})
     mixed = tmp_path / "mixed"
     shutil.copytree(sweep, mixed)
