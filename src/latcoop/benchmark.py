@@ -111,8 +111,11 @@ def end_to_end_steps(preset: Preset, disconet: Path, train: Path, evaluate: Path
         ]))
     taus = ",".join(str(t) for t in preset.taus)
     # the tag tells the fine-tuned DiscoNet from the frozen one in the report (same components)
+    compensated = train / "syncnet_e2e" / "checkpoints" / "last.ckpt"
     for name, path, tag in (("disconet", disconet, []),
-                            ("disconet_syncnet_e2e", train / "syncnet_e2e" / "checkpoints" / "last.ckpt", ["tag=e2e"]),
+                            ("disconet_syncnet_e2e", compensated, ["tag=e2e"]),
+                            # the same checkpoint without its compensator: what the compensator itself adds
+                            ("disconet_syncnet_e2e_bypassed", compensated, ["tag=e2e", "model.bypass_compensator=true"]),
                             ("disconet_e2e", train / "disconet_e2e" / "checkpoints" / "last.ckpt", ["tag=e2e"])):
         plan.append((f"test-{name}", [
             "test", "-m", f"ckpt_path={path}", *tag, "channel=fixed", f"channel.tau={taus}", "logger=none", *preset.test,

@@ -142,3 +142,25 @@ def test_the_robustness_preset_sweeps_every_method_over_every_pose_error(tmp_pat
             "channel.tau=0,5", "method=late_kalman"} - set(noisy) == {"method=late_kalman"}
     assert "method=late_kalman" in tests["test-late_kalman-pose0.6"]
     assert list(plan)[:3] == ["train-single", "train-disconet", "train-syncnet"]  # the full preset's, reused
+
+
+def test_the_objects_plan_twins_every_end_to_end_row_and_keeps_its_folders_apart(tmp_path):
+    """benchmark-objects: each end-to-end sweep has its bypassed twin (the same checkpoint), its seeds
+    move the data order and the latency draws with the seed, and no training folder is one that
+    another preset sharing the runs folder trains differently (make benchmark-e2e's disconet_e2e)."""
+    objects = dict(steps(PRESETS["objects"], tmp_path, tmp_path / "eval"))
+    e2e = dict(steps(PRESETS["e2e"], tmp_path, tmp_path / "eval-e2e"))
+    for name, args in objects.items():
+        if name.startswith("test-") and "e2e" in name and "bypassed" not in name and "disconet_e2e" not in name:
+            base, _, variant = name[len("test-"):].partition("-")  # e.g. disconet_bev_flow_e2e, exponential
+            twin = f"test-{base}_bypassed" + (f"-{variant}" if variant else "")
+            assert twin in objects, name
+            ckpt = lambda a: next(x for x in a if x.startswith("ckpt_path="))  # noqa: E731
+            assert ckpt(objects[twin]) == ckpt(args) and "model.bypass_compensator=true" in objects[twin]
+    for seed in (43, 44):
+        fit = objects[f"train-bev_flow_e2e_s{seed}"]
+        assert {f"seed={seed}", f"data.shuffle_seed={seed}", f"channel.seed={seed}"} <= set(fit)
+    folders = lambda plan: {a[-1] for n, a in plan.items() if n.startswith("train-")}  # noqa: E731
+    shared = {f for f in folders(objects) & folders(e2e)}
+    assert all(objects[n] == e2e[n] for n in objects if n in e2e and n.startswith("train-") and objects[n][-1] in shared)
+    assert "test-disconet_syncnet_e2e_bypassed" in e2e
