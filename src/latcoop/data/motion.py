@@ -65,14 +65,7 @@ def motion_flow(
     now, then, link = moved
     box, rows, cols, _, _ = _footprint_cells(then, grid, 0.0)
     flow[link[box], 2, rows, cols] = 0.0  # vacated (or still covered: set again below)
-    which, rows, cols, along, across = _footprint_cells(now, grid, 0.0)
-    owner = link[which]
-    c1, s1 = np.cos(then[which, 4]), np.sin(then[which, 4])
-    x = (cols + 0.5) * grid.cell - grid.range
-    y = (rows + 0.5) * grid.cell - grid.range
-    flow[owner, 0, rows, cols] = then[which, 0] + c1 * along - s1 * across - x
-    flow[owner, 1, rows, cols] = then[which, 1] + s1 * along + c1 * across - y
-    flow[owner, 2, rows, cols] = 1.0
+    _rigid_motion(flow, link, _footprint_cells(now, grid, 0.0), then, grid)
     return flow
 
 
@@ -107,15 +100,22 @@ def forward_motion(
     if not near.any():
         return out
     then, now, link = then[near], now[near], link[near]
-    which, rows, cols, along, across = _footprint_cells(then, grid, FORWARD_MARGIN)
+    _rigid_motion(out, link, _footprint_cells(then, grid, FORWARD_MARGIN), now, grid)
+    return out
+
+
+def _rigid_motion(out: np.ndarray, link: np.ndarray, cells: tuple, other: np.ndarray, grid: GridConfig) -> None:
+    """Write into ``out`` [J, 3, H, W], for every footprint cell of ``cells`` (``_footprint_cells``
+    of some boxes), where the same point of its car is in the ``other`` boxes (x, y metres minus the
+    cell; channel 2 set to 1): the car's rigid motion between the two."""
+    which, rows, cols, along, across = cells
     owner = link[which]
-    c1, s1 = np.cos(now[which, 4]), np.sin(now[which, 4])
+    c, s = np.cos(other[which, 4]), np.sin(other[which, 4])
     x = (cols + 0.5) * grid.cell - grid.range
     y = (rows + 0.5) * grid.cell - grid.range
-    out[owner, 0, rows, cols] = now[which, 0] + c1 * along - s1 * across - x
-    out[owner, 1, rows, cols] = now[which, 1] + s1 * along + c1 * across - y
+    out[owner, 0, rows, cols] = other[which, 0] + c * along - s * across - x
+    out[owner, 1, rows, cols] = other[which, 1] + s * along + c * across - y
     out[owner, 2, rows, cols] = 1.0
-    return out
 
 
 def _moved_boxes(car_boxes: np.ndarray, t: int, tau: np.ndarray, ego_pose: np.ndarray, grid: GridConfig):

@@ -28,7 +28,7 @@ import torch
 from torch import Tensor, nn
 
 from latcoop.components.compensators.grid_velocity import GridVelocity
-from latcoop.components.compensators.inputs import check_feature_inputs
+from latcoop.components.compensators.inputs import check_estimator_sizes, check_feature_inputs
 from latcoop.components.compensators.unet import UNet
 from latcoop.errors import ConfigError, DataError
 from latcoop.geometry.splat import forward_splat
@@ -77,13 +77,7 @@ class BEVFlow(nn.Module):
         stride: int = 4,
     ) -> None:
         super().__init__()
-        for key, value in (("channels", channels), ("history", history), ("width", width), ("max_tau", max_tau)):
-            if value < 1:
-                raise ConfigError(f"compensator.{key}={value}: it must be a positive integer.")
-        if levels < 0:
-            raise ConfigError(f"compensator.levels={levels}: use 0 (full resolution only) or more.")
-        if not max_flow > 0:
-            raise ConfigError(f"compensator.max_flow={max_flow}: it must be positive (cells per frame).")
+        check_estimator_sizes(channels, history, width, levels, max_tau, max_flow)
         if not moving_weight >= 1:
             raise ConfigError(f"compensator.moving_weight={moving_weight}: use 1 (no preference) or more.")
         self.channels, self.history, self.max_tau, self.max_flow = channels, history, float(max_tau), float(max_flow)

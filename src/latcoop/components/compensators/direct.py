@@ -24,12 +24,11 @@ from typing import Optional
 import torch
 from torch import Tensor, nn
 
-from latcoop.components.compensators.inputs import check_feature_inputs
-from latcoop.errors import ConfigError
+from latcoop.components.compensators.inputs import check_estimator_sizes, check_feature_inputs
+from latcoop.components.compensators.unet import run_unet
 from latcoop.geometry.warp import sample_flow
 from latcoop.latency import MAX_TAU
 from latcoop.registry import register
-from latcoop.resample import upsample_bilinear
 from latcoop.types import AttentionFn, Compensated
 
 
@@ -74,13 +73,7 @@ class DirectEstimation(nn.Module):
         erase: bool = True,
     ) -> None:
         super().__init__()
-        for key, value in (("channels", channels), ("history", history), ("width", width), ("max_tau", max_tau)):
-            if value < 1:
-                raise ConfigError(f"compensator.{key}={value}: it must be a positive integer.")
-        if levels < 0:
-            raise ConfigError(f"compensator.levels={levels}: use 0 (full resolution only) or more.")
-        if not max_flow > 0:
-            raise ConfigError(f"compensator.max_flow={max_flow}: it must be positive (cells per frame).")
+        check_estimator_sizes(channels, history, width, levels, max_tau, max_flow)
         self.channels, self.history, self.max_tau, self.max_flow = channels, history, float(max_tau), float(max_flow)
         self.ego, self.erase = bool(ego), bool(erase)
         inputs = channels * (2 * history - 1) + 1 + (channels if self.ego else 0) + (history if self.symbiotic else 0)
@@ -138,11 +131,4 @@ class DirectEstimation(nn.Module):
         return moved + change, attention, flow
 
     def _unet(self, x: Tensor) -> Tensor:
-        skips = [self.inputs(x)]
-        for down in self.down:
-            skips.append(down(skips[-1]))
-        x = skips.pop()
-        for up, skip in zip(reversed(self.up), reversed(skips), strict=True):
-            x = upsample_bilinear(x, skip.shape[-2:])
-            x = up(torch.cat([x, skip], dim=1))
-        return x
+        return run_unet(self.inputs, self.down, self.up, x)

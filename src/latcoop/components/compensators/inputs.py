@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
-from latcoop.errors import DataError
+from latcoop.errors import ConfigError, DataError
 from latcoop.types import AttentionFn
 
 
@@ -49,3 +49,14 @@ def check_feature_inputs(name: str, history: Tensor, tau: Tensor, ego: Tensor, c
         raise DataError(
             f"compensator '{name}': latencies must be >= 0 frames, got a minimum of {int(tau.min())}."
         )
+
+
+def check_estimator_sizes(channels: int, history: int, width: int, levels: int, max_tau: int, max_flow: float) -> None:
+    """Raise ConfigError (one line, naming the key) unless the sizes of a U-Net estimator are valid."""
+    for key, value in (("channels", channels), ("history", history), ("width", width), ("max_tau", max_tau)):
+        if value < 1:
+            raise ConfigError(f"compensator.{key}={value}: it must be a positive integer.")
+    if levels < 0:
+        raise ConfigError(f"compensator.levels={levels}: use 0 (full resolution only) or more.")
+    if not max_flow > 0:
+        raise ConfigError(f"compensator.max_flow={max_flow}: it must be positive (cells per frame).")

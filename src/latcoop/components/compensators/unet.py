@@ -38,12 +38,18 @@ class UNet(nn.Module):
         )
 
     def forward(self, x: Tensor) -> Tensor:
-        skips = [self.inputs(x)]
-        for down in self.down:
-            skips.append(down(skips[-1]))
-        x = skips.pop()
-        for up, skip in zip(reversed(self.up), reversed(skips), strict=True):
-            x = upsample_bilinear(x, skip.shape[-2:])
-            x = up(torch.cat([x, skip], dim=1))
-        return x
+        return run_unet(self.inputs, self.down, self.up, x)
+
+
+def run_unet(inputs: nn.Module, down: nn.ModuleList, up: nn.ModuleList, x: Tensor) -> Tensor:
+    """The U-Net pass: ``inputs``, the stride-2 ``down`` levels, then back up through ``up``
+    (bilinear upsampling and the skip of each level); ``direct`` runs its own blocks through it."""
+    skips = [inputs(x)]
+    for level in down:
+        skips.append(level(skips[-1]))
+    x = skips.pop()
+    for block, skip in zip(reversed(up), reversed(skips), strict=True):
+        x = upsample_bilinear(x, skip.shape[-2:])
+        x = block(torch.cat([x, skip], dim=1))
+    return x
 
