@@ -38,6 +38,25 @@ def check_frozen_parts_load(model: Any, init_from: Optional[str]) -> None:
     )
 
 
+# The root config's switches: OmegaConf keeps `untrained=no` as the string "no", which Python reads as true.
+ROOT_SWITCHES = ("untrained", "test_after_fit", "deterministic", "verbose")
+
+
+def check_root_keys(cfg: DictConfig) -> None:
+    """The root switches are true or false, and the latency block is a positive frame period and a
+    largest latency of at least 0 frames: anything else would run with a silently different meaning."""
+    for key in ROOT_SWITCHES:
+        value = cfg.get(key, False)
+        if not isinstance(value, bool):
+            raise ConfigError(f"{key}={value!r}: use {key}=true or {key}=false.")
+    latency = cfg.get("latency") or {}
+    max_tau, frame_s = latency.get("max_tau", 0), latency.get("frame_s", 1.0)
+    if isinstance(max_tau, bool) or not isinstance(max_tau, int) or max_tau < 0:
+        raise ConfigError(f"latency.max_tau={max_tau!r}: the largest latency is a whole number of frames >= 0, e.g. latency.max_tau=10.")
+    if isinstance(frame_s, bool) or not isinstance(frame_s, (int, float)) or not 0 < frame_s < float("inf"):
+        raise ConfigError(f"latency.frame_s={frame_s!r}: the frame period is a positive number of seconds, e.g. latency.frame_s=0.2.")
+
+
 def check_no_bypass(cfg: DictConfig) -> None:
     """``model.bypass_compensator`` is an evaluation switch: a fit with it would train the detector
     without the compensator it saves."""

@@ -27,7 +27,7 @@ from latcoop.callbacks.throughput import run_speed
 from latcoop.checkpoint_config import with_checkpoint_config
 from latcoop.checkpoints import check_fits, load_checkpoint
 from latcoop.errors import ConfigError
-from latcoop.fit_config import check_frozen_parts_load, check_no_bypass, with_learnable_latency
+from latcoop.fit_config import check_frozen_parts_load, check_no_bypass, check_root_keys, with_learnable_latency
 from latcoop.io import atomic_write_text
 from latcoop.message_size import message_bytes
 from latcoop.pictures.predictions import write_predictions
@@ -41,6 +41,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     task = cfg.task
     _quiet_duplicate_logs()
+    check_root_keys(cfg)
     if task != "fit" and not cfg.ckpt_path and not cfg.get("untrained", False):
         raise ConfigError(
             f"latcoop {task} needs a trained model: pass ckpt_path=<run folder>/checkpoints/last.ckpt "

@@ -51,6 +51,14 @@ CASES = {
                                     "Checkpoint not found: /nonexistent/last.ckpt. Pass model.init_from="),
     "teacher checkpoint missing": (["fit", *QUICK, "model.teacher=/nonexistent/last.ckpt"],
                                    "Checkpoint not found: /nonexistent/last.ckpt. Pass model.teacher="),
+    # switches and the latency block (issue 50): these ran with another meaning than the one typed
+    "untrained=no": (["test", *QUICK, "untrained=no"], "untrained='no': use untrained=true or untrained=false"),
+    "test_after_fit misspelt": (["fit", *QUICK, "test_after_fit=flase"], "test_after_fit='flase'"),
+    "negative largest latency": (["fit", *QUICK, "latency.max_tau=-1"], "latency.max_tau=-1"),
+    "zero frame period": (["fit", *QUICK, "latency.frame_s=0"], "latency.frame_s=0"),
+    # the compensator-bypass switch is for evaluation only
+    "fit with the compensator bypassed": (["fit", *QUICK, "compensator=bev_flow", "model.bypass_compensator=true"],
+                                          "model.bypass_compensator=true is for evaluating a checkpoint"),
 }
 
 
