@@ -27,7 +27,12 @@ from latcoop.callbacks.throughput import run_speed
 from latcoop.checkpoint_config import with_checkpoint_config
 from latcoop.checkpoints import check_fits, load_checkpoint
 from latcoop.errors import ConfigError
-from latcoop.fit_config import check_frozen_parts_load, check_no_bypass, check_root_keys, with_learnable_latency
+from latcoop.fit_config import (
+    check_frozen_parts_load,
+    check_no_bypass,
+    check_root_keys,
+    with_learnable_latency,
+)
 from latcoop.io import atomic_write_text
 from latcoop.message_size import message_bytes
 from latcoop.pictures.predictions import write_predictions
