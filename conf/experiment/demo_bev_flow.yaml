@@ -1,21 +1,14 @@
 # @package _global_
-# `make demo`, step 2: BEV flow's estimator trained on the frozen DiscoNet of step 1 (experiment=bev_flow's
-# recipe, shortened) under the paper's random latency. Pass model.init_from=<step 1 checkpoint>.
+# `make demo`, step 2: experiment=bev_flow's recipe (BEV flow's estimator on the frozen DiscoNet of
+# step 1, random latency), shortened to 150 steps on the demo's scenes and coarse encoder. Pass
+# model.init_from=<step 1 checkpoint>.
 defaults:
-  - override /data: default
-  - override /method: disconet_bev_flow
-  - override /model: two_stage
-  - override /channel: exponential
+  - bev_flow
+  - _self_
 data:
   scenes: {train: 10, val: 1, test: 2}
-  batch_size: 8
 model:
-  motion_weight: 1.0
-  detection_weight: 0.0
-  feature_weight: 0.0
-  fused_weight: 0.0
-  attention_weight: 0.0
-  estimate_weight: 0.0
+  lr_milestones: []
 trainer:
   max_epochs: 1
   limit_train_batches: 150

@@ -3,7 +3,7 @@ import os, sys, torch
 from hydra import compose, initialize_config_dir
 from latcoop.build import build_datamodule, build_model
 from latcoop.searchpath import conf_root, register_search_path
-from latcoop.flow_loss import target_displacement
+from latcoop.flow_loss import target_flow
 register_search_path()
 ckpt, tau = sys.argv[1], sys.argv[2]
 N = int(os.environ.get("N", 10))
@@ -21,7 +21,7 @@ def ap(mode):
         for b in batches:
             if mode == "true":
                 m = b.neighbour_mask
-                tgt, _ = target_displacement(b.forward_motion[m], (32, 32), 32.0)
+                tgt, _ = target_flow(b.forward_motion[m], (32, 32), 32.0)
                 model.compensator.displacement = lambda h, f, e, tgt=tgt: tgt
             out = model(b)
             metric.update(model.detect(b, out), b.gt_boxes, b.gt_mask)

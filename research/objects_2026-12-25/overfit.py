@@ -3,7 +3,7 @@ import os, sys, torch, time
 from hydra import compose, initialize_config_dir
 from latcoop.build import build_datamodule, build_model
 from latcoop.searchpath import conf_root, register_search_path
-from latcoop.flow_loss import target_displacement
+from latcoop.flow_loss import target_flow
 register_search_path()
 overrides = sys.argv[1:]
 with initialize_config_dir(config_dir=str(conf_root()), version_base=None):
@@ -13,7 +13,7 @@ dm = build_datamodule(cfg); dm.prepare_data(); dm.setup("fit")
 batch = next(iter(dm.train_dataloader()))
 mask = batch.neighbour_mask
 fm = batch.forward_motion[mask]
-tgt, cov = target_displacement(fm, (32, 32), 32.0)
+tgt, cov = target_flow(fm, (32, 32), 32.0)
 car = cov[:, 0] > 0.25
 print("links", int(mask.sum()), "tau", batch.tau[mask].tolist())
 print("car cells", int(car.sum()), "mean |target| cells on car cells", float(tgt.norm(dim=1)[car].mean()))

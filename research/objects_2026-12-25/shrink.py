@@ -3,7 +3,7 @@ import os, sys, torch
 from hydra import compose, initialize_config_dir
 from latcoop.build import build_datamodule, build_model
 from latcoop.searchpath import conf_root, register_search_path
-from latcoop.flow_loss import target_displacement
+from latcoop.flow_loss import target_flow
 register_search_path()
 ckpt = sys.argv[1]
 with initialize_config_dir(config_dir=str(conf_root()), version_base=None):
@@ -18,7 +18,7 @@ with torch.no_grad():
         if i == 10: break
         out = model(batch); m = batch.neighbour_mask
         d = out["estimate"].displacement
-        tgt, cov = target_displacement(batch.forward_motion[m], (32, 32), 32.0)
+        tgt, cov = target_flow(batch.forward_motion[m], (32, 32), 32.0)
         sel = (cov[:, 0] >= 0.5) & (tgt.norm(dim=1) > 0.5)
         p, t = d.permute(0, 2, 3, 1)[sel], tgt.permute(0, 2, 3, 1)[sel]
         ratios.append(p.norm(dim=1) / t.norm(dim=1)); cos.append((p * t).sum(1) / (p.norm(dim=1) * t.norm(dim=1) + 1e-9))

@@ -49,7 +49,7 @@ def steps(preset: Preset, runs: Path, evaluate: Path) -> list[tuple[str, list[st
     if preset.end_to_end:
         return plan + end_to_end_steps(preset, ckpt["disconet"], train, evaluate)
     if preset.objects:
-        return plan + benchmark_objects.steps(preset, train, evaluate, COMMON)
+        return plan + benchmark_objects.steps(preset, train, evaluate)
     distilled = []
     if preset.distill:
         if "early" not in preset.fusers:

@@ -35,8 +35,7 @@ SWEEPS = {
     "late_kalman_heading": ("single", ["method=late_kalman_heading"]),
 }
 # the families also evaluated under random latency (channel=exponential, mean 5) and on the fresh world
-RANDOM = ("disconet", "disconet_bev_flow", "disconet_bev_flow_e2e", "disconet_bev_flow_e2e_bypassed", "disconet_e2e")
-FRESH = ("disconet", "disconet_bev_flow", "disconet_bev_flow_e2e", "disconet_bev_flow_e2e_bypassed", "disconet_e2e")
+ALSO = ("disconet", "disconet_bev_flow", "disconet_bev_flow_e2e", "disconet_bev_flow_e2e_bypassed", "disconet_e2e")
 # the report's rows: (family, label) and each compensated family's bypassed twin
 ROWS = [
     ("disconet", "DiscoNet (`none`)"),
@@ -52,7 +51,7 @@ ROWS = [
 TWINS = {"disconet_bev_flow": "disconet", "disconet_bev_flow_e2e": "disconet_bev_flow_e2e_bypassed", "late_kalman": "late", "late_kalman_heading": "late"}
 
 
-def steps(preset: Preset, train: Path, evaluate: Path, common: list[str]) -> list[tuple[str, list[str]]]:
+def steps(preset: Preset, train: Path, evaluate: Path) -> list[tuple[str, list[str]]]:
     """The trainings (after the detectors) and every evaluation of the preset."""
     ckpt = lambda name: train / name / "checkpoints" / "last.ckpt"  # noqa: E731
     plan = []
@@ -80,13 +79,13 @@ def steps(preset: Preset, train: Path, evaluate: Path, common: list[str]) -> lis
             "test", "-m", f"ckpt_path={ckpt(source)}", *extra, "channel=fixed", f"channel.tau={taus}", "logger=none",
             *preset.test, f"hydra.sweep.dir={evaluate / name}",
         ]))
-    for name in RANDOM:
+    for name in ALSO:
         source, extra = SWEEPS[name]
         plan.append((f"test-{name}-exponential", [
             "test", f"ckpt_path={ckpt(source)}", *extra, "channel=exponential", "logger=none", *preset.test,
             f"hydra.run.dir={evaluate / (name + '-exponential')}",
         ]))
-    for name in FRESH:
+    for name in ALSO:
         source, extra = SWEEPS[name]
         plan.append((f"test-{name}-fresh", [
             "test", "-m", f"ckpt_path={ckpt(source)}", *extra, "data=fresh", "channel=fixed", f"channel.tau={taus}",
@@ -99,7 +98,7 @@ def recovery_section(evaluate: Path, out: Path, taus: list[int]) -> str:
     """The recovery tables (AP@0.5 and AP@0.7, each with the recovery of the frozen DiscoNet's loss
     and the compensator's own share against its bypassed twin), the random-latency rows, and the
     fresh world's tables (its own report, ``<out>/fresh/``, since another world cannot share one)."""
-    from latcoop.recovery import recovery_markdown
+    from latcoop.recovery import family, recovery_markdown
     from latcoop.report import collect, write_report
 
     rows = collect(evaluate)
@@ -109,12 +108,13 @@ def recovery_section(evaluate: Path, out: Path, taus: list[int]) -> str:
     random = [r for r in rows if r["channel"] == "exponential"]
     if random:
         text += "Under random latency (`channel=exponential`, mean 5 frames, clipped to 10):\n\n| row | AP@0.5 | AP@0.7 |\n|---|---:|---:|\n"
-        text += "".join(f"| {family_of(r)} | {100 * r['ap@0.5']:.1f} | {100 * r['ap@0.7']:.1f} |\n" for r in random) + "\n"
+        labels = dict(ROWS)
+        text += "".join(f"| {labels[family(r).removesuffix('-exponential')]} | {100 * r['ap@0.5']:.1f} | {100 * r['ap@0.7']:.1f} |\n"
+                        for r in random) + "\n"
     text += motion_error_section(evaluate, out)
     seeds = evaluate.parent / "eval-objects-seeds"
     if seeds.is_dir() and any(seeds.rglob("results.json")):
-        # mixed: results written before shuffle_seed left the world fingerprint name one world per seed
-        text += seed_table(rows, collect(seeds, mixed=True), taus)
+        text += seed_table(rows, collect(seeds), taus)
     fresh = evaluate.parent / "eval-objects-fresh"
     if fresh.is_dir() and any(fresh.rglob("results.json")):
         write_report(fresh, out / "fresh")
@@ -184,6 +184,3 @@ def seed_table(rows: list[dict], seed_rows: list[dict], taus: list[int]) -> str:
     return (f"Seeds of the end-to-end stage ({', '.join(map(str, (42, *SEEDS)))}; the same stage-1 estimator), "
             "mean (min-max):\n\n" + "\n".join(lines) + "\n\n")
 
-
-def family_of(row: dict) -> str:
-    return str(row["run"]).split("/", 1)[0]

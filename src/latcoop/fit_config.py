@@ -1,5 +1,7 @@
-"""What ``latcoop fit`` checks and adjusts before it trains: the parts it freezes
-must be loaded from a trained detector, and a learnable compensator must train under a latency."""
+"""What a run checks and adjusts before it starts: every task, that the root switches and the
+latency block mean what they say; ``latcoop fit``, that the parts it freezes are loaded from a
+trained detector, that no compensator is bypassed, and that a learnable compensator trains under
+a latency."""
 
 from __future__ import annotations
 

@@ -17,7 +17,8 @@ from latcoop.geometry.warp import sample_flow, warp_to_ego
 
 
 def target_flow(motion_flow: Tensor, size: tuple[int, int], range_m: float) -> tuple[Tensor, Tensor]:
-    """The grid's backward motion at the feature map's resolution, in feature cells.
+    """The grid's backward motion at the feature map's resolution, in feature cells (or, given
+    ``forward_motion``, its forward motion and the share of each feature cell a car covers).
 
     ``motion_flow`` [E, 3, H, W] (x, y metres and known, per grid cell) -> (flow [E, 2, h, w] in
     cells of the feature map, x then y; known [E, 1, h, w], the share of known grid cells). A
@@ -119,16 +120,6 @@ def grid_moved_by_true_motion(grid: Tensor, motion_flow: Tensor, range_m: float)
     return sample_flow(grid, motion_flow[:, :2] / cell_m, mode="nearest") * motion_flow[:, 2:3]
 
 
-def target_displacement(forward_motion: Tensor, size: tuple[int, int], range_m: float) -> tuple[Tensor, Tensor]:
-    """The tracks' future at the feature map's resolution: ``forward_motion`` [E, 3, H, W] (x, y
-    metres and covered, per grid cell) -> (displacement [E, 2, h, w] in feature cells, covered
-    [E, 1, h, w]: the share of the cell a car covers at t - tau)."""
-    covered = F.adaptive_avg_pool2d(forward_motion[:, 2:3], size)
-    moved = F.adaptive_avg_pool2d(forward_motion[:, :2] * forward_motion[:, 2:3], size)
-    cell_m = 2 * range_m / size[1]
-    return moved / covered.clamp_min(1e-6) / cell_m, covered
-
-
 def motion_loss(
     displacement: Tensor, forward_motion: Tensor, range_m: float, static_weight: float, tau: Tensor
 ) -> Tensor:
@@ -139,7 +130,7 @@ def motion_loss(
     ``Compensated.displacement``; links with tau 0 are left out."""
     late = tau > 0
     displacement, forward_motion = displacement[late], forward_motion[late]
-    target, covered = target_displacement(forward_motion, tuple(displacement.shape[-2:]), range_m)
+    target, covered = target_flow(forward_motion, tuple(displacement.shape[-2:]), range_m)  # the same pooling, forward
     frames = tau[late].to(displacement.dtype).view(-1, 1, 1, 1)
     error = (displacement - target).abs().sum(1, keepdim=True) / frames
     car = covered > 0.25

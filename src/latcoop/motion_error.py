@@ -14,7 +14,7 @@ import torch
 from torch import Tensor
 from torchmetrics import Metric
 
-from latcoop.flow_loss import target_displacement
+from latcoop.flow_loss import target_flow
 from latcoop.skill import TAU_CAP
 
 SPEED_BINS = (1.0, 5.0, 10.0, 15.0)  # m/s: bins 1-5, 5-10, 10-15, 15+ (below 1: parked)
@@ -35,7 +35,7 @@ class MotionError(Metric):
     def update(self, displacement: Tensor, forward_motion: Tensor, tau: Tensor) -> None:
         """displacement [E, 2, h, w] (feature cells, ``Compensated.displacement``), forward_motion
         [E, 3, H, W] of the same links, tau [E] frames."""
-        target, covered = target_displacement(forward_motion, tuple(displacement.shape[-2:]), self.range_m)
+        target, covered = target_flow(forward_motion, tuple(displacement.shape[-2:]), self.range_m)
         cell_m = 2 * self.range_m / displacement.shape[-1]
         error = (displacement.detach() - target).norm(dim=1) * cell_m  # [E, h, w] metres
         seconds = (tau.double() * self.frame_s).view(-1, 1, 1).expand_as(error)
@@ -43,8 +43,7 @@ class MotionError(Metric):
         car = (covered[:, 0] >= 0.5) & (seconds > 0)
         moving = car & (speed >= SPEED_BINS[0])
         index = tau.long().clamp(0, TAU_CAP).view(-1, 1, 1).expand_as(error)
-        self.by_tau.index_put_((index[moving], torch.zeros_like(index[moving])), error[moving].double(), accumulate=True)
-        self.by_tau.index_put_((index[moving], torch.ones_like(index[moving])), torch.ones_like(error[moving]).double(), accumulate=True)
+        self.by_tau.index_add_(0, index[moving], torch.stack([error[moving], torch.ones_like(error[moving])], 1).double())
         parked = car & ~moving
         self.parked += torch.stack([error[parked].double().sum(), parked.sum().double()])
         edges = torch.tensor(SPEED_BINS[1:], dtype=speed.dtype, device=speed.device)

@@ -160,7 +160,11 @@ def test_the_objects_plan_twins_every_end_to_end_row_and_keeps_its_folders_apart
     for seed in (43, 44):
         fit = objects[f"train-bev_flow_e2e_s{seed}"]
         assert {f"seed={seed}", f"data.shuffle_seed={seed}", f"channel.seed={seed}"} <= set(fit)
-    folders = lambda plan: {a[-1] for n, a in plan.items() if n.startswith("train-")}  # noqa: E731
-    shared = {f for f in folders(objects) & folders(e2e)}
-    assert all(objects[n] == e2e[n] for n in objects if n in e2e and n.startswith("train-") and objects[n][-1] in shared)
+    def trainings(plan: dict) -> dict:  # run folder -> the command that trains into it
+        return {a[-1]: a for n, a in plan.items() if n.startswith("train-")}
+
+    ours, theirs = trainings(objects), trainings(e2e)
+    shared = ours.keys() & theirs.keys()
+    assert shared, "the presets share make benchmark's DiscoNet"
+    assert all(ours[folder] == theirs[folder] for folder in shared), [f for f in shared if ours[f] != theirs[f]]
     assert "test-disconet_syncnet_e2e_bypassed" in e2e

@@ -83,9 +83,9 @@ class BEVFlow(nn.Module):
         self.channels, self.history, self.max_tau, self.max_flow = channels, history, float(max_tau), float(max_flow)
         if source not in SOURCES:
             raise ConfigError(f"compensator.source={source!r}: use {' or '.join(SOURCES)} (who estimates the velocity).")
-        if source == "grid" and (stride < 1 or stride & (stride - 1)):
-            raise ConfigError(f"compensator.stride={stride}: the collaboration layer's stride must be a power of 2.")
-        self.ego, self.moving_weight, self.source = bool(ego), float(moving_weight), source
+        if source == "grid" and (stride < 2 or stride & (stride - 1)):
+            raise ConfigError(f"compensator.stride={stride}: the collaboration layer's stride must be a power of 2 of at least 2.")
+        self.ego, self.moving_weight = bool(ego), float(moving_weight)
         self.reads_grids = source == "grid"  # the pipeline hands forward() each sender's velocity
         if self.reads_grids:
             self.sender = GridVelocity(int(z_cells), history, int(stride), width // 2, self.max_flow)

@@ -52,10 +52,8 @@ class GridVelocity(nn.Module):
 
     def __init__(self, z_cells: int, history: int, stride: int, width: int, max_flow: float) -> None:
         super().__init__()
-        levels = int(stride).bit_length() - 1
-        if 2**levels != stride or levels < 1:
-            raise ValueError(f"stride {stride} is not a power of 2 of at least 2")
-        self.max_flow, self.history = float(max_flow), int(history)
+        levels = int(stride).bit_length() - 1  # bev_flow checked that stride is a power of 2, >= 2
+        self.max_flow = float(max_flow)
         self.stem = nn.Sequential(nn.Conv2d(z_cells * (2 * history - 1), width, 3, padding=1), _act(),
                                   nn.Conv2d(width, 2 * width, 3, stride=2, padding=1), _act())
         pairs = (2 * SEARCH + 1) ** 2 * (history - 1)

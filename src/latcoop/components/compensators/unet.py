@@ -52,4 +52,3 @@ def run_unet(inputs: nn.Module, down: nn.ModuleList, up: nn.ModuleList, x: Tenso
         x = upsample_bilinear(x, skip.shape[-2:])
         x = block(torch.cat([x, skip], dim=1))
     return x
-
