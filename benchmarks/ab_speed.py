@@ -9,7 +9,7 @@ alternately on the same batches (stage2_speed.alternating_seconds): the first wi
 code put back for its forward pass, the second as the package is.
 
 - ``resample``: torch's ``F.interpolate`` (bilinear) and ``F.avg_pool2d`` instead of
-  ``latcoop.resample``'s matrix products, wherever the compensators and the head call them;
+  ``latcoop.core.resample``'s matrix products, wherever the compensators and the head call them;
 - ``gather``: the feature cache handed every received and current grid of the batch, gathered up
   front, instead of a function that gathers only the rows it must encode.
 
@@ -38,15 +38,15 @@ import latcoop.components.compensators.direct as direct
 import latcoop.components.compensators.pyramid_lstm as pyramid_lstm
 import latcoop.components.compensators.recurrent as recurrent
 import latcoop.components.heads.anchor as anchor
-import latcoop.pipelines.intermediate as intermediate
-from latcoop import resample
-from latcoop.build import build_model
+import latcoop.model.pipelines.intermediate as intermediate
+from latcoop.core import resample
+from latcoop.run.build import build_model
 
 REPLACED = {"old": False}  # whether the model stepping now runs the replaced code
 
 
 def put_back_torch_resampling() -> None:
-    """Route every caller of latcoop.resample to torch's operators while REPLACED["old"]."""
+    """Route every caller of latcoop.core.resample to torch's operators while REPLACED["old"]."""
 
     def upsample(x, size):
         if REPLACED["old"]:

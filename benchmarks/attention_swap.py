@@ -21,7 +21,7 @@ from __future__ import annotations
 import dataclasses
 import sys
 
-from latcoop.cli import main
+from latcoop.cli.main import main
 from latcoop.components.compensators.recurrent import RecurrentCompensator
 
 

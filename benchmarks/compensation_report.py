@@ -17,7 +17,7 @@ bf16-mixed precision beside float32 (round ``bf16``, 2026-12-24); SyncNet with i
 twice as coarse (round ``stride``, that evening).
 
 It lists the exact commands that made a round's runs; with ``--run`` it first runs those not
-finished yet (``latcoop.benchmark_runner``, as ``make benchmark`` runs its steps: each once the
+finished yet (``latcoop.bench.runner``, as ``make benchmark`` runs its steps: each once the
 trainings it reads have finished, a step whose outputs exist reused, each logged under
 ``<runs>/logs/<round>/``). Then it writes ``<out>/report.md`` (``latcoop report`` of the
 evaluations), the recovery and skill tables computed from those results, and the stage-2
@@ -42,12 +42,12 @@ import shutil
 import time
 from pathlib import Path
 
-from latcoop.benchmark_presets import COMMON, COMPENSATOR
-from latcoop.benchmark_presets import DETECTOR as BENCH_DETECTOR
-from latcoop.benchmark_runner import run_plan
-from latcoop.io import atomic_write_text
-from latcoop.learning_curve import learning_curves
-from latcoop.report import collect, write_report
+from latcoop.bench.presets import COMMON, COMPENSATOR
+from latcoop.bench.presets import DETECTOR as BENCH_DETECTOR
+from latcoop.bench.runner import run_plan
+from latcoop.core.files import atomic_write_text
+from latcoop.reporting.learning_curve import learning_curves
+from latcoop.reporting.report import collect, write_report
 
 # The benchmark's own budgets, so this round trains exactly as `make benchmark` does.
 DETECTOR = shlex.join([*COMMON, *BENCH_DETECTOR])

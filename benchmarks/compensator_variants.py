@@ -16,7 +16,7 @@ import time
 import torch
 
 from latcoop.components.compensators.syncnet import SyncNet
-from latcoop.presets import preset
+from latcoop.core.presets import preset
 
 VARIANTS = {
     "base": {},

@@ -27,12 +27,12 @@ import torch
 import yaml
 from hydra import compose, initialize_config_dir
 
-from latcoop.build import build_datamodule, build_model
-from latcoop.losses import motion_feature_loss
-from latcoop.presets import preset
-from latcoop.registry import get
-from latcoop.skill import REGIONS, squared_errors
-from latcoop.types import Compensated
+from latcoop.core.presets import preset
+from latcoop.core.registry import get
+from latcoop.core.types import Compensated
+from latcoop.evaluation.skill import REGIONS, squared_errors
+from latcoop.model.losses import motion_feature_loss
+from latcoop.run.build import build_datamodule, build_model
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
 STATIC_WEIGHT = float(preset("model", "default")["static_weight"])  # the stage-2 loss of conf/model/default.yaml

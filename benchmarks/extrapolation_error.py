@@ -17,9 +17,9 @@ from pathlib import Path
 import numpy as np
 from hydra import compose, initialize_config_dir
 
-from latcoop.build import build_datamodule
 from latcoop.data.motion import MIN_MOVE
 from latcoop.data.world.extrapolate import extrapolate_boxes
+from latcoop.run.build import build_datamodule
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
 TAUS = (1, 3, 5, 7, 10)

@@ -1,14 +1,14 @@
 """How far moving features can go: the skill of the stale map moved by the world's true motion.
 
 For a trained warping compensator's checkpoint, on validation batches at the training latency
-model (exponential, mean 5, clipped to 10): the feature-space skill (``latcoop.skill``) of
+model (exponential, mean 5, clipped to 10): the feature-space skill (``latcoop.evaluation.skill``) of
 
 - the compensator's estimate, and
 - the stale map moved along the world's own backward motion (``latcoop.data.motion.motion_flow``
-  at the feature map's resolution, ``latcoop.flow_loss.target_flow``): a perfect flow with
+  at the feature map's resolution, ``latcoop.model.flow_loss.target_flow``): a perfect flow with
   nothing else (where a moved car left, the flow is 0, so its old feature stays);
 
-and how far the compensator's own flow follows that motion (``latcoop.flow_loss.flow_agreement``):
+and how far the compensator's own flow follows that motion (``latcoop.model.flow_loss.flow_agreement``):
 its error and size on moving and static cells, and the share of the motion it follows.
 
     python benchmarks/flow_ceiling.py runs/r3/syncnet_corr2/checkpoints/last.ckpt --batches 6
@@ -20,10 +20,10 @@ import argparse
 
 import torch
 
-from latcoop.build import checkpoint_validation
-from latcoop.flow_loss import flow_agreement, target_flow
-from latcoop.geometry.warp import sample_flow
-from latcoop.skill import REGIONS, squared_errors
+from latcoop.evaluation.skill import REGIONS, squared_errors
+from latcoop.geometry.warp import sample_flow, target_flow
+from latcoop.model.flow_loss import flow_agreement
+from latcoop.run.build import checkpoint_validation
 
 
 def main(argv: list[str] | None = None) -> int:

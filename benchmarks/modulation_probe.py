@@ -15,7 +15,7 @@ import argparse
 
 import torch
 
-from latcoop.build import checkpoint_validation
+from latcoop.run.build import checkpoint_validation
 
 
 def change_weighted_confidence(out: torch.Tensor, estimate: torch.Tensor, stale: torch.Tensor) -> tuple[float, float]:

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import torch
 
-from latcoop.cli import main as latcoop
+from latcoop.cli.main import main as latcoop
 
 TINY = ["data=tiny", "logger=none", "test_after_fit=false", "trainer.max_epochs=1"]
 

@@ -25,8 +25,8 @@ import torch
 from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig
 
-from latcoop.build import build_datamodule, build_model
 from latcoop.components.compensators import recurrent
+from latcoop.run.build import build_datamodule, build_model
 
 CONF = str(Path(__file__).resolve().parents[1] / "conf")
 
@@ -76,7 +76,7 @@ def main() -> None:
         for batch in batches:
             step(batch)
     seconds = (time.perf_counter() - start) / len(batches)
-    link_steps = 0  # as latcoop.callbacks.throughput.link_steps, inline: older checkouts lack it
+    link_steps = 0  # as latcoop.run.callbacks.throughput.link_steps, inline: older checkouts lack it
     for batch in batches:
         tau = batch.tau[batch.neighbour_mask]
         link_steps += int((tau[tau > 0] + batch.history - 1).sum())

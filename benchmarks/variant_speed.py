@@ -17,7 +17,7 @@ import argparse
 import torch
 from stage2_speed import adam, alternating_seconds, stage2_config, training_batches  # the script's own folder
 
-from latcoop.build import build_model
+from latcoop.run.build import build_model
 
 
 def main() -> None:

@@ -6,7 +6,7 @@ defaults:
   - default
   - _self_
 latency_curriculum:
-  _target_: latcoop.callbacks.latency_curriculum.LatencyCurriculum
+  _target_: latcoop.latency.curriculum.LatencyCurriculum
   start: 1
   stop: ${latency.max_tau}       # up to the largest latency the samples support (the root latency block)
   every_n_epochs: 3

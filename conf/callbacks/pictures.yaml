@@ -6,7 +6,7 @@ defaults:
   - default
   - _self_
 validation_picture:
-  _target_: latcoop.callbacks.validation_picture.ValidationPicture
+  _target_: latcoop.run.callbacks.validation_picture.ValidationPicture
   folder: ${hydra:runtime.output_dir}/pictures   # the PNGs when no TensorBoard logger takes the figure
   sample: 0            # index of the validation sample drawn
   every_n_epochs: 1

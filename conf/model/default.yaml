@@ -17,7 +17,7 @@ attention_weight: 0.1
 feature_loss: motion
 static_weight: 0.5
 estimate_weight: 1.0
-# A warping compensator's flow trained on the world's own motion (latcoop.flow_loss; synthetic data,
+# A warping compensator's flow trained on the world's own motion (latcoop.model.flow_loss; synthetic data,
 # which knows where every car was): mean flow error in cells on moved cells + static_weight x static.
 flow_weight: 0.0
 # A forward-moving compensator's displacement (bev_flow) trained on the tracks' future
@@ -29,7 +29,7 @@ motion_weight: 0.0
 # motion (0.5: the estimate's median length was a third of the true one on validation).
 motion_static_weight: 0.05
 # Received grids of a frozen (two-stage) or evaluating encoder are encoded once and looked up by
-# agent-frame after that (latcoop.feature_cache): at most this many GiB per split; 0 = off.
+# agent-frame after that (latcoop.model.feature_cache): at most this many GiB per split; 0 = off.
 feature_cache_gib: 4.0
 # Two-stage recipe: load weights from a trained detector (non-strict) and freeze these parts.
 init_from: null

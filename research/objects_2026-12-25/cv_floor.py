@@ -2,8 +2,10 @@
 of any estimator that, like a sender, cannot know tau. Val split, moving cars (>= 1 m/s)."""
 import numpy as np
 from hydra import compose, initialize_config_dir
-from latcoop.build import build_datamodule
-from latcoop.searchpath import conf_root, register_search_path
+
+from latcoop.core.searchpath import conf_root, register_search_path
+from latcoop.run.build import build_datamodule
+
 register_search_path()
 with initialize_config_dir(config_dir=str(conf_root()), version_base=None):
     cfg = compose("config", overrides=["data=default"])

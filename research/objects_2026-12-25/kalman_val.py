@@ -1,8 +1,13 @@
 """late + kalman (heading off / on) AP on N val batches at fixed taus, on the single-agent checkpoint."""
-import sys, os, torch
+import os
+import sys
+
+import torch
 from hydra import compose, initialize_config_dir
-from latcoop.build import build_datamodule, build_model
-from latcoop.searchpath import conf_root, register_search_path
+
+from latcoop.core.searchpath import conf_root, register_search_path
+from latcoop.run.build import build_datamodule, build_model
+
 register_search_path()
 N = int(os.environ.get("N", 10))
 ckpt = os.environ["SINGLE"]

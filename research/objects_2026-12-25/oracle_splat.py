@@ -1,9 +1,14 @@
 """AP@0.5 on N val batches at a fixed tau: DiscoNet (none), bev_flow from a checkpoint, and bev_flow with the true motion."""
-import os, sys, torch
+import os
+import sys
+
+import torch
 from hydra import compose, initialize_config_dir
-from latcoop.build import build_datamodule, build_model
-from latcoop.searchpath import conf_root, register_search_path
-from latcoop.flow_loss import target_flow
+
+from latcoop.core.searchpath import conf_root, register_search_path
+from latcoop.geometry.warp import target_flow
+from latcoop.run.build import build_datamodule, build_model
+
 register_search_path()
 ckpt, tau = sys.argv[1], sys.argv[2]
 N = int(os.environ.get("N", 10))

@@ -1,9 +1,15 @@
 """Can the estimator fit one training batch? The motion loss every 10 of STEPS (60) steps (Adam at model.lr)."""
-import os, sys, torch, time
+import os
+import sys
+import time
+
+import torch
 from hydra import compose, initialize_config_dir
-from latcoop.build import build_datamodule, build_model
-from latcoop.searchpath import conf_root, register_search_path
-from latcoop.flow_loss import target_flow
+
+from latcoop.core.searchpath import conf_root, register_search_path
+from latcoop.geometry.warp import target_flow
+from latcoop.run.build import build_datamodule, build_model
+
 register_search_path()
 overrides = sys.argv[1:]
 with initialize_config_dir(config_dir=str(conf_root()), version_base=None):

@@ -1,9 +1,14 @@
 """Ratio |pred| / |target| and direction error on moving-car cells, 10 val batches, from a checkpoint."""
-import os, sys, torch
+import os
+import sys
+
+import torch
 from hydra import compose, initialize_config_dir
-from latcoop.build import build_datamodule, build_model
-from latcoop.searchpath import conf_root, register_search_path
-from latcoop.flow_loss import target_flow
+
+from latcoop.core.searchpath import conf_root, register_search_path
+from latcoop.geometry.warp import target_flow
+from latcoop.run.build import build_datamodule, build_model
+
 register_search_path()
 ckpt = sys.argv[1]
 with initialize_config_dir(config_dir=str(conf_root()), version_base=None):

@@ -13,11 +13,11 @@ from helpers import compose_config
 from omegaconf import open_dict
 from scipy import stats
 
-from latcoop.build import build_channel, build_datamodule
-from latcoop.data.channel import BandwidthChannel
-from latcoop.data.channel.base import Channel
-from latcoop.errors import ConfigError
-from latcoop.message_size import message_bytes
+from latcoop.core.errors import ConfigError
+from latcoop.latency.channel import BandwidthChannel
+from latcoop.latency.channel.base import Channel
+from latcoop.latency.message_size import message_bytes
+from latcoop.run.build import build_channel, build_datamodule
 
 
 def draws(channel: BandwidthChannel, n: int = 40000, links: int = 4, split: str = "train") -> tuple[np.ndarray, np.ndarray]:

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from latcoop.build import build_datamodule
-from latcoop.cli import main
-from latcoop.report import collect
+from latcoop.cli.main import main
+from latcoop.reporting.report import collect
+from latcoop.run.build import build_datamodule
 
 
 @pytest.fixture(scope="module")

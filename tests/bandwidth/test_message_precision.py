@@ -8,7 +8,7 @@ import torch
 
 from latcoop.components.encoders.bev_unet import BevUNetEncoder
 from latcoop.components.encoders.precision import FLOAT16_MAX, MessagePrecision
-from latcoop.errors import ConfigError
+from latcoop.core.errors import ConfigError
 
 
 def encoder(**overrides) -> BevUNetEncoder:

@@ -7,11 +7,11 @@ import pytest
 import torch
 from helpers import compose_config
 
-from latcoop.build import build_model
-from latcoop.cli import config_groups
+from latcoop.cli.main import config_groups
+from latcoop.core.errors import ConfigError
 from latcoop.data.world.voxels import pack
-from latcoop.errors import ConfigError
-from latcoop.message_size import feature_message_bytes, grid_message_bytes, message_bytes
+from latcoop.latency.message_size import feature_message_bytes, grid_message_bytes, message_bytes
+from latcoop.run.build import build_model
 
 # (overrides, bytes counted by hand). Default world: 128 x 128 x 8 cells; CPU encoder: C = 64 at
 # stride 4 (32 x 32); tiny world: 64 x 64 x 4 (16 x 16 features); the paper: 256 x 256 x 13, C = 256,

@@ -8,9 +8,9 @@ from test_learning import moving_blobs
 
 from latcoop.components.compensators.bev_flow import BEVFlow
 from latcoop.components.compensators.none import NoCompensation
-from latcoop.errors import ConfigError, DataError
-from latcoop.flow_loss import motion_loss
-from latcoop.registry import REGISTRY
+from latcoop.core.errors import ConfigError, DataError
+from latcoop.core.registry import REGISTRY
+from latcoop.model.flow_loss import motion_loss
 
 C, K = 8, 3
 
@@ -134,7 +134,7 @@ def test_sender_source_moves_by_the_velocity_it_is_handed(make_inputs):
 def test_sent_channels_are_counted_in_the_message(tmp_path):
     from helpers import compose_config
 
-    from latcoop.message_size import message_bytes
+    from latcoop.latency.message_size import message_bytes
 
     base = ["fuser=disconet", "compensator=bev_flow"]
     receiver = message_bytes(compose_config(base, tmp_path))

@@ -3,8 +3,8 @@
 
 from omegaconf import OmegaConf
 
-from latcoop import registry
-from latcoop.presets import preset
+from latcoop.core import registry
+from latcoop.core.presets import preset
 
 
 def resolved(name: str) -> dict:

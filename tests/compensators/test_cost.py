@@ -1,6 +1,6 @@
 """The cost benchmark runs and reports every compensator (on a tiny preset)."""
 
-from latcoop.tools import compensator_cost as cost
+from latcoop.bench import compensator_cost as cost
 
 
 def test_cost_command_prints_every_compensator(monkeypatch, capsys):

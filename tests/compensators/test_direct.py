@@ -7,8 +7,8 @@ from test_learning import fit_and_score
 
 from latcoop.components.compensators.direct import DirectEstimation
 from latcoop.components.compensators.none import NoCompensation
-from latcoop.errors import ConfigError, DataError
-from latcoop.registry import REGISTRY
+from latcoop.core.errors import ConfigError, DataError
+from latcoop.core.registry import REGISTRY
 
 C, K = 8, 3
 

@@ -7,9 +7,9 @@ from latcoop.components.compensators.fase import FeatureAttentionSymbioticEstima
 from latcoop.components.compensators.none import NoCompensation
 from latcoop.components.compensators.syncnet import SyncNet
 from latcoop.components.compensators.ve import VanillaEstimation
-from latcoop.errors import ConfigError, DataError
-from latcoop.pairing import check_pairing
-from latcoop.registry import REGISTRY
+from latcoop.core.errors import ConfigError, DataError
+from latcoop.core.registry import REGISTRY
+from latcoop.model.pairing import check_pairing
 
 C, K = 8, 3
 TAU = torch.tensor([0, 1, 2, 4])
@@ -198,7 +198,7 @@ def test_warp_moves_the_newest_map_along_the_composed_flow(name, with_attention,
 
 
 def test_warp_needs_a_positive_max_flow():
-    from latcoop.errors import ConfigError
+    from latcoop.core.errors import ConfigError
 
     with pytest.raises(ConfigError, match="max_flow"):
         build("ve", warp=True, max_flow=0.0)
@@ -472,7 +472,7 @@ def test_bad_inputs_raise_clear_data_errors(name, make_inputs):
 
 
 def test_warp_state_needs_warp():
-    from latcoop.errors import ConfigError
+    from latcoop.core.errors import ConfigError
 
     with pytest.raises(ConfigError, match="warp_state=true .* needs compensator.warp=true"):
         build("ve", warp=False, warp_state=True)

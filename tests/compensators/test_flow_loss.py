@@ -2,7 +2,8 @@
 
 import torch
 
-from latcoop.flow_loss import flow_agreement, flow_loss, target_flow
+from latcoop.geometry.warp import target_flow
+from latcoop.model.flow_loss import flow_agreement, flow_loss
 
 
 def _motion(E=2, H=16):
@@ -64,7 +65,7 @@ def test_the_flow_oracles_move_a_car_and_what_they_leave_behind():
     """A car feature (1 on its cell, 0.5 on the eight around it) that moved one cell to the right:
     ``flow`` copies the car cell and leaves a ghost, ``flow_erase`` empties the old cell but leaves
     the old halo, ``flow_wide`` moves the car with its halo: exactly the stale map shifted."""
-    from latcoop.flow_loss import moved_by_true_motion
+    from latcoop.model.flow_loss import moved_by_true_motion
 
     stale = torch.zeros(1, 1, 8, 8)
     stale[..., 2:5, 2:5] = 0.5
@@ -84,7 +85,7 @@ def test_the_flow_oracles_move_a_car_and_what_they_leave_behind():
 def test_the_grid_oracle_moves_occupied_cells_and_empties_what_they_left():
     """grid_flow's grid: a car's occupied cells read from where they were (2 m to the left, two grid
     cells of 1 m); the cells of its old footprint that the new one does not cover are empty."""
-    from latcoop.flow_loss import grid_moved_by_true_motion
+    from latcoop.model.flow_loss import grid_moved_by_true_motion
 
     grid = torch.zeros(1, 2, 8, 8)
     grid[:, :, 3:5, 2:4] = 1.0  # the car at t - tau: rows 3-4, columns 2-3
@@ -104,7 +105,7 @@ def test_the_motion_seen_from_a_sender_moves_with_its_frame():
     """flow_in_sender_frame: a sender 2 m to the ego's right (1 m cells) sees the ego's cell (3, 5)
     at its own (3, 3); turned by 90 degrees, the ego's +x motion is the sender's -y. Outside the ego's
     grid everything is static and known."""
-    from latcoop.flow_loss import flow_in_sender_frame
+    from latcoop.model.flow_loss import flow_in_sender_frame
 
     motion = torch.zeros(1, 3, 8, 8)
     motion[:, 2] = 1.0

@@ -7,10 +7,10 @@ from filterpy.common import Q_discrete_white_noise
 from filterpy.kalman import KalmanFilter
 from torch import Tensor
 
-from latcoop import registry
 from latcoop.components.compensators.kalman import KalmanCompensator, greedy_match
-from latcoop.errors import ConfigError, DataError
-from latcoop.pairing import check_pairing
+from latcoop.core import registry
+from latcoop.core.errors import ConfigError, DataError
+from latcoop.model.pairing import check_pairing
 
 DT, Q, R, V0 = 0.2, 2.0, 0.09, 50.0
 

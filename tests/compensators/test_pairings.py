@@ -7,11 +7,11 @@ import torch
 from omegaconf import OmegaConf
 from torch import nn
 
-from latcoop import registry
 from latcoop.components.compensators.fase import FeatureAttentionSymbioticEstimation
 from latcoop.components.compensators.none import NoCompensation
 from latcoop.components.compensators.syncnet import SyncNet
 from latcoop.components.compensators.ve import VanillaEstimation
+from latcoop.core import registry
 
 C, K = 8, 3
 FUSER_CONF = Path(__file__).resolve().parents[2] / "conf" / "fuser"

@@ -1,13 +1,13 @@
 """The probes under benchmarks/ read a trained checkpoint's own validation split under a latency of
-their choosing (``latcoop.build.checkpoint_validation``) and print what they measure."""
+their choosing (``latcoop.run.build.checkpoint_validation``) and print what they measure."""
 
 from __future__ import annotations
 
 import pytest
 from helpers import TINY_FIT, benchmark_script
 
-from latcoop.build import checkpoint_validation
-from latcoop.cli import main
+from latcoop.cli.main import main
+from latcoop.run.build import checkpoint_validation
 
 
 @pytest.fixture(scope="module")

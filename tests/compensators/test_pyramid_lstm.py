@@ -5,7 +5,7 @@ import torch
 import torch.nn.functional as F
 
 from latcoop.components.compensators.pyramid_lstm import PyramidConv, PyramidConvLSTMCell
-from latcoop.errors import ConfigError
+from latcoop.core.errors import ConfigError
 
 
 def reference_conv_lstm(x, h, c, w_x, w_h, bias):

@@ -3,7 +3,7 @@
 import pytest
 import torch
 
-from latcoop.skill import FeatureSkill, squared_errors
+from latcoop.evaluation.skill import FeatureSkill, squared_errors
 
 
 def _links(seed: int, e: int = 6):

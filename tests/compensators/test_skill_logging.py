@@ -7,7 +7,7 @@ import json
 
 from helpers import TINY_FIT
 
-from latcoop.cli import main
+from latcoop.cli.main import main
 
 
 def test_a_fit_logs_skill_and_confidence_per_region(tmp_path):

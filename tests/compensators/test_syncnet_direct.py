@@ -7,8 +7,8 @@ from test_learning import fit_and_score
 
 from latcoop.components.compensators.none import NoCompensation
 from latcoop.components.compensators.syncnet_direct import SyncNetDirect
-from latcoop.errors import DataError
-from latcoop.registry import REGISTRY
+from latcoop.core.errors import DataError
+from latcoop.core.registry import REGISTRY
 
 C, K = 8, 3
 TAU = torch.tensor([0, 1, 4, 10])

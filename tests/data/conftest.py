@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 from omegaconf import OmegaConf
 
-from latcoop.presets import preset as load_preset
+from latcoop.core.presets import preset as load_preset
 
 CONF = Path(__file__).resolve().parents[2] / "conf"
 

@@ -8,6 +8,7 @@ import zipfile
 import numpy as np
 import pytest
 
+from latcoop.core.errors import DataError
 from latcoop.data.world import cache as cache_mod
 from latcoop.data.world.cache import (
     CorruptSceneWarning,
@@ -18,7 +19,6 @@ from latcoop.data.world.cache import (
     scene_path,
 )
 from latcoop.data.world.config import world_config
-from latcoop.errors import DataError
 
 MICRO = dict(
     frames=4,
@@ -140,7 +140,7 @@ def test_npz_is_a_zip_with_meta(micro, tmp_path):
 
 
 def test_written_files_get_the_usual_mode_not_mkstemps_0600(micro, tmp_path):
-    from latcoop.io import atomic_write_text
+    from latcoop.core.files import atomic_write_text
 
     umask = os.umask(0o022)
     try:

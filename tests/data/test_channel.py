@@ -7,8 +7,10 @@ import pytest
 from omegaconf import OmegaConf
 from scipy import stats
 
-from latcoop import registry
-from latcoop.data.channel import (
+from latcoop.core import registry
+from latcoop.core.errors import ConfigError
+from latcoop.core.presets import preset as load_preset
+from latcoop.latency.channel import (
     BinomialChannel,
     ExponentialChannel,
     FixedChannel,
@@ -16,8 +18,6 @@ from latcoop.data.channel import (
     PerLinkChannel,
     UniformChannel,
 )
-from latcoop.errors import ConfigError
-from latcoop.presets import preset as load_preset
 
 
 def draws(channel, n=20000, links=4):
@@ -89,7 +89,7 @@ def test_per_link_needs_one_tau_per_link():
 
 @pytest.mark.parametrize("name", ["ideal", "fixed", "per_link", "exponential", "uniform", "binomial"])
 def test_every_yaml_builds_through_the_registry(name, conf_dir):
-    import latcoop.data.channel  # noqa: F401  (registers the channel group)
+    import latcoop.latency.channel  # noqa: F401  (registers the channel group)
 
     cfg = OmegaConf.to_container(load_preset("channel", name), resolve=True)  # max_tau: the root latency block
     channel = registry.build("channel", cfg)

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from latcoop.errors import ConfigError
-from latcoop.presets import preset as load_preset
-from latcoop.tools.data_commands import generate, show
-from latcoop.tools.world_stats import measure, print_stats, visibility
+from latcoop.bench.world_stats import measure, print_stats, visibility
+from latcoop.cli.data_commands import generate, show
+from latcoop.core.errors import ConfigError
+from latcoop.core.presets import preset as load_preset
 
 
 def test_generate_fills_the_cache_and_show_writes_a_png(tmp_path):
@@ -41,10 +41,10 @@ def test_stats_on_the_tiny_world():
 
 def test_visibility_shares_match_a_count_car_by_car():
     """The vectorised shares against a plain loop over scenes, egos, frames and cars."""
+    from latcoop.bench.world_stats import MOVING_SPEED, load_preset
     from latcoop.data.world.boxes import to_frame
     from latcoop.data.world.config import world_config
     from latcoop.data.world.scene import generate_scene
-    from latcoop.tools.world_stats import MOVING_SPEED, load_preset
 
     args = load_preset("tiny")
     cfg = world_config(**{k: args[k] for k in ("frames", "town", "traffic", "agents", "lidar", "grid")})
@@ -94,7 +94,7 @@ def test_progress_without_a_terminal_logs_about_ten_lines(caplog):
 def test_the_terminal_bar_counts_epochs_from_one():
     from types import SimpleNamespace
 
-    from latcoop.callbacks.progress import EpochBar
+    from latcoop.run.callbacks.progress import EpochBar
 
     bar = EpochBar()
     bar._trainer = SimpleNamespace(max_epochs=2)

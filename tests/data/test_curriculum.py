@@ -7,11 +7,11 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
-from latcoop.callbacks.latency_curriculum import LatencyCurriculum
-from latcoop.data.channel import ExponentialChannel, FixedChannel, IdealChannel
+from latcoop.core.errors import ConfigError
+from latcoop.core.presets import preset as load_preset
 from latcoop.data.synthetic.datamodule import SyntheticDataModule
-from latcoop.errors import ConfigError
-from latcoop.presets import preset as load_preset
+from latcoop.latency.channel import ExponentialChannel, FixedChannel, IdealChannel
+from latcoop.latency.curriculum import LatencyCurriculum
 
 
 def tiny_args() -> dict:

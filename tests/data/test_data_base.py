@@ -6,13 +6,13 @@ from __future__ import annotations
 import pytest
 import torch
 
+from latcoop.core.errors import ConfigError
 from latcoop.data.base import CollabDataModule
-from latcoop.data.channel import FixedChannel, IdealChannel
 from latcoop.data.random import RandomDataModule
 from latcoop.data.resumable import EpochSampler, ResumableDataLoader, sample_key
 from latcoop.data.synthetic import SyntheticDataModule
 from latcoop.data.v2xsim import V2XSimDataModule
-from latcoop.errors import ConfigError
+from latcoop.latency.channel import FixedChannel, IdealChannel
 
 GRID = {"range": 8.0, "cell": 1.0, "z_cells": 2}
 

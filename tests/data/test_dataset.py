@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 import torch
 
-from latcoop.data.channel import ExponentialChannel, FixedChannel, IdealChannel
+from latcoop.core.errors import ConfigError, DataError
+from latcoop.core.presets import preset as load_preset
+from latcoop.core.types import CollabBatch
 from latcoop.data.collate import collate
 from latcoop.data.synthetic.datamodule import SyntheticDataModule
 from latcoop.data.world.voxels import unpack
-from latcoop.errors import ConfigError, DataError
 from latcoop.geometry import se2
-from latcoop.presets import preset as load_preset
-from latcoop.types import CollabBatch
+from latcoop.latency.channel import ExponentialChannel, FixedChannel, IdealChannel
 
 
 @pytest.fixture(scope="module")
@@ -181,8 +181,7 @@ def test_collate_rejects_mixed_shapes(tiny_module):
 
 
 def test_prepare_data_returns_every_scene_file_and_registry_builds_it(tiny_module):
-    from latcoop import registry
-
+    from latcoop.core import registry
     dm, args = tiny_module
     paths = dm.prepare_data()
     assert len(paths) == sum(args["scenes"].values()) and all(p.exists() for p in paths)

@@ -7,12 +7,12 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
-from latcoop.data.channel import FixedChannel
+from latcoop.core.errors import ConfigError
+from latcoop.core.presets import preset as load_preset
 from latcoop.data.synthetic.datamodule import SyntheticDataModule
 from latcoop.data.world.scene import moved_grid
 from latcoop.data.world.voxels import unpack
-from latcoop.errors import ConfigError
-from latcoop.presets import preset as load_preset
+from latcoop.latency.channel import FixedChannel
 
 
 def _module(supervision: str, tau: int = 3, **overrides) -> SyntheticDataModule:

@@ -7,14 +7,14 @@ import pytest
 from omegaconf import OmegaConf
 from shapely.geometry import Polygon
 
+from latcoop.core.errors import ConfigError
+from latcoop.core.presets import preset as load_preset
 from latcoop.data.world.boxes import corners, overlap_matrix
 from latcoop.data.world.config import GridConfig, world_config
 from latcoop.data.world.scene import generate_scene, scene_seed
 from latcoop.data.world.town import Town
 from latcoop.data.world.traffic import simulate
 from latcoop.data.world.voxels import occupancy, unpack
-from latcoop.errors import ConfigError
-from latcoop.presets import preset as load_preset
 
 WORLD_KEYS = ("frames", "town", "traffic", "agents", "lidar", "grid")
 

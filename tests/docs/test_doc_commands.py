@@ -13,8 +13,8 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 from doc_commands import REPO, DocCommand, doc_commands  # noqa: E402
 
-from latcoop.cli import COMMANDS, check_choices  # noqa: E402
-from latcoop.tools import demo  # noqa: E402
+from latcoop.cli import demo  # noqa: E402
+from latcoop.cli.main import COMMANDS, check_choices  # noqa: E402
 
 COMMANDS_FOUND = doc_commands()
 # Components of the plugin examples in docs/plugins.md: registered only where the example package is installed.
@@ -50,7 +50,7 @@ def _compose(overrides: list[str]) -> None:
 def _compose_once(overrides: tuple[str, ...]) -> None:
     from hydra import compose, initialize_config_module
 
-    from latcoop.searchpath import register_search_path
+    from latcoop.core.searchpath import register_search_path
 
     check_choices(list(overrides))
     register_search_path()
@@ -95,6 +95,6 @@ def test_the_demo_prints_its_steps_and_stops_at_a_failing_one(capsys, monkeypatc
     assert demo.main(["--print", "--runs", "r"]) == 0
     assert capsys.readouterr().out.splitlines() == ["latcoop " + " ".join(s) for s in demo.steps("r")]
     ran = []
-    monkeypatch.setattr("latcoop.cli.main", lambda argv: ran.append(argv) or (2 if len(ran) == 2 else 0))
+    monkeypatch.setattr("latcoop.cli.main.main", lambda argv: ran.append(argv) or (2 if len(ran) == 2 else 0))
     assert demo.main(["--runs", "r"]) == 2
     assert ran == demo.steps("r")[:2]  # the test steps never start without their checkpoint

@@ -9,8 +9,8 @@ import torch
 from omegaconf import OmegaConf
 
 from latcoop.components.encoders.bev_unet import BevUNetEncoder
-from latcoop.errors import ConfigError
-from latcoop.types import EncoderOutput
+from latcoop.core.errors import ConfigError
+from latcoop.core.types import EncoderOutput
 
 CONF = Path(__file__).resolve().parents[2] / "conf" / "encoder"
 
@@ -155,8 +155,7 @@ def test_gradients_reach_all_parameters():
 @pytest.mark.parametrize("preset", ["bev_unet", "bev_unet_paper"])
 def test_yaml_presets_fuse_at_their_stride_and_follow_the_grid_height(preset):
     # (their keys against the constructor's arguments: foundation/test_component_contract.py)
-    from latcoop import registry
-
+    from latcoop.core import registry
     raw = OmegaConf.load(CONF / f"{preset}.yaml")
     cfg = OmegaConf.create({"data": {"grid": {"z_cells": 13}}, "encoder": raw})
     encoder = registry.build("encoder", OmegaConf.to_container(cfg.encoder, resolve=True))

@@ -14,7 +14,7 @@ from hydra import compose, initialize_config_module
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, open_dict
 
-from latcoop.searchpath import register_search_path
+from latcoop.core.searchpath import register_search_path
 
 # A fit of seconds on the tiny world: two training batches, one validation batch, no logger or test.
 TINY_FIT = ["data=tiny", "logger=none", "trainer.max_epochs=1", "trainer.limit_train_batches=2",

@@ -7,9 +7,9 @@ import torch
 from helpers import compose_config
 from test_wiring import BASE, first_batch
 
-from latcoop.build import build_model
-from latcoop.errors import ConfigError
-from latcoop.fit_config import check_no_bypass
+from latcoop.core.errors import ConfigError
+from latcoop.run.build import build_model
+from latcoop.run.fit_config import check_no_bypass
 
 LATE_LINKS = [*BASE, "fuser=disconet", "channel=fixed", "channel.tau=3"]
 

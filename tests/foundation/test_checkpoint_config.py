@@ -13,11 +13,11 @@ from hydra import compose, initialize_config_module
 from hydra.core.global_hydra import GlobalHydra
 from omegaconf import DictConfig, OmegaConf
 
-from latcoop.build import stored_part
-from latcoop.checkpoint_config import STORED_KEYS, with_checkpoint_config
-from latcoop.checkpoints import OVERRIDES_KEY
-from latcoop.cli import config_groups, main
-from latcoop.searchpath import register_search_path
+from latcoop.cli.main import config_groups, main
+from latcoop.core.searchpath import register_search_path
+from latcoop.model.checkpoints import OVERRIDES_KEY
+from latcoop.run.build import stored_part
+from latcoop.run.checkpoint_config import STORED_KEYS, with_checkpoint_config
 
 # The fit command line of the checkpoint: something in every part a test command may name.
 TRAINED = [

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from latcoop.cli import main
+from latcoop.cli.main import main
 
 QUICK = ["data=random", "data.grid.cell=2.0", "logger=csv"]
 
@@ -145,7 +145,7 @@ def test_version(capsys):
 def _start_at(barrier_path: str, start: float, out: str) -> None:
     import time as _time
 
-    from latcoop.launch import unique_run_dir
+    from latcoop.run.launch import unique_run_dir
 
     _time.sleep(max(0.0, start - _time.time()))
     Path(out).write_text(str(unique_run_dir(Path(barrier_path) / "fit" / "2026-12-16_20-00-00")))
@@ -206,7 +206,7 @@ def test_a_compensator_beside_a_fuser_that_ignores_neighbours_is_refused(capsys)
 
 
 def test_a_preset_that_names_its_own_run_folder_keeps_it(tmp_path):
-    from latcoop.launch import run_dir_overrides
+    from latcoop.run.launch import run_dir_overrides
 
     overrides, created = run_dir_overrides("fit", ["experiment=demo", f"runs_dir={tmp_path}"], multirun=False)
     assert created is None and not any(o.startswith("hydra.run.dir=") for o in overrides)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from latcoop.cli import main
+from latcoop.cli.main import main
 
 QUICK = ["data=random", "data.grid.cell=2.0", "logger=none", "trainer=debug"]
 
@@ -119,8 +119,7 @@ def test_a_runs_folder_that_cannot_be_written_is_one_line(capsys, tmp_path, monk
 
 
 def test_ctrl_c_during_data_generate_is_one_line(capsys, monkeypatch):
-    from latcoop.tools import data_commands
-
+    from latcoop.cli import data_commands
     def interrupted(cfg_data):
         raise KeyboardInterrupt
 

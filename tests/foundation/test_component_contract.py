@@ -24,16 +24,16 @@ import pytest
 from helpers import compose_config
 from omegaconf import DictConfig, OmegaConf
 
-from latcoop import registry
-from latcoop.build import build_channel, build_datamodule, build_model, plain
-from latcoop.cli import conf_root
-from latcoop.detector import CollaborativeDetector
-from latcoop.presets import package
+from latcoop.cli.main import conf_root
+from latcoop.core import registry
+from latcoop.core.presets import package
+from latcoop.model.detector import CollaborativeDetector
+from latcoop.run.build import build_channel, build_datamodule, build_model, plain
 
 CONF = conf_root()
 # group -> its config folder: every registry group, and the detector's own arguments
 FOLDERS = {**{group: group for group in registry.GROUPS}, "model": "model"}
-# Arguments a builder of latcoop.build passes itself, so that a YAML must not state them.
+# Arguments a builder of latcoop.run.build passes itself, so that a YAML must not state them.
 INJECTED = {
     "channel": {"message_bytes"},  # build_channel: the bytes per message follow from the model config
     "data": {"channel", "pose_error", "motion_flow", "forward_motion"},  # build_datamodule: from channel=, pose_error=, model=
@@ -88,7 +88,7 @@ def contract_problems(group: str, stem: str, node: DictConfig) -> list[str]:
     injected = INJECTED.get(group, set())
     expected = params - injected
     if stated := sorted(keys & injected):
-        problems.append(f"states {stated}, which its builder passes itself (latcoop.build)")
+        problems.append(f"states {stated}, which its builder passes itself (latcoop.run.build)")
     if unknown := sorted(keys - expected - injected):
         problems.append(f"states {unknown}, which {factory.__name__} does not take (it takes {sorted(expected)})")
     if missing := sorted(expected - keys):

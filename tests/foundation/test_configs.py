@@ -11,9 +11,9 @@ import torch
 from helpers import compose_config
 from hydra.utils import get_class
 
-from latcoop.build import _instantiate_all, build_trainer, plain
-from latcoop.cli import config_groups
-from latcoop.registry import check_arguments
+from latcoop.cli.main import config_groups
+from latcoop.core.registry import check_arguments
+from latcoop.run.build import _instantiate_all, build_trainer, plain
 
 ELSEWHERE = {"encoder", "compensator", "fuser", "head", "channel", "pose_error", "data", "model", "method", "experiment"}
 OPTIONS = [(group, option) for group, options in sorted(config_groups().items()) if group not in ELSEWHERE for option in options]

@@ -1,4 +1,4 @@
-"""The component contract (latcoop/contracts.py): docs/plugins.md shows exactly its Protocols, every
+"""The component contract (latcoop/core/contracts.py): docs/plugins.md shows exactly its Protocols, every
 built-in component keeps it, and a part that lacks an attribute is refused by name."""
 
 from __future__ import annotations
@@ -10,11 +10,11 @@ import pytest
 from helpers import compose_config
 from torch import nn
 
-from latcoop import contracts, registry
-from latcoop.build import build_model, plain
-from latcoop.cli import config_groups
-from latcoop.detector import CollaborativeDetector
-from latcoop.errors import ConfigError
+from latcoop.cli.main import config_groups
+from latcoop.core import contracts, registry
+from latcoop.core.errors import ConfigError
+from latcoop.model.detector import CollaborativeDetector
+from latcoop.run.build import build_model, plain
 
 PLUGINS_MD = Path(__file__).resolve().parents[2] / "docs" / "plugins.md"
 PROTOCOLS = [contracts.Encoder, contracts.FeatureCompensator, contracts.DetectionCompensator, contracts.FeatureFuser,

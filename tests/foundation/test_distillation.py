@@ -5,9 +5,9 @@ from __future__ import annotations
 import pytest
 from helpers import compose_config
 
-from latcoop.build import build_datamodule, build_model
-from latcoop.cli import main
-from latcoop.errors import ConfigError
+from latcoop.cli.main import main
+from latcoop.core.errors import ConfigError
+from latcoop.run.build import build_datamodule, build_model
 
 QUICK = ["data=random", "data.grid.cell=2.0", "logger=none", "trainer.max_epochs=1", "trainer.limit_train_batches=1",
          "trainer.limit_val_batches=1", "test_after_fit=false"]

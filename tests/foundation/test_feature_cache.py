@@ -6,9 +6,9 @@ import torch
 from helpers import compose_config
 from torch import nn
 
-from latcoop.build import build_datamodule, build_model
-from latcoop.feature_cache import FeatureCache
-from latcoop.types import EncoderOutput
+from latcoop.core.types import EncoderOutput
+from latcoop.model.feature_cache import FeatureCache
+from latcoop.run.build import build_datamodule, build_model
 
 
 class Counting(nn.Module):

@@ -64,8 +64,8 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str]:
 
 def test_the_walk_sees_the_imports():
     """The walk itself: a known module-level and a known function-level import are found."""
-    assert "latcoop.detector" in imports("latcoop.build")
-    assert "latcoop.registry" in imports("latcoop.message_size")  # inside message_bytes()
+    assert "latcoop.model.detector" in imports("latcoop.run.build")
+    assert "latcoop.core.registry" in imports("latcoop.latency.message_size")  # inside message_bytes()
     assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": set()}) == ["a", "b", "c", "a"]
     assert find_cycle({"a": {"b"}, "b": set()}) == []
 

@@ -6,8 +6,8 @@ import pytest
 import torch
 from helpers import compose_config
 
-from latcoop.build import build_model
-from latcoop.errors import ConfigError
+from latcoop.core.errors import ConfigError
+from latcoop.run.build import build_model
 
 
 def test_init_from_another_architecture_says_what_it_skipped(tmp_path, caplog):
@@ -51,8 +51,8 @@ def test_init_lr_scale_must_be_positive(tmp_path):
 
 
 def test_init_from_needs_the_loader_build_model_injects(tmp_path):
-    """The detector loads no checkpoint itself: built by hand, without latcoop.build's loader, it says so."""
-    from latcoop.detector import CollaborativeDetector
+    """The detector loads no checkpoint itself: built by hand, without latcoop.run.build's loader, it says so."""
+    from latcoop.model.detector import CollaborativeDetector
 
     model = build_model(compose_config(["data=random", "data.grid.cell=2.0"], tmp_path))
     parts = {p: getattr(model, p) for p in ("encoder", "compensator", "fuser", "head")}
@@ -67,7 +67,7 @@ def test_a_two_stage_checkpoint_is_evaluated_without_the_file_it_started_from(tm
 
     from helpers import TINY_FIT
 
-    from latcoop.cli import main
+    from latcoop.cli.main import main
 
     assert main(["fit", *TINY_FIT, f"hydra.run.dir={tmp_path}/stage1"]) == 0
     stage1 = tmp_path / "stage1" / "checkpoints" / "last.ckpt"

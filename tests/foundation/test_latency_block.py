@@ -1,6 +1,6 @@
 """One latency block in the root config: the frame period and the largest latency are stated once
 (conf/config.yaml `latency`), the data presets, channels, compensators and the curriculum
-interpolate them, and code defaults read them from there (latcoop.latency); data=tiny sets its own horizon there; the data module refuses a frame period
+interpolate them, and code defaults read them from there (latcoop.latency.frames); data=tiny sets its own horizon there; the data module refuses a frame period
 its data cannot have."""
 
 from __future__ import annotations
@@ -12,16 +12,16 @@ import pytest
 from helpers import compose_config
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
-from latcoop import latency
-from latcoop.build import build_datamodule, plain
-from latcoop.data.channel import IdealChannel
+from latcoop.core.errors import ConfigError
+from latcoop.core.presets import preset
+from latcoop.core.searchpath import conf_root
 from latcoop.data.synthetic import SyntheticDataModule
 from latcoop.data.v2xsim import V2XSimDataModule
 from latcoop.data.world import traffic
-from latcoop.errors import ConfigError
-from latcoop.presets import preset
-from latcoop.searchpath import conf_root
-from latcoop.tasks import world_fingerprint
+from latcoop.latency import frames as latency
+from latcoop.latency.channel import IdealChannel
+from latcoop.run.build import build_datamodule, plain
+from latcoop.run.tasks import world_fingerprint
 
 SRC = Path(__file__).resolve().parents[2] / "src" / "latcoop"
 # Keys that state a latency horizon or a frame period, wherever they sit (curriculum, channels, ...).
@@ -53,7 +53,7 @@ def test_only_the_latency_block_states_the_numbers(path):
 def test_the_code_defaults_name_one_constant():
     typed = [f"{p.relative_to(SRC)}: {line.strip()}" for p in SRC.rglob("*.py") for line in p.read_text().splitlines()
              if re.search(r"\b(max_tau|stop|then_max|high)\s*:\s*int\s*=\s*\d", line)]
-    assert not typed, typed  # latcoop.latency.MAX_TAU instead
+    assert not typed, typed  # latcoop.latency.frames.MAX_TAU instead
 
 
 def test_the_code_reads_the_block_and_writes_no_number_of_its_own():

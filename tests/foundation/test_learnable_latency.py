@@ -5,7 +5,7 @@ import logging
 import pytest
 from helpers import compose_config
 
-from latcoop.fit_config import with_learnable_latency
+from latcoop.run.fit_config import with_learnable_latency
 
 
 @pytest.mark.parametrize(

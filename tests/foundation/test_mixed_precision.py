@@ -1,7 +1,7 @@
 """Training and detection under mixed precision (``trainer.precision=bf16-mixed`` on the CPU).
 
 Under CPU autocast a convolution returns bfloat16 while warped maps stay float32, and the CPU's
-``index_put`` refuses mixed dtypes: before ``latcoop.tensors.put_rows`` every intermediate-fusion
+``index_put`` refuses mixed dtypes: before ``latcoop.core.tensors.put_rows`` every intermediate-fusion
 method failed at its first batch.
 """
 
@@ -12,9 +12,9 @@ import torch
 from helpers import compose_config
 from test_wiring import BASE, first_batch
 
-from latcoop.build import build_model
-from latcoop.cli import config_groups
-from latcoop.tensors import put_rows
+from latcoop.cli.main import config_groups
+from latcoop.core.tensors import put_rows
+from latcoop.run.build import build_model
 
 
 def test_put_rows_promotes_to_the_wider_dtype():
@@ -66,7 +66,7 @@ def test_a_train_step_under_bf16_autocast_matches_float32(overrides, tmp_path):
 def test_bf16_on_a_cpu_without_bfloat16_instructions_says_so(precision, supported, warns, monkeypatch, caplog):
     import lightning as L
 
-    from latcoop.build import warn_emulated_bf16
+    from latcoop.run.build import warn_emulated_bf16
 
     monkeypatch.setattr(torch.ops.mkldnn, "_is_mkldnn_bf16_supported", lambda: supported)
     trainer = L.Trainer(accelerator="cpu", precision=precision, logger=False, enable_progress_bar=False,

@@ -6,8 +6,8 @@ import gc
 
 from helpers import TINY_FIT
 
-from latcoop.cli import main
-from latcoop.detector import CollaborativeDetector
+from latcoop.cli.main import main
+from latcoop.model.detector import CollaborativeDetector
 
 
 def _live_detectors() -> int:

@@ -6,7 +6,7 @@ import pytest
 import torch
 from helpers import compose_config
 
-from latcoop.build import build_datamodule, build_model
+from latcoop.run.build import build_datamodule, build_model
 
 PAPER = ["data=random", "data.grid.cell=0.25", "data.grid.z_cells=13", "data.agents=3", "data.batch_size=1",
          "encoder=bev_unet_paper", "fuser=disconet", "compensator=syncnet", "channel=fixed", "channel.tau=2"]

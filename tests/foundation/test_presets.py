@@ -14,9 +14,9 @@ import yaml
 from helpers import compose_config
 from omegaconf import DictConfig, OmegaConf
 
-from latcoop import registry
-from latcoop.build import build_datamodule, build_model
-from latcoop.cli import conf_root
+from latcoop.cli.main import conf_root
+from latcoop.core import registry
+from latcoop.run.build import build_datamodule, build_model
 
 CONF = conf_root()
 PARTS = ("encoder", "compensator", "fuser", "head")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import logging
 
-from latcoop.callbacks.progress import ensure_handler
+from latcoop.run.callbacks.progress import ensure_handler
 
 
 def test_a_logger_with_nowhere_to_print_gets_one_stderr_handler(capsys):

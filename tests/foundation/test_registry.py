@@ -6,9 +6,9 @@ import sys
 
 import pytest
 
-from latcoop import registry
-from latcoop.errors import ConfigError
-from latcoop.registry import Entry, Registry
+from latcoop.core import registry
+from latcoop.core.errors import ConfigError
+from latcoop.core.registry import Entry, Registry
 
 
 def make_registry() -> Registry:

@@ -6,7 +6,7 @@ import pytest
 import torch
 import torch.nn.functional as F
 
-from latcoop.resample import _pool_matrix, _upsample_matrix, avg_pool, upsample_bilinear
+from latcoop.core.resample import _pool_matrix, _upsample_matrix, avg_pool, upsample_bilinear
 
 
 @pytest.mark.parametrize("size, out", [((16, 16), (32, 32)), ((7, 5), (13, 10)), ((4, 4), (16, 16)), ((3, 9), (3, 18)), ((1, 6), (2, 12))])

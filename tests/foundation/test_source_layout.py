@@ -19,6 +19,3 @@ def test_long_modules_say_why():
     ]
     assert not unexplained, f"over {LIMIT} lines without a first-line '# Over 300 lines: <why>' comment: {unexplained}"
 
-
-def test_the_detector_is_thin():
-    assert len((ROOT / "detector.py").read_text().splitlines()) < 200

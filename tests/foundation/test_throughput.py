@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 
-from latcoop.callbacks.throughput import Throughput, peak_rss_mb
+from latcoop.run.callbacks.throughput import Throughput, peak_rss_mb
 
 
 def _batch(tau, mask, history=3):

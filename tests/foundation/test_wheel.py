@@ -31,7 +31,7 @@ def test_wheel_installs_and_runs_outside_the_repo(tmp_path):
     where = subprocess.run([python, "-c", "import latcoop, latcoop.conf; print(latcoop.__file__, latcoop.conf.__file__)"],
                            check=True, capture_output=True, text=True, cwd=work, env=env).stdout
     assert str(REPO) not in where, f"latcoop was imported from the source tree: {where}"
-    cli = [python, "-c", "import sys; from latcoop.cli import main; sys.exit(main())"]
+    cli = [python, "-c", "import sys; from latcoop.cli.main import main; sys.exit(main())"]
     plugins = subprocess.run([*cli, "plugins"], capture_output=True, text=True, cwd=work, env=env)
     assert plugins.returncode == 0, plugins.stderr
     assert "disconet" in plugins.stdout

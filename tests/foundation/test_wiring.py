@@ -6,9 +6,9 @@ import pytest
 import torch
 from helpers import compose_config
 
-from latcoop.build import build_datamodule, build_model
-from latcoop.cli import config_groups
-from latcoop.errors import ConfigError
+from latcoop.cli.main import config_groups
+from latcoop.core.errors import ConfigError
+from latcoop.run.build import build_datamodule, build_model
 
 BASE = ["data=random", "data.grid.cell=2.0", "data.batch_size=3"]
 
@@ -89,7 +89,7 @@ def test_absent_neighbours_do_not_change_the_output(tmp_path):
 
 def test_late_fusion_drops_boxes_outside_the_ego_view():
     """Neighbour boxes beyond the ego's grid square or on the ego car are not kept."""
-    from latcoop.pipelines.late import in_ego_view
+    from latcoop.model.pipelines.late import in_ego_view
 
     boxes = torch.tensor([[[[10.0, 5.0, 4.5, 2.0, 0.0], [40.0, 0.0, 4.5, 2.0, 0.0], [0.3, -0.2, 4.5, 2.0, 0.1],
                             [-31.0, 31.5, 4.5, 2.0, 0.0], [0.0, -33.0, 4.5, 2.0, 0.0]]]])
@@ -236,7 +236,7 @@ def test_batches_carry_the_world_motion_only_when_something_reads_it(overrides, 
 ])
 def test_reports_name_each_oracle_mode(oracle, label, tmp_path):
     """A fractional oracle's runs are told apart in reports (one row per fraction)."""
-    from latcoop.tasks import describe
+    from latcoop.run.tasks import describe
 
     cfg = compose_config([*BASE, "fuser=disconet", f"model.oracle={oracle}"], tmp_path)
     assert describe(cfg).endswith(f"/anchor{label}")

@@ -8,7 +8,7 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
-from latcoop import registry
+from latcoop.core import registry
 
 CONF = Path(__file__).resolve().parents[2] / "conf" / "fuser"
 

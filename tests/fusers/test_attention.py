@@ -6,7 +6,7 @@ import pytest
 import torch
 from torch import nn
 
-from latcoop.errors import ConfigError
+from latcoop.core.errors import ConfigError
 
 
 def test_matches_multihead_attention_per_pixel(build_fuser, make_inputs):

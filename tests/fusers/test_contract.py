@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from latcoop.errors import ConfigError
+from latcoop.core.errors import ConfigError
 
 # (every fuser YAML against its constructor's arguments: foundation/test_component_contract.py)
 FEATURE_FUSERS = ["single", "disconet", "v2vnet", "attention", "max", "mean", "sum", "cat"]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from latcoop.errors import ConfigError
+from latcoop.core.errors import ConfigError
 
 
 def test_merges_present_grids_only(build_fuser):

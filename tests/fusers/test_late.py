@@ -8,8 +8,8 @@ import pytest
 import torch
 from helpers import box_polygon
 
-from latcoop.errors import ConfigError
-from latcoop.types import Detections
+from latcoop.core.errors import ConfigError
+from latcoop.core.types import Detections
 
 
 def greedy_nms(boxes, scores, threshold):
@@ -119,8 +119,8 @@ def _tiny_detector(compensator: str):
 
     from omegaconf import OmegaConf
 
-    from latcoop import registry
-    from latcoop.detector import CollaborativeDetector
+    from latcoop.core import registry
+    from latcoop.model.detector import CollaborativeDetector
 
     conf = Path(__file__).resolve().parents[2] / "conf"
     cfg = OmegaConf.create(
@@ -144,7 +144,7 @@ def _tiny_detector(compensator: str):
 
 def _shared_batch(b=4, j=3, k=3, seed=0):
     """Egos receiving copies of the same few grids (as neighbours of one time step do)."""
-    from latcoop.types import CollabBatch
+    from latcoop.core.types import CollabBatch
 
     gen = torch.Generator().manual_seed(seed)
     pool = (torch.rand(6, 2, 32, 32, generator=gen) > 0.8).float()
@@ -170,8 +170,8 @@ def _shared_batch(b=4, j=3, k=3, seed=0):
 def _reference_late_detections(model, batch):
     """The per-link formulation: every received frame detected and decoded on its own pass."""
     from latcoop.geometry.boxes import transform_boxes
-    from latcoop.latency import FRAME_S
-    from latcoop.pipelines.late import in_ego_view, pad_dim
+    from latcoop.latency.frames import FRAME_S
+    from latcoop.model.pipelines.late import in_ego_view, pad_dim
 
     mask = batch.neighbour_mask
     b, j = mask.shape

@@ -8,7 +8,7 @@ import shapely
 import torch
 from helpers import box_polygon
 
-from latcoop.errors import DataError
+from latcoop.core.errors import DataError
 from latcoop.geometry import boxes as B
 from latcoop.geometry import se2
 from latcoop.geometry.iou import rotated_iou, rotated_iou_pairs

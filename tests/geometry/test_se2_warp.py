@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from latcoop.errors import DataError
+from latcoop.core.errors import DataError
 from latcoop.geometry import se2
 from latcoop.geometry.warp import warp_to_ego
 

@@ -3,7 +3,7 @@
 import pytest
 import torch
 
-from latcoop.errors import DataError
+from latcoop.core.errors import DataError
 from latcoop.geometry.splat import forward_splat
 
 

@@ -10,9 +10,9 @@ import torch.nn.functional as F
 from helpers import box_polygon
 from omegaconf import OmegaConf
 
-from latcoop import registry
 from latcoop.components.heads.anchor import AnchorHead
-from latcoop.errors import ConfigError, DataError
+from latcoop.core import registry
+from latcoop.core.errors import ConfigError, DataError
 from latcoop.geometry.iou import rotated_iou
 
 RANGE, CELLS, WIDTHS, C = 16.0, 32, [4, 8, 16], 16

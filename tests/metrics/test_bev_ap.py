@@ -7,9 +7,9 @@ import pytest
 import torch
 from helpers import box_polygon
 
-from latcoop.errors import ConfigError, DataError
-from latcoop.metrics import BEVAveragePrecision
-from latcoop.types import Detections
+from latcoop.core.errors import ConfigError, DataError
+from latcoop.core.types import Detections
+from latcoop.evaluation.metrics import BEVAveragePrecision
 
 
 def _voc_ap(tp, n_gt):

@@ -3,8 +3,8 @@ interval brackets the AP and narrows when scenes agree."""
 
 import torch
 
-from latcoop.bootstrap import ap_interval, weighted_ap
-from latcoop.metrics import average_precision
+from latcoop.evaluation.bootstrap import ap_interval, weighted_ap
+from latcoop.evaluation.metrics import average_precision
 
 
 def test_weighted_ap_equals_ap_of_the_replicated_detections():

@@ -16,9 +16,9 @@ from helpers import box_polygon  # noqa: E402
 from matplotlib.colors import to_rgba  # noqa: E402
 from PIL import Image  # noqa: E402
 
-from latcoop.metrics import BEVAveragePrecision  # noqa: E402
-from latcoop.pictures.bev import COLOURS, Panel, draw_panel, legend, outcomes  # noqa: E402
-from latcoop.types import Detections  # noqa: E402
+from latcoop.core.types import Detections  # noqa: E402
+from latcoop.evaluation.metrics import BEVAveragePrecision  # noqa: E402
+from latcoop.reporting.pictures.bev import COLOURS, Panel, draw_panel, legend, outcomes  # noqa: E402
 
 GT = torch.tensor([[10.0, 5.0, 4.5, 2.0, 0.3], [-12.0, -8.0, 4.5, 2.0, 0.0]])
 DETECTED = torch.tensor([[10.4, 5.1, 4.4, 2.0, 0.35],   # on the first car: a true positive

@@ -8,8 +8,8 @@ import torch
 from helpers import TINY_FIT
 from PIL import Image
 
-from latcoop.cli import main
-from latcoop.pictures.predictions import load_predictions
+from latcoop.cli.main import main
+from latcoop.model.predictions import load_predictions
 
 
 @pytest.fixture(scope="module")
@@ -49,8 +49,7 @@ def test_show_draws_frames_features_and_a_gif(runs, capsys):
 
 
 def test_worst_frames_are_those_whose_ap_falls_most(runs, capsys, monkeypatch):
-    from latcoop.pictures import show
-
+    from latcoop.cli import show
     drop = {0: 0.1, 1: 0.9, 2: 0.5}
     monkeypatch.setattr(show, "frame_ap", lambda record, iou: drop.get(record["index"], 0.0) if record.get("_first") else 0.0)
     first, second = load_predictions(runs / "p0"), load_predictions(runs / "s3")

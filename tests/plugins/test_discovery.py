@@ -6,9 +6,9 @@ import sys
 
 import pytest
 
-from latcoop import plugins
-from latcoop.errors import ConfigError
-from latcoop.registry import Registry
+from latcoop.core import plugins
+from latcoop.core.errors import ConfigError
+from latcoop.core.registry import Registry
 
 
 def fake_distribution(root, name: str, entries: dict[str, str], modules: dict[str, str] | None = None) -> None:

@@ -29,7 +29,7 @@ def make_venv(root: Path) -> Path:
 
 def latcoop(python: Path, args: list[str], cwd: Path) -> subprocess.CompletedProcess:
     env = {**os.environ, "LATCOOP_RUNS": str(cwd / "runs")}
-    code = "import sys; from latcoop.cli import main; sys.exit(main(sys.argv[1:]))"
+    code = "import sys; from latcoop.cli.main import main; sys.exit(main(sys.argv[1:]))"
     return subprocess.run([python, "-c", code, *args], capture_output=True, text=True, cwd=cwd, env=env)
 
 

@@ -13,17 +13,17 @@ from helpers import compose_config
 from omegaconf import OmegaConf
 from torch.utils.data import DataLoader
 
-from latcoop.build import build_datamodule
-from latcoop.data.channel import FixedChannel
+from latcoop.core.errors import ConfigError
+from latcoop.core.presets import preset as load_preset
 from latcoop.data.collate import collate
-from latcoop.data.pose_error import DriftPoseError, GaussianPoseError, NoPoseError
-from latcoop.data.pose_error.base import PoseError
 from latcoop.data.synthetic.datamodule import SyntheticDataModule
-from latcoop.errors import ConfigError
 from latcoop.geometry import se2
 from latcoop.geometry.boxes import transform_boxes
 from latcoop.geometry.warp import warp_to_ego
-from latcoop.presets import preset as load_preset
+from latcoop.latency.channel import FixedChannel
+from latcoop.latency.pose_error import DriftPoseError, GaussianPoseError, NoPoseError
+from latcoop.latency.pose_error.base import PoseError
+from latcoop.run.build import build_datamodule
 
 CONF = Path(__file__).resolve().parents[2] / "conf"
 TAU = 2
@@ -179,8 +179,8 @@ def test_zero_std_is_none_bit_for_bit(model, exact):
 
 
 def _late_kalman_detector():
-    from latcoop import registry
-    from latcoop.detector import CollaborativeDetector
+    from latcoop.core import registry
+    from latcoop.model.detector import CollaborativeDetector
 
     cfg = OmegaConf.create({
         "data": {"grid": _args()["grid"], "history": 3},

@@ -13,13 +13,13 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
-from latcoop import registry
-from latcoop.data.channel import FixedChannel
-from latcoop.data.pose_error import DriftPoseError, GaussianPoseError, NoPoseError
-from latcoop.data.pose_error.base import perturb
-from latcoop.errors import ConfigError
+from latcoop.core import registry
+from latcoop.core.errors import ConfigError
 from latcoop.geometry import se2
-from latcoop.latency import FRAME_S
+from latcoop.latency.channel import FixedChannel
+from latcoop.latency.frames import FRAME_S
+from latcoop.latency.pose_error import DriftPoseError, GaussianPoseError, NoPoseError
+from latcoop.latency.pose_error.base import perturb
 
 CONF = Path(__file__).resolve().parents[2] / "conf"
 STD = np.array([0.3, 0.1, math.radians(0.5)])  # x m, y m, yaw rad (0.5 degrees)
@@ -106,7 +106,7 @@ def test_draws_are_a_function_of_seed_split_scene_and_epoch():
 def test_same_errors_in_another_process():
     """A data-loader worker or a DDP rank is another process: it draws the same errors."""
     code = (
-        "from latcoop.data.pose_error import DriftPoseError;"
+        "from latcoop.latency.pose_error import DriftPoseError;"
         "import sys, numpy as np;"
         "np.save(sys.stdout.buffer, DriftPoseError(time_constant_s=2.0, seed=3).errors('test', 4, 5, 30, epoch=2))"
     )

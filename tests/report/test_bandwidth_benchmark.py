@@ -14,9 +14,10 @@ from pathlib import Path
 import pytest
 from PIL import Image
 
-from latcoop import benchmark, benchmark_runner
-from latcoop.benchmark_bandwidth import best_setting, setting_label, write_trade_off
-from latcoop.benchmark_presets import PRESETS
+from latcoop.bench import benchmark
+from latcoop.bench import runner as benchmark_runner
+from latcoop.bench.bandwidth import best_setting, setting_label, write_trade_off
+from latcoop.bench.presets import PRESETS
 
 PRESET = PRESETS["bandwidth"]
 LABELS = [setting_label(m) for m in PRESET.messages]

@@ -11,10 +11,10 @@ import pytest
 from hydra import compose, initialize_config_module
 from hydra.core.global_hydra import GlobalHydra
 
-from latcoop.benchmark import steps
-from latcoop.benchmark_presets import PRESETS, Preset
-from latcoop.benchmark_runner import finished, recorded_wall, step_threads, sweep_jobs
-from latcoop.searchpath import register_search_path
+from latcoop.bench.benchmark import steps
+from latcoop.bench.presets import PRESETS, Preset
+from latcoop.bench.runner import finished, recorded_wall, step_threads, sweep_jobs
+from latcoop.core.searchpath import register_search_path
 
 
 def _composable(args: list[str]) -> tuple[str, ...]:

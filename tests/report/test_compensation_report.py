@@ -9,8 +9,8 @@ import pytest
 from helpers import benchmark_script, compose_config
 from omegaconf import OmegaConf
 
-from latcoop.benchmark import steps
-from latcoop.benchmark_presets import PRESETS
+from latcoop.bench.benchmark import steps
+from latcoop.bench.presets import PRESETS
 
 
 @pytest.fixture(scope="module")

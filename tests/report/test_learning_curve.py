@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from latcoop.learning_curve import learning_curves, main, read_curve
+from latcoop.reporting.learning_curve import learning_curves, main, read_curve
 
 HEADER = ("epoch,step,train/loss,val/ap@0.5,val/confidence,val/skill_all,val/skill_moving,val/skill_static,"
           "val/confidence_moving,val/confidence_static\n")

@@ -1,6 +1,6 @@
 """Recovery and own-share tables from report rows, checked against hand-computed ratios."""
 
-from latcoop.recovery import recovery_markdown, share
+from latcoop.evaluation.recovery import recovery_markdown, share
 
 
 def row(family: str, tau: float, ap: float, **extra) -> dict:

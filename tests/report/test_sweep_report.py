@@ -9,8 +9,8 @@ import pytest
 from helpers import TINY_FIT
 from PIL import Image
 
-from latcoop.cli import main
-from latcoop.report import collect
+from latcoop.cli.main import main
+from latcoop.reporting.report import collect
 
 
 @pytest.fixture(scope="module")
@@ -95,7 +95,7 @@ def test_a_single_latency_report_draws_bars(sweep, tmp_path):
 
 
 def test_runs_on_different_worlds_do_not_share_a_report(sweep, tmp_path, capsys):
-    from latcoop.tasks import world_fingerprint
+    from latcoop.run.tasks import world_fingerprint
 
     runs = sorted(sweep.rglob("results.json"))
     worlds = {json.loads(p.read_text())["protocol"]["world"] for p in runs}
@@ -116,7 +116,7 @@ def test_runs_on_different_worlds_do_not_share_a_report(sweep, tmp_path, capsys)
 
 
 def test_a_pose_error_sweep_reports_the_std_and_draws_ap_against_it(sweep, tmp_path):
-    from latcoop.report import write_report
+    from latcoop.reporting.report import write_report
 
     for i, std in enumerate((0.0, 0.2, 0.4)):
         for run in sorted(sweep.rglob("results.json"))[:2]:  # tau = 0 and 2

@@ -15,8 +15,8 @@ import sys
 import torch
 import torch.distributed as dist
 
-from latcoop.metrics import BEVAveragePrecision
-from latcoop.types import Detections
+from latcoop.core.types import Detections
+from latcoop.evaluation.metrics import BEVAveragePrecision
 
 FRAMES, BATCH, SORTS = 14, 3, ("global", "frame")
 

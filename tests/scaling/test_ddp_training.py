@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from latcoop.cli import main
+from latcoop.cli.main import main
 
 sys.path.insert(0, str(Path(__file__).parent))
 from scaling_helpers import TINY, results  # noqa: E402

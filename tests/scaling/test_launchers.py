@@ -9,7 +9,7 @@ import json
 import pytest
 import yaml
 
-from latcoop.cli import main
+from latcoop.cli.main import main
 
 QUICK = ["data=random", "data.grid.cell=2.0", "logger=csv", "trainer=debug"]
 
@@ -40,7 +40,7 @@ def test_missing_launcher_extra_names_the_install(launcher, module, extra, monke
 
 
 def test_a_launcher_without_multirun_is_a_note_not_an_error(monkeypatch, capsys):
-    from latcoop.launch import check_launcher
+    from latcoop.run.launch import check_launcher
 
     monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: object())  # the plugin "is installed"
     check_launcher(["hydra/launcher=joblib"], multirun=False)

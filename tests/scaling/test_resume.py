@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from latcoop.cli import main
+from latcoop.cli.main import main
 
 sys.path.insert(0, str(Path(__file__).parent))
 from scaling_helpers import TINY, results  # noqa: E402
@@ -42,7 +42,7 @@ def start_and_kill(runs: Path) -> Path:
     """Run `latcoop fit` in a subprocess; SIGKILL it once its last.ckpt is at KILL_AT_STEP."""
     # One thread, like the test process (conftest): the same float reduction order on both sides.
     env = {**os.environ, "LATCOOP_RUNS": str(runs), "OMP_NUM_THREADS": "1"}
-    proc = subprocess.Popen([sys.executable, "-m", "latcoop.cli", "fit", *ARGS], env=env,
+    proc = subprocess.Popen([sys.executable, "-m", "latcoop.cli.main", "fit", *ARGS], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 180
     try:
@@ -108,8 +108,8 @@ def _fake_run(root: Path, name: str, overrides: list[str], mtime: float) -> Path
 
 
 def test_resume_true_picks_the_newest_run_of_the_same_command_never_a_debug_check(tmp_path, capsys):
-    from latcoop.errors import LatcoopError
-    from latcoop.launch import resume_overrides
+    from latcoop.core.errors import LatcoopError
+    from latcoop.run.launch import resume_overrides
 
     real = _fake_run(tmp_path, "real", ["data=tiny", "trainer.max_epochs=3"], 1000.0)
     _fake_run(tmp_path, "debug", ["data=tiny", "trainer=debug"], 2000.0)  # newer, but another command

@@ -10,11 +10,11 @@ from helpers import box_polygon
 from shapely.geometry import Point
 from v2xsim_fixture import GRID, POINTLESS_CAR, SCENES, box_to_local, to_local
 
-from latcoop.data.channel.fixed import FixedChannel
-from latcoop.data.channel.ideal import IdealChannel
 from latcoop.data.v2xsim import V2XSimDataModule
 from latcoop.data.world.config import GridConfig
 from latcoop.data.world.voxels import unpack
+from latcoop.latency.channel.fixed import FixedChannel
+from latcoop.latency.channel.ideal import IdealChannel
 
 
 def module(fixture, tmp_path, tau: int = 0, **kwargs) -> V2XSimDataModule:
@@ -147,7 +147,7 @@ def test_the_cache_is_reused_and_memory_mapped(v2xsim, tmp_path):
 
 @pytest.mark.parametrize("bad", [{"train": [0], "val": [0], "test": [2]}, {"train": [], "val": [1], "test": [2]}])
 def test_bad_scene_lists_are_config_errors(v2xsim, tmp_path, bad):
-    from latcoop.errors import ConfigError
+    from latcoop.core.errors import ConfigError
 
     with pytest.raises(ConfigError, match="data.scenes"):
         V2XSimDataModule(IdealChannel(), str(v2xsim.root), GRID, scenes=bad, agents=4)

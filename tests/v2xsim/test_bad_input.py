@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from v2xsim_fixture import GRID, SCENES
 
-from latcoop.data.channel.ideal import IdealChannel
+from latcoop.core.errors import DataError
 from latcoop.data.v2xsim import V2XSimDataModule
-from latcoop.errors import DataError
+from latcoop.latency.channel.ideal import IdealChannel
 
 
 @pytest.fixture
@@ -84,7 +84,7 @@ def test_scene_not_on_disk(copy, tmp_path):
 
 @pytest.mark.parametrize("split_dir", ["../elsewhere", "/abs/train", ""])
 def test_split_folders_stay_inside_the_root(v2xsim, split_dir):
-    from latcoop.errors import ConfigError
+    from latcoop.core.errors import ConfigError
 
     with pytest.raises(ConfigError, match="inside data.root"):
         V2XSimDataModule(IdealChannel(), str(v2xsim.root), GRID, scenes=SCENES, agents=4, split_dirs={"train": split_dir})

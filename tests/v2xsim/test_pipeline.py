@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 
 import latcoop.data.v2xsim  # noqa: F401  registers data/v2xsim (see the report: BUILTIN_MODULES)
-from latcoop.cli import main
+from latcoop.cli.main import main
 
 
 def shrunk(root, cache) -> list[str]:

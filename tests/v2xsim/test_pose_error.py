@@ -6,10 +6,10 @@ import numpy as np
 import torch
 from v2xsim_fixture import GRID, SCENES
 
-from latcoop.data.channel.fixed import FixedChannel
-from latcoop.data.pose_error import DriftPoseError, NoPoseError
 from latcoop.data.v2xsim import V2XSimDataModule
 from latcoop.geometry import se2
+from latcoop.latency.channel.fixed import FixedChannel
+from latcoop.latency.pose_error import DriftPoseError, NoPoseError
 
 
 def _items(fixture, tmp_path, pose_error) -> tuple[list[dict], list[dict]]:

@@ -8,9 +8,9 @@ import shutil
 import numpy as np
 from v2xsim_fixture import GRID, SCENES, FixtureGrid, box_targets, box_to_local, write_v2xsim
 
-from latcoop.data.channel.ideal import IdealChannel
+from latcoop.core.presets import preset as load_preset
 from latcoop.data.v2xsim import V2XSimDataModule
-from latcoop.presets import preset as load_preset
+from latcoop.latency.channel.ideal import IdealChannel
 
 # coperception/utils/v2x_sim_scene_split/{val,test}_scenes.txt, typed here from the tool's files
 TOOL_VAL = [1, 3, 4, 63, 65, 68, 76, 78, 79, 84]
@@ -83,7 +83,7 @@ def test_a_vehicle_whose_every_keyframe_was_skipped_is_absent(v2xsim, tmp_path):
 
 
 def test_data_check_finds_the_mirror_and_the_matrix_direction(v2xsim, tmp_path, capsys):
-    from latcoop.cli import main
+    from latcoop.cli.main import main
     from latcoop.data.v2xsim.check import check
 
     out = tmp_path / "check.png"

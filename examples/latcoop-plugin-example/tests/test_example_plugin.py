@@ -25,8 +25,7 @@ def test_gated_fuser_ignores_absent_neighbours():
 
 
 def test_both_keep_latcoop_s_contract():
-    """Every attribute latcoop reads is declared (latcoop.contracts; a missing one raises ConfigError)."""
-    from latcoop import contracts
-
+    """Every attribute latcoop reads is declared (latcoop.core.contracts; a missing one raises ConfigError)."""
+    from latcoop.core import contracts
     contracts.check("compensator", LinearExtrapolation(channels=2))
     contracts.check("fuser", GatedMeanFuser(channels=3))

@@ -1,1 +1,6 @@
-"""Built-in components; every module below registers itself on import."""
+"""The built-in components: encoders, compensators, fusers and detection heads.
+
+Every module below registers itself on import (``latcoop.core.registry``). The four kinds are
+independent of one another (an import-linter contract): what two kinds share lives in
+``latcoop.core``. They may import ``latency``, ``geometry`` and ``core``.
+"""

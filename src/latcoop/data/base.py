@@ -16,12 +16,12 @@ from typing import Optional
 import lightning as L
 from torch.utils.data import DataLoader, Dataset
 
-from latcoop.data.channel.base import Channel
+from latcoop.core.errors import ConfigError
 from latcoop.data.collate import collate
-from latcoop.data.pose_error.base import PoseError
 from latcoop.data.resumable import EpochSampler, ResumableDataLoader
-from latcoop.errors import ConfigError
-from latcoop.latency import FRAME_S, MAX_TAU
+from latcoop.latency.channel.base import Channel
+from latcoop.latency.frames import FRAME_S, MAX_TAU
+from latcoop.latency.pose_error.base import PoseError
 
 SPLITS = ("train", "val", "test")
 # the splits each Lightning stage reads

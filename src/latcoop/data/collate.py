@@ -1,4 +1,4 @@
-"""Collation of synthetic samples into exactly ``latcoop.types.CollabBatch``."""
+"""Collation of synthetic samples into exactly ``latcoop.core.types.CollabBatch``."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ from typing import Optional
 
 import torch
 
-from latcoop.errors import DataError
-from latcoop.types import CollabBatch
+from latcoop.core.errors import DataError
+from latcoop.core.types import CollabBatch
 
 _STACKED = ("ego_bev", "history_bev", "history_pose", "tau", "neighbour_mask", "current_bev", "current_pose")
 

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from latcoop.core.errors import ConfigError
 from latcoop.data.world.boxes import to_frame
-from latcoop.errors import ConfigError
 
 GT_RULES = ("all", "visible")
 

@@ -9,11 +9,11 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
+from latcoop.core.errors import ConfigError
+from latcoop.core.registry import register
+from latcoop.core.types import CollabBatch
 from latcoop.data.base import CollabDataModule
 from latcoop.data.resumable import sample_key
-from latcoop.errors import ConfigError
-from latcoop.registry import register
-from latcoop.types import CollabBatch
 
 
 class RandomCollabDataset(Dataset):

@@ -9,7 +9,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
-from latcoop.errors import DataError
+from latcoop.core.errors import DataError
 from latcoop.geometry import se2
 
 # Corner offsets in units of (length/2, width/2) in the box frame, counter-clockwise so that the

@@ -14,7 +14,7 @@ from typing import Optional
 import torch
 from torch import Tensor
 
-from latcoop.errors import DataError
+from latcoop.core.errors import DataError
 from latcoop.geometry.boxes import corners
 
 # Candidate pairs processed at once: bounds memory (~3 KB of temporaries per pair).

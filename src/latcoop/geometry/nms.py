@@ -17,7 +17,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
-from latcoop.errors import DataError
+from latcoop.core.errors import DataError
 from latcoop.geometry.iou import rotated_iou_candidates
 
 

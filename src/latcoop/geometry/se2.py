@@ -11,7 +11,7 @@ import math
 import torch
 from torch import Tensor
 
-from latcoop.errors import DataError
+from latcoop.core.errors import DataError
 
 
 def _check_pose(pose: Tensor, name: str = "pose") -> None:

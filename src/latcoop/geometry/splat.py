@@ -14,7 +14,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
-from latcoop.errors import DataError
+from latcoop.core.errors import DataError
 
 
 def forward_splat(maps: Tensor, displacement: Tensor, weight: Tensor) -> tuple[Tensor, Tensor]:

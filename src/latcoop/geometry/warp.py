@@ -12,7 +12,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
-from latcoop.errors import ConfigError, DataError
+from latcoop.core.errors import ConfigError, DataError
 
 
 def warp_theta(pose: Tensor, range_m: float) -> Tensor:
@@ -83,3 +83,17 @@ def vectors_to_ego(field: Tensor, pose: Tensor, range_m: float) -> Tensor:
     c, s = torch.cos(pose[:, 2]).view(-1, 1, 1), torch.sin(pose[:, 2]).view(-1, 1, 1)
     vx, vy = moved[:, 0], moved[:, 1]
     return torch.stack([c * vx - s * vy, s * vx + c * vy], dim=1)
+
+
+def target_flow(motion_flow: Tensor, size: tuple[int, int], range_m: float) -> tuple[Tensor, Tensor]:
+    """The grid's backward motion at the feature map's resolution, in feature cells (or, given
+    ``forward_motion``, its forward motion and the share of each feature cell a car covers).
+
+    ``motion_flow`` [E, 3, H, W] (x, y metres and known, per grid cell) -> (flow [E, 2, h, w] in
+    cells of the feature map, x then y; known [E, 1, h, w], the share of known grid cells). A
+    feature cell's flow is the mean over its known grid cells.
+    """
+    known = F.adaptive_avg_pool2d(motion_flow[:, 2:3], size)
+    moved = F.adaptive_avg_pool2d(motion_flow[:, :2] * motion_flow[:, 2:3], size)
+    cell_m = 2 * range_m / size[1]
+    return moved / known.clamp_min(1e-6) / cell_m, known

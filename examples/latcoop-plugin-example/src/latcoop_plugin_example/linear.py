@@ -7,7 +7,7 @@ from typing import Optional
 import torch
 from torch import Tensor, nn
 
-from latcoop.types import AttentionFn, Compensated
+from latcoop.core.types import AttentionFn, Compensated
 
 
 class LinearExtrapolation(nn.Module):

@@ -30,11 +30,11 @@ from torch import Tensor, nn
 from latcoop.components.compensators.grid_velocity import GridVelocity
 from latcoop.components.compensators.inputs import check_estimator_sizes, check_feature_inputs
 from latcoop.components.compensators.unet import UNet
-from latcoop.errors import ConfigError, DataError
+from latcoop.core.errors import ConfigError, DataError
+from latcoop.core.registry import register
+from latcoop.core.types import AttentionFn, Compensated
 from latcoop.geometry.splat import forward_splat
-from latcoop.latency import MAX_TAU
-from latcoop.registry import register
-from latcoop.types import AttentionFn, Compensated
+from latcoop.latency.frames import MAX_TAU
 
 SOURCES = ("feature", "grid")
 
@@ -99,7 +99,7 @@ class BEVFlow(nn.Module):
 
     @staticmethod
     def sent_channels(args: dict) -> int:
-        """Channels each message carries beside the features (``latcoop.message_size``)."""
+        """Channels each message carries beside the features (``latcoop.latency.message_size``)."""
         return 2 if args.get("source") == "grid" else 0
 
     def forward(

@@ -26,10 +26,10 @@ from torch import Tensor, nn
 
 from latcoop.components.compensators.inputs import check_estimator_sizes, check_feature_inputs
 from latcoop.components.compensators.unet import run_unet
+from latcoop.core.registry import register
+from latcoop.core.types import AttentionFn, Compensated
 from latcoop.geometry.warp import sample_flow
-from latcoop.latency import MAX_TAU
-from latcoop.registry import register
-from latcoop.types import AttentionFn, Compensated
+from latcoop.latency.frames import MAX_TAU
 
 
 def _block(in_channels: int, out_channels: int, stride: int = 1) -> nn.Sequential:

@@ -5,8 +5,8 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
-from latcoop.errors import ConfigError, DataError
-from latcoop.types import AttentionFn
+from latcoop.core.errors import ConfigError, DataError
+from latcoop.core.types import AttentionFn
 
 
 def frame_attention(attention_fn: AttentionFn, ego: Tensor, history: Tensor) -> Tensor:

@@ -14,8 +14,8 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from latcoop.errors import ConfigError, DataError
-from latcoop.registry import register
+from latcoop.core.errors import ConfigError, DataError
+from latcoop.core.registry import register
 
 
 def constant_velocity_model(dt: float, process_noise: float, dtype: torch.dtype = torch.float64):

@@ -14,8 +14,8 @@ from typing import Optional
 import torch
 from torch import Tensor, nn
 
-from latcoop.errors import ConfigError
-from latcoop.resample import avg_pool, upsample_bilinear
+from latcoop.core.errors import ConfigError
+from latcoop.core.resample import avg_pool, upsample_bilinear
 
 LSTMState = tuple[Tensor, Tensor]
 

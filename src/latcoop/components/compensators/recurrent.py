@@ -64,12 +64,12 @@ from latcoop.components.compensators.correlation import local_correlation
 from latcoop.components.compensators.inputs import check_feature_inputs, frame_attention
 from latcoop.components.compensators.pyramid_lstm import LSTMState, PyramidConvLSTMCell
 from latcoop.components.compensators.time_modulation import TimeModulation
-from latcoop.errors import ConfigError
+from latcoop.core.errors import ConfigError
+from latcoop.core.resample import avg_pool, upsample_bilinear
+from latcoop.core.tensors import put_rows
+from latcoop.core.types import AttentionFn, Compensated
 from latcoop.geometry.warp import sample_flow
-from latcoop.latency import MAX_TAU
-from latcoop.resample import avg_pool, upsample_bilinear
-from latcoop.tensors import put_rows
-from latcoop.types import AttentionFn, Compensated
+from latcoop.latency.frames import MAX_TAU
 
 
 def _decoder(hidden: int, out_channels: int, zero: bool = False) -> nn.Module:

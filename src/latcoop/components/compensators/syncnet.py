@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 from latcoop.components.compensators.recurrent import RecurrentCompensator
-from latcoop.latency import MAX_TAU
-from latcoop.registry import register
+from latcoop.core.registry import register
+from latcoop.latency.frames import MAX_TAU
 
 
 @register("compensator", "syncnet")

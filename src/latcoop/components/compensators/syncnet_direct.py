@@ -20,9 +20,9 @@ from torch import Tensor
 from latcoop.components.compensators.direct import DirectEstimation
 from latcoop.components.compensators.inputs import check_feature_inputs, frame_attention
 from latcoop.components.compensators.time_modulation import TimeModulation
-from latcoop.latency import MAX_TAU
-from latcoop.registry import register
-from latcoop.types import AttentionFn, Compensated
+from latcoop.core.registry import register
+from latcoop.core.types import AttentionFn, Compensated
+from latcoop.latency.frames import MAX_TAU
 
 
 @register("compensator", "syncnet_direct")

@@ -11,7 +11,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from latcoop.latency import MAX_TAU
+from latcoop.latency.frames import MAX_TAU
 
 
 class TimeModulation(nn.Module):

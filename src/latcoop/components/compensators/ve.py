@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from latcoop.components.compensators.recurrent import RecurrentCompensator
-from latcoop.registry import register
+from latcoop.core.registry import register
 
 
 @register("compensator", "ve")

@@ -5,9 +5,9 @@ from __future__ import annotations
 from torch import Tensor, nn
 
 from latcoop.components.encoders.precision import MessagePrecision
-from latcoop.errors import ConfigError
-from latcoop.registry import register
-from latcoop.types import EncoderOutput
+from latcoop.core.errors import ConfigError
+from latcoop.core.registry import register
+from latcoop.core.types import EncoderOutput
 
 
 def conv_bn_relu(in_channels: int, out_channels: int, stride: int = 1, kernel_size: int = 3) -> nn.Sequential:
@@ -51,7 +51,7 @@ class BevUNetEncoder(nn.Module):
     Message precision (``precision``): the message is rounded to float32 (unchanged), float16 or
     int8 with a per-channel scale (:class:`MessagePrecision`) between compress and decompress, in
     training (straight-through gradient) and evaluation alike, so the detector learns with what
-    the receiver gets. Its size in bytes: ``latcoop.message_size``.
+    the receiver gets. Its size in bytes: ``latcoop.latency.message_size``.
 
     Args:
         in_channels: Z, the BEV grid's height channels (``${data.grid.z_cells}``).

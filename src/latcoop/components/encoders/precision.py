@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from latcoop.message_size import check_precision
+from latcoop.latency.message_size import check_precision
 
 # The largest finite float16: a float16 message saturates there instead of turning into inf.
 FLOAT16_MAX = 65504.0
@@ -19,7 +19,7 @@ class MessagePrecision(nn.Module):
     - ``float32``: the input itself (bit-identical, no copy).
     - ``float16``: cast to float16 (saturating at +-65504) and back.
     - ``int8``: per message and channel a scale ``s = max |x| / 127`` (sent as float32 beside the
-      message, see ``latcoop.message_size``), values ``round(x / s)`` clamped to [-127, 127], times
+      message, see ``latcoop.latency.message_size``), values ``round(x / s)`` clamped to [-127, 127], times
       ``s``; the error per value is at most ``s / 2``.
 
     Rounding has no useful gradient, so training uses the straight-through estimator: the forward

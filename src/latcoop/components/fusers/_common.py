@@ -7,7 +7,7 @@ from typing import Optional
 import torch
 from torch import Tensor, nn
 
-from latcoop.errors import ConfigError
+from latcoop.core.errors import ConfigError
 
 
 def check_feature_inputs(

@@ -9,8 +9,8 @@ import torch
 from torch import Tensor, nn
 
 from latcoop.components.fusers._common import check_feature_inputs, stack_agents
-from latcoop.errors import ConfigError
-from latcoop.registry import register
+from latcoop.core.errors import ConfigError
+from latcoop.core.registry import register
 
 
 @register("fuser", "attention")

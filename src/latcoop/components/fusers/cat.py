@@ -8,7 +8,7 @@ import torch
 from torch import Tensor, nn
 
 from latcoop.components.fusers._common import check_feature_inputs, masked_neighbour_mean
-from latcoop.registry import register
+from latcoop.core.registry import register
 
 
 @register("fuser", "cat")

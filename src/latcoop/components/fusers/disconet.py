@@ -8,8 +8,8 @@ import torch
 from torch import Tensor, nn
 
 from latcoop.components.fusers._common import check_feature_inputs, zero_absent
-from latcoop.errors import ConfigError
-from latcoop.registry import register
+from latcoop.core.errors import ConfigError
+from latcoop.core.registry import register
 
 
 @register("fuser", "disconet")

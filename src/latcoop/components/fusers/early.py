@@ -5,8 +5,8 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from latcoop.errors import ConfigError
-from latcoop.registry import register
+from latcoop.core.errors import ConfigError
+from latcoop.core.registry import register
 
 
 @register("fuser", "early")

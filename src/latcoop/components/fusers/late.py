@@ -7,10 +7,10 @@ from typing import Optional
 import torch
 from torch import Tensor, nn
 
-from latcoop.errors import ConfigError
+from latcoop.core.errors import ConfigError
+from latcoop.core.registry import register
+from latcoop.core.types import Detections
 from latcoop.geometry.nms import batched_rotated_nms
-from latcoop.registry import register
-from latcoop.types import Detections
 
 # Fixed pseudo-random weights per (grid size, dtype, device): the fingerprint of a received grid.
 _FINGERPRINT_WEIGHTS: dict[tuple[int, torch.dtype, str], Tensor] = {}

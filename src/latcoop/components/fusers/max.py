@@ -5,7 +5,7 @@ from __future__ import annotations
 from torch import Tensor
 
 from latcoop.components.fusers._common import ParameterFreeFuser, stack_agents
-from latcoop.registry import register
+from latcoop.core.registry import register
 
 
 @register("fuser", "max")

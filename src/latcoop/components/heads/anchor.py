@@ -11,13 +11,13 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from latcoop.errors import ConfigError, DataError
+from latcoop.core.errors import ConfigError, DataError
+from latcoop.core.registry import register
+from latcoop.core.resample import upsample_bilinear
+from latcoop.core.types import Detections
 from latcoop.geometry import boxes as box_ops
 from latcoop.geometry.iou import rotated_iou
 from latcoop.geometry.nms import batched_rotated_nms, used_columns
-from latcoop.registry import register
-from latcoop.resample import upsample_bilinear
-from latcoop.types import Detections
 
 # Foreground prior of the classifier at initialisation (focal-loss practice: start near "background").
 _PRIOR = 0.01

@@ -11,16 +11,16 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Optional
 
+from latcoop.core.errors import ConfigError
+from latcoop.core.registry import register
 from latcoop.data.base import SPLITS, CollabDataModule
-from latcoop.data.channel.base import Channel
 from latcoop.data.groundtruth import check_rule
-from latcoop.data.pose_error.base import PoseError
 from latcoop.data.synthetic.dataset import SyntheticCollabDataset
 from latcoop.data.world.cache import cache_root, ensure_scene, ensure_scenes
 from latcoop.data.world.config import WorldConfig, _plain, world_config
-from latcoop.errors import ConfigError
-from latcoop.latency import FRAME_S, MAX_TAU
-from latcoop.registry import register
+from latcoop.latency.channel.base import Channel
+from latcoop.latency.frames import FRAME_S, MAX_TAU
+from latcoop.latency.pose_error.base import PoseError
 
 
 def split_plan(scenes: Any, seeds: Any) -> dict[str, tuple[int, int]]:
@@ -41,7 +41,7 @@ def split_plan(scenes: Any, seeds: Any) -> dict[str, tuple[int, int]]:
 class SyntheticDataModule(CollabDataModule):
     """Collaborative batches (``CollabBatch``) from the embedded synthetic V2X world."""
 
-    source = "the synthetic world"  # its physics runs at latcoop.latency.FRAME_S
+    source = "the synthetic world"  # its physics runs at latcoop.latency.frames.FRAME_S
 
     def __init__(
         self,

@@ -24,18 +24,18 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-from latcoop.data.channel.base import Channel
+from latcoop.core.errors import ConfigError, DataError
 from latcoop.data.groundtruth import check_rule, compact, ground_truth
 from latcoop.data.motion import forward_motion, motion_flow, motion_mask
-from latcoop.data.pose_error.base import PoseError
-from latcoop.data.pose_error.none import NoPoseError
 from latcoop.data.resumable import sample_key
 from latcoop.data.world.boxes import relative_pose
 from latcoop.data.world.config import WorldConfig
 from latcoop.data.world.extrapolate import extrapolate_boxes
 from latcoop.data.world.scene import moved_grid
 from latcoop.data.world.voxels import unpack
-from latcoop.errors import ConfigError, DataError
+from latcoop.latency.channel.base import Channel
+from latcoop.latency.pose_error.base import PoseError
+from latcoop.latency.pose_error.none import NoPoseError
 
 # What the compensator's feature target shows (data.supervision): ``current``, each neighbour's
 # true grid at t from its pose at t; ``motion``, its newest received grid re-rendered with the

@@ -20,11 +20,11 @@ from pathlib import Path
 
 import numpy as np
 
+from latcoop.core.errors import ConfigError, DataError
 from latcoop.data.v2xsim.format import AgentFrame, drop_own_car, read_agent_frame
 from latcoop.data.v2xsim.layout import check_root, scene_files
 from latcoop.data.world.boxes import corners, points_in_boxes
 from latcoop.data.world.config import GridConfig
-from latcoop.errors import ConfigError, DataError
 
 
 @dataclass
@@ -115,9 +115,9 @@ def _first_pair(root: Path, split_dir: str, scene: int, agents: int, rsu_agent: 
 def check(cfg_data, out: Path, split: str = "train", scene: int | None = None) -> CheckResult:
     """Score and draw both assumptions on one keyframe of ``scene`` (default: the split's first);
     ``cfg_data`` is the ``data=v2xsim`` config. Writes the PNG ``out``."""
-    from latcoop.data.channel.ideal import IdealChannel
     from latcoop.data.v2xsim.datamodule import V2XSimDataModule
     from latcoop.data.world.config import _plain
+    from latcoop.latency.channel.ideal import IdealChannel
 
     args = dict(_plain(cfg_data))
     name = args.pop("name", None)
@@ -152,7 +152,7 @@ def _draw(out, grid, ego_bev, other_bev, boxes, fits, matrices, overlay, where) 
     import matplotlib.pyplot as plt
     from matplotlib.patches import Polygon as Patch
 
-    from latcoop.report import save_figure
+    from latcoop.core.files import save_figure
 
     scene, t, ego, other = where
     extent = [-grid.range, grid.range, -grid.range, grid.range]

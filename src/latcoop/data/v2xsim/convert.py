@@ -30,13 +30,13 @@ from pathlib import Path
 
 import numpy as np
 
+from latcoop.core.errors import DataError
+from latcoop.core.files import usual_mode
 from latcoop.data.v2xsim.format import AgentFrame, drop_own_car, pose_from_matrix, read_agent_frame
 from latcoop.data.v2xsim.layout import scene_files
 from latcoop.data.world.cache import read_scene, save_scene
 from latcoop.data.world.config import GridConfig
 from latcoop.data.world.voxels import pack
-from latcoop.errors import DataError
-from latcoop.io import usual_mode
 
 FORMAT_VERSION = 1
 

@@ -14,9 +14,9 @@ from typing import Any, Optional
 
 import numpy as np
 
+from latcoop.core.errors import ConfigError
+from latcoop.core.registry import register
 from latcoop.data.base import SPLITS, CollabDataModule
-from latcoop.data.channel.base import Channel
-from latcoop.data.pose_error.base import PoseError
 from latcoop.data.progress import progress
 from latcoop.data.v2xsim.convert import cache_key, cached_scene, convert_scene, store_scene
 from latcoop.data.v2xsim.dataset import V2XSimCollabDataset
@@ -24,9 +24,9 @@ from latcoop.data.v2xsim.format import RELEASE_ANCHORS
 from latcoop.data.v2xsim.layout import check_root
 from latcoop.data.world.cache import cache_root
 from latcoop.data.world.config import GridConfig, _plain
-from latcoop.errors import ConfigError
-from latcoop.latency import FRAME_S, MAX_TAU
-from latcoop.registry import register
+from latcoop.latency.channel.base import Channel
+from latcoop.latency.frames import FRAME_S, MAX_TAU
+from latcoop.latency.pose_error.base import PoseError
 
 # The published V2X-Sim 2.0 split (80 / 10 / 10 scenes): coperception's scene lists, which its
 # create_data_det.py reads to put each scene in its split folder (source named in the file).
@@ -43,7 +43,7 @@ def published_scenes() -> dict[str, list[int]]:
 class V2XSimDataModule(CollabDataModule):
     """Collaborative batches (``CollabBatch``) from the coperception-preprocessed V2X-Sim detection data."""
 
-    source = "V2X-Sim 2.0"  # recorded at 5 Hz, the rate the synthetic world copies (latcoop.latency.FRAME_S)
+    source = "V2X-Sim 2.0"  # recorded at 5 Hz, the rate the synthetic world copies (latcoop.latency.frames.FRAME_S)
 
     def __init__(
         self,

@@ -18,12 +18,12 @@ from typing import Optional
 import numpy as np
 import torch
 
-from latcoop.data.channel.base import Channel
+from latcoop.core.errors import ConfigError
 from latcoop.data.groundtruth import compact
-from latcoop.data.pose_error.base import PoseError
 from latcoop.data.synthetic.dataset import SyntheticCollabDataset
 from latcoop.data.world.config import GridConfig, WorldConfig
-from latcoop.errors import ConfigError
+from latcoop.latency.channel.base import Channel
+from latcoop.latency.pose_error.base import PoseError
 
 # The release keeps a box whose centre is at most half a metre outside the grid square.
 RELEASE_MARGIN = 0.5

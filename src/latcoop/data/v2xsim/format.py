@@ -29,9 +29,9 @@ from pathlib import Path
 
 import numpy as np
 
+from latcoop.core.errors import DataError
 from latcoop.data.world.boxes import points_in_boxes, wrap
 from latcoop.data.world.config import GridConfig
-from latcoop.errors import DataError
 
 # The release's binary-detection anchors (w, l, angle): w along x and l along y at angle 0, the
 # box turned clockwise by angle (coperception Config.anchor_size, binary=True).

@@ -10,7 +10,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from latcoop.errors import DataError
+from latcoop.core.errors import DataError
 
 _FOLDER = re.compile(r"^(\d+)_(\d+)$")
 FILE_NAME = "0.npy"

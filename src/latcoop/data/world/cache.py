@@ -26,11 +26,11 @@ from pathlib import Path
 
 import numpy as np
 
+from latcoop.core.errors import DataError
+from latcoop.core.files import usual_mode
 from latcoop.data.progress import progress
 from latcoop.data.world.config import FORMAT_VERSION, WorldConfig
 from latcoop.data.world.scene import generate_scene, scene_seed
-from latcoop.errors import DataError
-from latcoop.io import usual_mode
 
 _META = ("__format__", "__key__", "__checksum__")
 _IDENTITY = "__scene__"  # which scene a file holds ("<split>-seed<seed>-<index>"); files of older versions lack it

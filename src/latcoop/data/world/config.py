@@ -13,7 +13,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from latcoop.errors import ConfigError
+from latcoop.core.errors import ConfigError
 
 # Bump whenever the generator or the file layout changes: old cache files are then regenerated.
 FORMAT_VERSION = 1

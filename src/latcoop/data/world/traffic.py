@@ -14,11 +14,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from latcoop.core.errors import ConfigError
 from latcoop.data.world.boxes import overlap_matrix
 from latcoop.data.world.config import TrafficConfig
 from latcoop.data.world.town import DIRECTIONS, Town
-from latcoop.errors import ConfigError
-from latcoop.latency import FRAME_S  # the world runs at V2X-Sim's 5 Hz
+from latcoop.latency.frames import FRAME_S  # the world runs at V2X-Sim's 5 Hz
 
 WARMUP_S = 4.0  # simulated before the first frame so queues and speeds are settled
 LOOKAHEAD_M = 30.0  # path length checked for leaders

@@ -1,0 +1,59 @@
+"""The channel interface: per-sample latency (in frames) and delivery of every link."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from latcoop.core.errors import ConfigError
+
+SPLIT_IDS = {"train": 0, "val": 1, "test": 2, "predict": 2}
+
+
+class Channel:
+    """Base class: draws ``tau`` per link and drops each message with probability ``drop``.
+
+    Subclasses implement ``draw_tau`` and ``max_tau``. ``sample`` is the only draw the datasets
+    use; it consumes the generator in a fixed order (latencies, then drops), so a sample's draw is
+    a deterministic function of the generator's seed (see ``generator``).
+    """
+
+    name = "channel"
+
+    def __init__(self, drop: float = 0.0, seed: int = 0) -> None:
+        if not 0.0 <= float(drop) <= 1.0:
+            raise ConfigError(f"channel.drop={drop} must be a probability in [0, 1].")
+        self.drop = float(drop)
+        self.seed = int(seed)
+
+    @property
+    def max_tau(self) -> int:
+        """The largest latency this channel can produce (frames)."""
+        raise NotImplementedError
+
+    def draw_tau(self, rng: np.random.Generator, num_links: int) -> np.ndarray:
+        raise NotImplementedError
+
+    def sample(self, rng: np.random.Generator, num_links: int) -> tuple[np.ndarray, np.ndarray]:
+        """(tau int64 [num_links], delivered bool [num_links]) for one sample's links."""
+        tau = np.asarray(self.draw_tau(rng, num_links), dtype=np.int64).reshape(num_links)
+        delivered = rng.random(num_links) >= self.drop
+        return tau, delivered
+
+    def generator(self, split: str, index: int, epoch: int = 0) -> np.random.Generator:
+        """The generator of one sample: a function of (seed, split, sample index, epoch) only,
+        so val/test draws are identical across runs, processes and data-loader workers."""
+        return np.random.default_rng([self.seed, SPLIT_IDS.get(split, 3), int(epoch), int(index)])
+
+    def _args(self) -> str:
+        return ""
+
+    def __repr__(self) -> str:
+        extra = self._args()
+        return f"{type(self).__name__}({extra + ', ' if extra else ''}drop={self.drop}, seed={self.seed})"
+
+
+def check_tau(value: int, what: str) -> int:
+    """A latency must be a non-negative whole number of frames."""
+    if isinstance(value, bool) or int(value) != value or value < 0:
+        raise ConfigError(f"{what}={value!r} must be a non-negative whole number of frames (one frame = 0.2 s).")
+    return int(value)

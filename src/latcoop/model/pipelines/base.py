@@ -1,0 +1,45 @@
+"""The interface of a fusion stage's pipeline: how a batch flows through the four parts."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import Any, Optional, Union
+
+from torch import Tensor
+
+from latcoop.core.contracts import Parts
+from latcoop.core.types import CollabBatch, Detections
+from latcoop.model.feature_cache import FeatureCache
+
+
+class Pipeline(ABC):
+    """One fusion stage (the fuser's ``stage``), chosen once when the detector is built.
+
+    A plain object, not a module: it holds the detector's own parts, so the state dict keeps their
+    names (``encoder.*``, ``compensator.*``, ``fuser.*``, ``head.*``).
+    """
+
+    stage: str
+
+    def __init__(
+        self, parts: Parts, range_m: float, oracle: Union[str, float, None], feature_cache: Optional[FeatureCache],
+        bypass: bool = False,
+    ) -> None:
+        self.encoder, self.compensator, self.fuser, self.head = parts
+        self.range_m, self.oracle, self.feature_cache = range_m, oracle, feature_cache
+        # model.bypass_compensator: the newest received message goes to the fuser as it is, the
+        # compensator's weights stay loaded and unused (what the compensator itself adds)
+        self.bypass = bool(bypass)
+
+    @abstractmethod
+    def forward(self, batch: CollabBatch, skip_head: bool) -> dict[str, Any]:
+        """The head's raw output under ``raw`` (None when ``skip_head`` and the stage can skip it:
+        a training step without a detection loss), and whatever the losses read."""
+
+    def detect(self, batch: CollabBatch, out: dict[str, Any]) -> Detections:
+        """Decoded detections in the ego frame of the output of :meth:`forward`."""
+        return self.head.decode(out["raw"])
+
+    def targets(self, batch: CollabBatch, out: dict[str, Any]) -> dict[str, Optional[Tensor]]:
+        """The supervision targets of the neighbours' features (the feature stage only)."""
+        raise NotImplementedError(f"the '{self.stage}' fusion stage fuses no neighbour features, so it has no feature targets")

@@ -1,0 +1,172 @@
+"""``feature`` stage (intermediate fusion: DiscoNet, V2VNet, ...): neighbours' features are
+encoded, warped into the ego's current frame, brought to the present by the compensator, fused."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, Optional, Union
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor
+
+from latcoop.core.errors import ConfigError, is_number
+from latcoop.core.tensors import put_rows
+from latcoop.core.types import CollabBatch, Compensated
+from latcoop.geometry.warp import vectors_to_ego, warp_to_ego
+from latcoop.model.flow_loss import flow_in_sender_frame, grid_moved_by_true_motion, moved_by_true_motion
+from latcoop.model.pipelines.base import Pipeline
+
+
+class IntermediatePipeline(Pipeline):
+    """Encoder -> warp -> compensator -> fuser -> head; ``out`` also carries what the losses and the
+    skill read: ``estimate`` (Compensated), ``link_ego``, ``stale``, ``ego``, ``fused``, and
+    ``links`` ([E, 2]: the sample and slot of each link)."""
+
+    stage = "feature"
+
+    def forward(self, batch: CollabBatch, skip_head: bool) -> dict[str, Any]:
+        mask = batch.neighbour_mask
+        b, j = mask.shape
+        # A pass-through compensator only reads the newest frame: encoding the k-1 older ones is waste.
+        passthrough = self.compensator.passthrough or self.bypass
+        k = 1 if passthrough else batch.history
+        links = mask.nonzero()  # [E, 2]: the (sample, slot) of each present link; only those are encoded
+        e = links.shape[0]
+        keys = batch.history_key[:, :, -k:][mask].flatten() if self.caching(batch) else None
+        if keys is None:  # ego and all received frames go through the encoder in one call
+            history = batch.history_bev[:, :, -k:][mask]  # [E, k, Z, H, W]
+            encoded = self.encoder(torch.cat([batch.ego_bev, history.flatten(0, 1)]))
+            sent = encoded.feature[b:]
+        else:  # the ego's skips feed the head; the received frames come from the cache
+            encoded = self.encoder(batch.ego_bev)
+            sent = self.feature_cache.features(self.encoder, _grids_of_rows(batch.history_bev, links, k), keys, split_of(batch))
+        ego = encoded.feature[:b]
+        c, h, w = ego.shape[1:]
+        neighbours = ego.new_zeros(b, j, c, h, w)
+        attention = None
+        out: dict[str, Any] = {}
+        if e > 0:
+            poses = batch.history_pose[:, :, -k:][mask].flatten(0, 1)
+            received = warp_to_ego(sent, poses, self.range_m).view(e, k, c, h, w)
+            link_ego = ego[links[:, 0]]
+            if passthrough:
+                estimate = Compensated(feature=received[:, -1])
+            elif getattr(self.compensator, "reads_grids", False):  # each sender's velocity from its own grids
+                grid_poses = poses.view(e, k, 3)
+                sent_velocity = self.compensator.sender(batch.history_bev[:, :, -k:][mask], grid_poses, self.range_m)
+                velocity = vectors_to_ego(sent_velocity, grid_poses[:, -1], self.range_m)
+                estimate = self.compensator(received, batch.tau[mask], link_ego, velocity=velocity)
+            else:
+                attention_fn = self.fuser.attention if self.fuser.has_attention else None
+                estimate = self.compensator(received, batch.tau[mask], link_ego, attention_fn)
+            out.update(estimate=estimate, link_ego=link_ego, stale=received[:, -1], ego=ego, links=links)
+            if isinstance(self.oracle, float):  # a fraction s of the way from the stale map to the target
+                stale = received[:, -1]
+                estimate = Compensated(feature=stale + self.oracle * (self.targets(batch, out)["feature"] - stale))
+            elif self.oracle == "target":
+                targets = self.targets(batch, out)
+                estimate = Compensated(feature=targets["feature"], attention=None)
+                if targets["attention"] is not None:
+                    attention = targets["attention"]
+            elif self.oracle in MOTION_ORACLES:  # the stale map (or grid) moved by the world's own motion
+                if batch.motion_flow is None:
+                    raise ConfigError(f"model.oracle={self.oracle} needs data that knows each car's motion (the synthetic world).")
+                if self.oracle == "grid_flow":  # the newest received grid, its cars moved in the sender's frame, encoded
+                    newest = poses.view(e, k, 3)[:, -1]
+                    flow = flow_in_sender_frame(batch.motion_flow[mask], newest, self.range_m)
+                    grid = grid_moved_by_true_motion(batch.history_bev[:, :, -1][mask], flow, self.range_m)
+                    moved = warp_to_ego(self.encoder(grid).feature, newest, self.range_m)
+                else:
+                    moved = moved_by_true_motion(received[:, -1], batch.motion_flow[mask], self.range_m, self.oracle)
+                estimate = Compensated(feature=moved)
+            neighbours = put_rows(neighbours, (mask,), estimate.feature)
+            if estimate.attention is not None and estimate.fuse_attention:
+                attention = put_rows(ego.new_zeros(b, j, 1, h, w), (mask,), estimate.attention)
+        fused = self.fuser(ego, neighbours, mask, attention)
+        out.update(raw=None if skip_head else self.head(fused, [s[:b] for s in encoded.skips]), fused=fused, ego=ego)
+        return out
+
+    def targets(self, batch: CollabBatch, out: dict[str, Any]) -> dict[str, Optional[Tensor]]:
+        """What the neighbours would have sent with no latency (computed once per batch, no gradient):
+        their true current features, attention and fused map, and the moving cells of each link."""
+        if "targets" in out:
+            return out["targets"]
+        mask = batch.neighbour_mask
+        estimate, ego = out["estimate"], out["ego"]
+        with torch.no_grad():
+            if self.caching(batch):
+                current = _grids_of_rows(batch.current_bev, out["links"])
+                sent = self.feature_cache.features(self.encoder, current, batch.current_key[mask], split_of(batch))
+            else:
+                sent = self.encoder(batch.current_bev[mask]).feature
+            true = warp_to_ego(sent, batch.current_pose[mask], self.range_m)
+            true_neighbours = torch.zeros_like(ego).unsqueeze(1).repeat(1, mask.shape[1], 1, 1, 1)
+            true_neighbours = put_rows(true_neighbours, (mask,), true)
+            true_attention = None
+            if estimate.attention is not None:
+                logits = self.fuser.attention(out["link_ego"], true)
+                true_attention = put_rows(logits.new_zeros(*mask.shape, *logits.shape[1:]), (mask,), logits)
+            true_fused = self.fuser(ego, true_neighbours, mask, true_attention)
+            moving = None
+            if batch.motion_mask is not None:  # grid cells -> feature cells: a cell moves if any of its cells does
+                cells = batch.motion_mask[mask].unsqueeze(1).to(true.dtype)
+                moving = F.adaptive_max_pool2d(cells, true.shape[-2:])
+        out["targets"] = dict(feature=true, attention=true_attention, fused=true_fused, moving=moving)
+        return out["targets"]
+
+    def caching(self, batch: CollabBatch) -> bool:
+        """Whether received grids are encoded through the feature cache: the batch names its grids
+        and the encoder cannot change (frozen, or evaluating without gradients)."""
+        if self.feature_cache is None or batch.history_key is None or batch.current_key is None:
+            return False
+        frozen = not any(p.requires_grad for p in self.encoder.parameters())
+        return frozen or (not self.encoder.training and not torch.is_grad_enabled())
+
+
+def _grids_of_rows(grids: Tensor, links: Tensor, k: Optional[int] = None) -> Callable[[Tensor], Tensor]:
+    """A function of row indices returning those rows' raw grids, gathered only when asked for (the
+    feature cache asks only for the rows it lacks). ``grids`` [B, J, Z, H, W] with one row per link
+    (``links`` [E, 2]: sample, slot), or [B, J, K, Z, H, W] with the k newest frames of each link
+    (rows link-major, oldest first)."""
+
+    def rows_of(rows: Tensor) -> Tensor:
+        if k is None:
+            return grids[links[rows, 0], links[rows, 1]]
+        link = links[rows // k]
+        return grids[link[:, 0], link[:, 1], grids.shape[2] - k + rows % k]
+
+    return rows_of
+
+
+def split_of(batch: CollabBatch) -> str:
+    """The split a batch was drawn from (keys are unique within a split only)."""
+    split = batch.meta.get("split")
+    return str(split[0]) if split else ""
+
+
+# Oracles named by a word (oracle_mode), all reading batch.motion_flow: the stale map moved by the
+# world's true motion (latcoop.model.flow_loss.moved_by_true_motion's modes), and the newest received grid
+# with its cars moved before it is encoded (grid_flow).
+MOTION_ORACLES = ("flow", "flow_erase", "flow_wide", "grid_flow")
+
+
+def oracle_mode(oracle: Union[bool, str, float, None]) -> Union[str, float, None]:
+    """``model.oracle``: false (none), true or ``target`` (the supervision target), ``flow`` (the
+    stale map moved along the world's true motion), ``flow_erase`` (the same with the cells a moved
+    car vacated set to zero), ``flow_wide`` (both one feature cell wider), ``grid_flow`` (the newest
+    received grid with its cars moved along that motion, then encoded), or a number s in (0, 1): the
+    stale map moved a fraction s of the way to the target, ``stale + s (target - stale)`` (how good an estimate must
+    be, in feature space, for the detector to use it: its skill is 1 - (1 - s)^2)."""
+    modes = {False: None, None: None, True: "target", "target": "target", **{m: m for m in MOTION_ORACLES}}
+    if isinstance(oracle, (bool, str)) or oracle is None:
+        if oracle in modes:
+            return modes[oracle]
+    elif is_number(oracle) and 0 < oracle < 1:
+        return float(oracle)
+    raise ConfigError(
+        f"model.oracle={oracle!r}: use false, true (the supervision target), flow (the world's true motion), "
+        "flow_erase (the same, vacated cells emptied), flow_wide (both a cell wider), "
+        "grid_flow (the received grid's cars moved before encoding) "
+        "or a number between 0 and 1 (that fraction of the way from the stale map to the target)."
+    )
