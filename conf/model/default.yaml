@@ -42,16 +42,6 @@ init_lr_scale: 1.0
 # feature of the latency-free merged scene supervises the fused map (weight distill_weight).
 teacher: null
 distill_weight: 1.0
-# Evaluation only: replace the neighbours' features by the supervision target (data.supervision),
-# i.e. what a perfect compensator would send; `latcoop test ... model.oracle=true data.supervision=motion`
-# gives the ceiling of any compensator that moves the traffic of the newest received map.
-# `model.oracle=flow` instead moves the stale map along the world's true motion (synthetic data):
-# the ceiling of a perfect flow with nothing else; `flow_erase` the same with vacated cells emptied,
-# `flow_wide` both one feature cell wider (a car's feature spreads over the cells around it).
-# `grid_flow`: the newest received grid with its cars moved along that motion, then encoded.
-# A number s in (0, 1): the stale map moved a fraction s of the way to the target (skill 1 - (1 - s)^2):
-# how good an estimate the detector needs.
-oracle: false
 # Evaluation only: the same checkpoint with its compensator bypassed (the newest received message
 # goes to the fuser, or late fusion, as it is; every other weight unchanged), so that
 # `latcoop test ckpt_path=... model.bypass_compensator=true` beside the plain test measures what the

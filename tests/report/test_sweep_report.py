@@ -95,7 +95,7 @@ def test_a_single_latency_report_draws_bars(sweep, tmp_path):
 
 
 def test_runs_on_different_worlds_do_not_share_a_report(sweep, tmp_path, capsys):
-    from latcoop.run.tasks import world_fingerprint
+    from latcoop.run.results import world_fingerprint
 
     runs = sorted(sweep.rglob("results.json"))
     worlds = {json.loads(p.read_text())["protocol"]["world"] for p in runs}

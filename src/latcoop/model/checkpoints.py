@@ -38,11 +38,22 @@ def load_checkpoint(path: str | Path, key: str = "ckpt_path") -> dict[str, Any]:
     return checkpoint
 
 
+# Keys older checkpoints store that latcoop no longer has: model.oracle (evaluation only, it was
+# never trained with; the oracles live in research/oracles now).
+RETIRED = {"model": ("oracle",)}
+
+
 def stored_config(checkpoint: dict[str, Any], path: str | Path) -> dict[str, Any]:
     """The run config saved by CollaborativeDetector inside a checkpoint."""
     config = checkpoint.get("hyper_parameters", {}).get("config")
     if not config:
         raise DataError(f"Checkpoint {path} holds no latcoop config; it was not written by `latcoop fit`.")
+    retired = {group: [k for k in keys if k in config.get(group, {})] for group, keys in RETIRED.items()}
+    if not any(retired.values()):
+        return config
+    config = {**config}  # the checkpoint's own dict stays as it was read
+    for group, keys in retired.items():
+        config[group] = {k: v for k, v in config[group].items() if k not in keys}
     return config
 
 

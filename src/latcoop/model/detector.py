@@ -9,7 +9,7 @@ loading (``init_from``, the distillation teacher) is injected by ``latcoop.run.b
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, Optional, Union
+from typing import Any, Optional
 
 import lightning as L
 import torch
@@ -26,7 +26,6 @@ from latcoop.model.losses import Distillation, Objective, TeacherLoader
 from latcoop.model.optim import OptimiserSettings
 from latcoop.model.pairing import check_parts
 from latcoop.model.pipelines import make_pipeline
-from latcoop.model.pipelines.intermediate import oracle_mode
 from latcoop.model.predictions import batch_records, link_maps
 
 # model.init_from: (the detector, the checkpoint's path) -> the names of the tensors it loaded.
@@ -65,7 +64,6 @@ class CollaborativeDetector(L.LightningModule):
         motion_static_weight: float = 0.05,
         feature_cache_gib: float = 4.0,
         metric: Optional[dict] = None,
-        oracle: Union[bool, str, float] = False,
         bypass_compensator: bool = False,
         config: Optional[dict] = None,
         init_loader: Optional[InitLoader] = None,
@@ -87,12 +85,9 @@ class CollaborativeDetector(L.LightningModule):
         distillation = Distillation(teacher, distill_weight, encoder.channels, range_m, teacher_loader) if teacher else None
         self.objective = Objective(head, compensator, weights, feature_loss, static_weight, range_m, distillation,
                                    motion_static_weight)
-        # Evaluation only: the neighbours' features are replaced by the supervision target, what a
-        # perfect compensator would send (the ceiling of compensation for that target).
-        mode = oracle_mode(oracle)
         # A frozen (or evaluating) encoder's features of received grids, by agent-frame key.
         self.feature_cache = FeatureCache(feature_cache_gib) if feature_cache_gib > 0 else None
-        self.pipeline = make_pipeline(parts, range_m, mode, self.feature_cache, bool(bypass_compensator))
+        self.pipeline = make_pipeline(parts, range_m, self.feature_cache, bool(bypass_compensator))
         self.metrics = split_metrics(metric)
         self.estimate_metrics = EstimateMetrics(range_m, FRAME_S)
         if init_from:

@@ -19,7 +19,6 @@ from latcoop.core.errors import ConfigError
 from latcoop.latency.message_size import message_bytes
 from latcoop.model.checkpoints import load_checkpoint, stored_config
 from latcoop.model.detector import CollaborativeDetector
-from latcoop.model.pipelines.intermediate import MOTION_ORACLES
 from latcoop.run.callbacks.message_bytes import MessageBytes
 from latcoop.run.callbacks.progress import progress_callbacks
 from latcoop.run.callbacks.throughput import Throughput
@@ -91,8 +90,8 @@ def teacher_from_checkpoint(path: str) -> CollaborativeDetector:
 
 def checkpoint_validation(path: str, channel: dict, model_keys: dict | None = None) -> tuple[CollaborativeDetector, Any]:
     """A trained detector (eval mode) and the validation loader of its own run config under ``channel``
-    (batches of 8), for the probes under benchmarks/. ``model_keys`` change the data module's config
-    only (e.g. ``{"oracle": "flow"}`` so that the batches carry the world's motion)."""
+    (batches of 8), for the probes of the research area. ``model_keys`` change the data module's config
+    only (e.g. ``{"flow_weight": 1.0}`` so that the batches carry the world's motion)."""
     checkpoint = load_checkpoint(path)  # read once: the model and the data module's config come from it
     model = model_from_checkpoint(path, checkpoint).eval()
     cfg = OmegaConf.create(stored_config(checkpoint, path))
@@ -151,9 +150,9 @@ def build_datamodule(cfg: DictConfig) -> L.LightningDataModule:
             f"data={data_name} does not model pose error, so pose_error={pose_cfg['name']} would be ignored. "
             "Use pose_error=none with it, or data=default|tiny|v2xsim."
         )
-    # the world's motion per cell costs ~5 ms a sample: only flow supervision and the flow oracle read it
+    # the world's motion per cell costs ~5 ms a sample: only the losses that read it ask for it
     model = cfg.get("model") or {}
-    if _takes("data", data_name, "motion_flow") and (float(model.get("flow_weight") or 0) > 0 or model.get("oracle") in MOTION_ORACLES):
+    if _takes("data", data_name, "motion_flow") and float(model.get("flow_weight") or 0) > 0:
         extra["motion_flow"] = True
     if _takes("data", data_name, "forward_motion") and float(model.get("motion_weight") or 0) > 0:
         extra["forward_motion"] = True  # the tracks' future supervises (and, at test, scores) the motion estimate

@@ -108,13 +108,15 @@ def chosen_groups(overrides: list[str]) -> set[str]:
 
 
 def changed_keys(stored: dict[str, Any], composed: dict[str, Any]) -> list[str]:
-    """Dotted keys of STORED_KEYS whose value in ``composed`` differs from ``stored``."""
+    """Dotted keys of STORED_KEYS whose value in ``composed`` differs from ``stored``. A key only
+    ``composed`` has is an option added since the checkpoint was trained, whose default keeps the
+    behaviour it was trained with: not a change."""
     changed: list[str] = []
 
     def walk(ours: Any, theirs: Any, prefix: str) -> None:
         if isinstance(ours, dict) and isinstance(theirs, dict):
-            for key in sorted(set(ours) | set(theirs), key=str):
-                walk(ours.get(key), theirs.get(key), f"{prefix}.{key}")
+            for key in sorted(ours, key=str):
+                walk(ours[key], theirs.get(key), f"{prefix}.{key}")
         elif ours != theirs:
             changed.append(prefix)
 

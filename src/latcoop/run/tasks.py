@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import csv
-import hashlib
 import io
 import json
 import logging
 import platform
 import time
 import warnings
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional
 
@@ -23,11 +23,9 @@ from omegaconf import DictConfig, OmegaConf
 
 from latcoop.core.errors import ConfigError
 from latcoop.core.files import atomic_write_text
-from latcoop.latency.message_size import message_bytes
 from latcoop.model.checkpoints import check_fits, load_checkpoint
-from latcoop.model.pipelines.intermediate import MOTION_ORACLES, oracle_mode
 from latcoop.model.predictions import write_predictions
-from latcoop.run.build import build_datamodule, build_model, build_trainer, plain
+from latcoop.run.build import build_datamodule, build_model, build_trainer
 from latcoop.run.callbacks.command_line import StoreOverrides
 from latcoop.run.callbacks.throughput import run_speed
 from latcoop.run.checkpoint_config import with_checkpoint_config
@@ -37,31 +35,87 @@ from latcoop.run.fit_config import (
     check_root_keys,
     with_learnable_latency,
 )
+from latcoop.run.results import describe, print_results, protocol
 
 log = logging.getLogger("latcoop")
 
 
+@dataclass
+class Job:
+    """What every job builds from its config: the run folder, data module, model and trainer."""
+
+    cfg: DictConfig
+    run_dir: Path
+    datamodule: L.LightningDataModule
+    model: Any
+    trainer: L.Trainer
+    quiet: bool
+    start: float = field(default_factory=time.perf_counter)
+
+
 def run(cfg: DictConfig) -> dict[str, Any]:
     """Run ``cfg.task`` and return its results (also written to ``results.json`` in the run folder)."""
-    run_dir = Path(HydraConfig.get().runtime.output_dir)
-    task = cfg.task
     _quiet_duplicate_logs()
     check_root_keys(cfg)
-    if task != "fit" and not cfg.ckpt_path and not cfg.get("untrained", False):
+    return fit(cfg) if cfg.task == "fit" else evaluate(cfg)
+
+
+def fit(cfg: DictConfig) -> dict[str, Any]:
+    """``latcoop fit``: train (or resume from ``ckpt_path``), then test the best checkpoint."""
+    check_no_bypass(cfg)
+    cfg = with_learnable_latency(cfg, HydraConfig.get().overrides.task)
+    if cfg.trainer.get("max_epochs") == 0:
+        log.warning("trainer.max_epochs=0: nothing is trained; the run validates%s the initial weights.",
+                    " and tests" if cfg.get("test_after_fit", True) else "")
+    checkpoint = load_checkpoint(cfg.ckpt_path) if cfg.ckpt_path else None  # a resume
+    job = prepare(cfg, checkpoint, warm_start=True)
+    if checkpoint is None:  # a resumed fit restores every tensor from its checkpoint
+        check_frozen_parts_load(job.model, cfg.model.get("init_from"))
+    earlier_metrics = _metrics_before_resume(job.run_dir, cfg.ckpt_path, checkpoint)
+    job.trainer.callbacks.append(StoreOverrides(list(HydraConfig.get().overrides.task)))  # evaluating one recomposes it
+    announce(job)
+    trainer, model, datamodule = job.trainer, job.model, job.datamodule
+    # Lightning loads checkpoints with tensors and plain data only, as latcoop.model.checkpoints does
+    trainer.fit(model, datamodule=datamodule, ckpt_path=cfg.ckpt_path, weights_only=True)
+    metrics = _scalars(trainer.callback_metrics, ("val/",))
+    if cfg.get("test_after_fit", True) and not trainer.fast_dev_run:
+        tested = trainer.test(model, datamodule=datamodule, ckpt_path=_best_checkpoint(trainer), weights_only=True, verbose=not job.quiet)
+        metrics.update(_scalars(_first(tested), ("test/",)))
+    if trainer.is_global_zero and earlier_metrics:  # after fit and test: the CSV logger rewrites the file while it runs
+        _merge_metrics(job.run_dir / "metrics.csv", earlier_metrics)
+    return finish(job, metrics)
+
+
+def evaluate(cfg: DictConfig) -> dict[str, Any]:
+    """``latcoop validate|test|predict``: a trained checkpoint (its own config recomposed) on one split."""
+    task = cfg.task
+    if not cfg.ckpt_path and not cfg.get("untrained", False):
         raise ConfigError(
             f"latcoop {task} needs a trained model: pass ckpt_path=<run folder>/checkpoints/last.ckpt "
             "(not ckpt= or +ckpt_path=). To evaluate an untrained model on purpose, pass untrained=true."
         )
-    # read once: its config (evaluation), its tensors' fit to the model, its step (a resume)
     checkpoint = load_checkpoint(cfg.ckpt_path) if cfg.ckpt_path else None
-    if checkpoint is not None and task != "fit":
+    if checkpoint is not None:
         cfg = with_checkpoint_config(cfg, checkpoint, cfg.ckpt_path, HydraConfig.get().overrides.task)
-    if task == "fit":
-        check_no_bypass(cfg)
-        cfg = with_learnable_latency(cfg, HydraConfig.get().overrides.task)
-        if cfg.trainer.get("max_epochs") == 0:
-            log.warning("trainer.max_epochs=0: nothing is trained; the run validates%s the initial weights.",
-                        " and tests" if cfg.get("test_after_fit", True) else "")
+    job = prepare(cfg, checkpoint, warm_start=checkpoint is None)
+    announce(job)
+    trainer, model, datamodule = job.trainer, job.model, job.datamodule
+    args = dict(datamodule=datamodule, ckpt_path=cfg.ckpt_path, weights_only=True)
+    metrics: dict[str, float] = {}
+    if task == "predict":
+        batches = trainer.predict(model, **args)
+        if trainer.is_global_zero:  # one record per ego frame, for pictures (latcoop show)
+            write_predictions(job.run_dir, batches, describe(cfg), OmegaConf.to_container(cfg.channel, resolve=True))
+    else:
+        step, prefix = (trainer.validate, "val/") if task == "validate" else (trainer.test, "test/")
+        metrics = _scalars(_first(step(model, **args, verbose=not job.quiet)), (prefix,))
+    return finish(job, metrics)
+
+
+def prepare(cfg: DictConfig, checkpoint: Optional[dict], warm_start: bool) -> Job:
+    """Seed, write the run folder's config.yaml, and build the data module, the model (checked
+    against ``checkpoint``'s tensors) and the trainer."""
+    run_dir = Path(HydraConfig.get().runtime.output_dir)
     if not isinstance(cfg.seed, int) or isinstance(cfg.seed, bool) or not 0 <= cfg.seed < 2**32:
         raise ConfigError(f"seed={cfg.seed!r}: it must be an integer in [0, 2**32), e.g. seed=1.")
     L.seed_everything(cfg.seed, workers=True, verbose=False)
@@ -69,59 +123,43 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         torch.use_deterministic_algorithms(True, warn_only=True)
     if rank_zero_only.rank == 0:  # under DDP every rank may run this job; one writes the folder
         atomic_write_text(run_dir / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
-
     datamodule = build_datamodule(cfg)
-    model = build_model(cfg, warm_start=checkpoint is None or task == "fit")  # resuming needs init_lr_scale's groups
+    model = build_model(cfg, warm_start=warm_start)  # resuming needs init_lr_scale's groups
     if checkpoint is not None:
         check_fits(model, checkpoint["state_dict"], cfg.ckpt_path)
-    elif task == "fit":  # a resumed fit restores every tensor from its checkpoint
-        check_frozen_parts_load(model, cfg.model.get("init_from"))
-    earlier_metrics = _metrics_before_resume(run_dir, cfg.ckpt_path, checkpoint) if task == "fit" else None
     quiet = not cfg.get("verbose", False)
     if quiet:
         _quiet_lightning()
-    trainer = build_trainer(cfg)
-    if task == "fit":  # every checkpoint keeps this command line: evaluating one recomposes it
-        trainer.callbacks.append(StoreOverrides(list(HydraConfig.get().overrides.task)))
-    check_launch(trainer)
-    trainable = sum(p.numel() for p in model.parameters() if p.requires_grad)
-    total = sum(p.numel() for p in model.parameters())
-    log.info("%s: %s | %s parameters (%s trainable) | run folder %s", task, describe(cfg),
-             get_human_readable_count(total), get_human_readable_count(trainable), run_dir)
-    start = time.perf_counter()
-    metrics: dict[str, float] = {}
-    ckpt_path: Optional[str] = cfg.ckpt_path
-    # Lightning loads checkpoints with tensors and plain data only, as latcoop.model.checkpoints does
-    if task == "fit":
-        trainer.fit(model, datamodule=datamodule, ckpt_path=ckpt_path, weights_only=True)
-        metrics.update(_scalars(trainer.callback_metrics, ("val/",)))
-        if cfg.get("test_after_fit", True) and not trainer.fast_dev_run:
-            best = _best_checkpoint(trainer)
-            metrics.update(_scalars(_first(trainer.test(model, datamodule=datamodule, ckpt_path=best, weights_only=True, verbose=not quiet)), ("test/",)))
-    elif task == "validate":
-        metrics.update(_scalars(_first(trainer.validate(model, datamodule=datamodule, ckpt_path=ckpt_path, weights_only=True, verbose=not quiet)), ("val/",)))
-    elif task == "test":
-        metrics.update(_scalars(_first(trainer.test(model, datamodule=datamodule, ckpt_path=ckpt_path, weights_only=True, verbose=not quiet)), ("test/",)))
-    elif task == "predict":
-        batches = trainer.predict(model, datamodule=datamodule, ckpt_path=ckpt_path, weights_only=True)
-        if trainer.is_global_zero:  # one record per ego frame, for pictures (latcoop show)
-            write_predictions(run_dir, batches, describe(cfg), OmegaConf.to_container(cfg.channel, resolve=True))
+    return Job(cfg, run_dir, datamodule, model, build_trainer(cfg), quiet)
+
+
+def announce(job: Job) -> None:
+    """Check the launch and log the one line that says what runs where."""
+    check_launch(job.trainer)
+    trainable = sum(p.numel() for p in job.model.parameters() if p.requires_grad)
+    total = sum(p.numel() for p in job.model.parameters())
+    log.info("%s: %s | %s parameters (%s trainable) | run folder %s", job.cfg.task, describe(job.cfg),
+             get_human_readable_count(total), get_human_readable_count(trainable), job.run_dir)
+    job.start = time.perf_counter()
+
+
+def finish(job: Job, metrics: dict[str, float]) -> dict[str, Any]:
+    """The job's results: written to ``results.json`` (rank zero) and printed."""
+    cfg = job.cfg
     results = {
-        "task": task,
+        "task": cfg.task,
         "method": describe(cfg),
         "components": {g: cfg[g].get("name") for g in ("encoder", "compensator", "fuser", "head")},
         "metrics": metrics,
-        "protocol": protocol(cfg, model),
-        "speed": run_speed(trainer),
-        "ckpt_path": ckpt_path,
-        "wall_s": round(time.perf_counter() - start, 2),
+        "protocol": protocol(cfg, job.model),
+        "speed": run_speed(job.trainer),
+        "ckpt_path": cfg.ckpt_path,
+        "wall_s": round(time.perf_counter() - job.start, 2),
         "machine": f"{platform.node()} {platform.processor() or platform.machine()}, torch {torch.__version__}",
         "date": time.strftime("%Y-%m-%d %H:%M:%S"),
     }
-    if trainer.is_global_zero:
-        if earlier_metrics:  # after fit and test: the CSV logger rewrites the file while it runs
-            _merge_metrics(run_dir / "metrics.csv", earlier_metrics)
-        atomic_write_text(run_dir / "results.json", json.dumps(results, indent=2))
+    if job.trainer.is_global_zero:
+        atomic_write_text(job.run_dir / "results.json", json.dumps(results, indent=2))
         print_results(results)
     return results
 
@@ -190,51 +228,6 @@ def _quiet_duplicate_logs() -> None:
                 logger.removeHandler(handler)
 
 
-def describe(cfg: DictConfig) -> str:
-    """A method's full component set, e.g. ``bev_unet/disconet+syncnet/anchor`` (``+kd``: distilled from a teacher)."""
-    distilled = "+kd" if cfg.model.get("teacher") else ""
-    mode = oracle_mode(cfg.model.get("oracle"))
-    fraction = f" x{mode:g}" if isinstance(mode, float) else ""  # part of the way to the target
-    oracle = "" if not mode else f"+oracle({mode})" if mode in MOTION_ORACLES else f"+oracle({cfg.data.get('supervision', 'current')}{fraction})"
-    tag = f" [{cfg.tag}]" if cfg.get("tag") else ""
-    compensator = f"{cfg.compensator.name}(bypassed)" if cfg.model.get("bypass_compensator") else cfg.compensator.name
-    return f"{cfg.encoder.name}/{cfg.fuser.name}+{compensator}/{cfg.head.name}{distilled}{oracle}{tag}"
-
-
-def protocol(cfg: DictConfig, model: Any) -> dict[str, Any]:
-    """The experimental protocol to record next to every metric (latency and pose-error models, the
-    bytes per message, AP rules, data)."""
-    metric = model.metrics["test"]
-    data = plain(cfg.data)
-    return {
-        "channel": plain(cfg.channel),
-        # of one message on one link, from the model config (latcoop.latency.message_size); null: not stated
-        "bytes_per_message": message_bytes(cfg),
-        "pose_error": plain(cfg.get("pose_error")) or {"name": "none"},
-        "metric": metric.protocol() if hasattr(metric, "protocol") else {},
-        "range_m": cfg.model.range_m,
-        "gt_rule": data.get("gt_rule"),
-        "history": data.get("history"),
-        "data": data.get("name"),
-        "world": world_fingerprint(data),
-    }
-
-
-# Data keys that change how samples are loaded or supervised, not which scenes and frames they are;
-# and frame_s, which the data module only checks (it admits one value: the fingerprints of results
-# written before the key existed stay the same).
-# (shuffle_seed orders the training samples; the world it draws them from is the same)
-_LOADING_KEYS = ("batch_size", "num_workers", "cache_dir", "supervision", "frame_s", "shuffle_seed")
-
-
-def world_fingerprint(data: dict[str, Any]) -> str:
-    """``<data name>-<hash>`` of the data config minus its loading keys: runs on different worlds
-    (tiny, default, a changed town or split) get different fingerprints."""
-    kept = {k: v for k, v in data.items() if k not in _LOADING_KEYS}
-    digest = hashlib.sha1(json.dumps(kept, sort_keys=True, default=str).encode()).hexdigest()[:12]
-    return f"{data.get('name', 'data')}-{digest}"
-
-
 def _best_checkpoint(trainer: L.Trainer) -> Optional[str]:
     return getattr(trainer.checkpoint_callback, "best_model_path", "") or None
 
@@ -245,29 +238,3 @@ def _first(results: list[dict]) -> dict:
 
 def _scalars(metrics: Any, prefixes: tuple[str, ...]) -> dict[str, float]:
     return {k: float(v) for k, v in dict(metrics).items() if k.startswith(prefixes) and torch.as_tensor(v).numel() == 1}
-
-
-def print_results(results: dict[str, Any]) -> None:
-    """A small results table on the console."""
-    from rich.console import Console
-    from rich.table import Table
-
-    if not results["metrics"]:
-        return
-    console = Console()
-    console.print(f"[bold]{results['method']}[/bold]  ({results['task']}, {results['wall_s']:.0f} s)")
-    table = Table()
-    table.add_column("metric")
-    table.add_column("value", justify="right")
-    # the headline metrics; per-latency and per-distance breakdowns stay in results.json / metrics.csv
-    by_distance = {}
-    for key, value in sorted(results["metrics"].items()):
-        name = key.partition("/")[2]
-        if name.startswith("ap@0.5/"):
-            by_distance[name.split("/", 1)[1]] = value
-        if "/" in name or "@tau" in name:
-            continue
-        table.add_row(key, f"{value:.4f}")
-    console.print(table)
-    if by_distance:
-        console.print("AP@0.5 by distance from the ego: " + " | ".join(f"{b} {100 * v:.1f}" for b, v in by_distance.items()))

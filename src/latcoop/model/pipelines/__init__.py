@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Optional, Union
+from typing import Optional
 
 from latcoop.core.contracts import Parts
 from latcoop.core.errors import ConfigError
@@ -16,7 +16,7 @@ PIPELINES: dict[str, type[Pipeline]] = {p.stage: p for p in (IntermediatePipelin
 
 
 def make_pipeline(
-    parts: Parts, range_m: float, oracle: Union[str, float, None], feature_cache: Optional[FeatureCache], bypass: bool = False
+    parts: Parts, range_m: float, feature_cache: Optional[FeatureCache], bypass: bool = False
 ) -> Pipeline:
     """The pipeline of the fuser's stage (the contract check has made sure it is one of them)."""
     if bypass and getattr(parts.compensator, "passthrough", False):
@@ -24,4 +24,4 @@ def make_pipeline(
             "model.bypass_compensator=true evaluates a checkpoint without its compensator, but this model's "
             "compensator passes the message on already (none): there is nothing to bypass."
         )
-    return PIPELINES[parts.fuser.stage](parts, range_m, oracle, feature_cache, bypass)
+    return PIPELINES[parts.fuser.stage](parts, range_m, feature_cache, bypass)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import Any, Optional, Union
+from typing import Any, Optional
 
 from torch import Tensor
 
@@ -22,11 +22,10 @@ class Pipeline(ABC):
     stage: str
 
     def __init__(
-        self, parts: Parts, range_m: float, oracle: Union[str, float, None], feature_cache: Optional[FeatureCache],
-        bypass: bool = False,
+        self, parts: Parts, range_m: float, feature_cache: Optional[FeatureCache], bypass: bool = False
     ) -> None:
         self.encoder, self.compensator, self.fuser, self.head = parts
-        self.range_m, self.oracle, self.feature_cache = range_m, oracle, feature_cache
+        self.range_m, self.feature_cache = range_m, feature_cache
         # model.bypass_compensator: the newest received message goes to the fuser as it is, the
         # compensator's weights stay loaded and unused (what the compensator itself adds)
         self.bypass = bool(bypass)

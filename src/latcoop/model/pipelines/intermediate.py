@@ -4,17 +4,15 @@ encoded, warped into the ego's current frame, brought to the present by the comp
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, Optional, Union
+from typing import Any, Optional
 
 import torch
 import torch.nn.functional as F
 from torch import Tensor
 
-from latcoop.core.errors import ConfigError, is_number
 from latcoop.core.tensors import put_rows
 from latcoop.core.types import CollabBatch, Compensated
 from latcoop.geometry.warp import vectors_to_ego, warp_to_ego
-from latcoop.model.flow_loss import flow_in_sender_frame, grid_moved_by_true_motion, moved_by_true_motion
 from latcoop.model.pipelines.base import Pipeline
 
 
@@ -50,42 +48,36 @@ class IntermediatePipeline(Pipeline):
             poses = batch.history_pose[:, :, -k:][mask].flatten(0, 1)
             received = warp_to_ego(sent, poses, self.range_m).view(e, k, c, h, w)
             link_ego = ego[links[:, 0]]
-            if passthrough:
-                estimate = Compensated(feature=received[:, -1])
-            elif getattr(self.compensator, "reads_grids", False):  # each sender's velocity from its own grids
-                grid_poses = poses.view(e, k, 3)
-                sent_velocity = self.compensator.sender(batch.history_bev[:, :, -k:][mask], grid_poses, self.range_m)
-                velocity = vectors_to_ego(sent_velocity, grid_poses[:, -1], self.range_m)
-                estimate = self.compensator(received, batch.tau[mask], link_ego, velocity=velocity)
-            else:
-                attention_fn = self.fuser.attention if self.fuser.has_attention else None
-                estimate = self.compensator(received, batch.tau[mask], link_ego, attention_fn)
-            out.update(estimate=estimate, link_ego=link_ego, stale=received[:, -1], ego=ego, links=links)
-            if isinstance(self.oracle, float):  # a fraction s of the way from the stale map to the target
-                stale = received[:, -1]
-                estimate = Compensated(feature=stale + self.oracle * (self.targets(batch, out)["feature"] - stale))
-            elif self.oracle == "target":
-                targets = self.targets(batch, out)
-                estimate = Compensated(feature=targets["feature"], attention=None)
-                if targets["attention"] is not None:
-                    attention = targets["attention"]
-            elif self.oracle in MOTION_ORACLES:  # the stale map (or grid) moved by the world's own motion
-                if batch.motion_flow is None:
-                    raise ConfigError(f"model.oracle={self.oracle} needs data that knows each car's motion (the synthetic world).")
-                if self.oracle == "grid_flow":  # the newest received grid, its cars moved in the sender's frame, encoded
-                    newest = poses.view(e, k, 3)[:, -1]
-                    flow = flow_in_sender_frame(batch.motion_flow[mask], newest, self.range_m)
-                    grid = grid_moved_by_true_motion(batch.history_bev[:, :, -1][mask], flow, self.range_m)
-                    moved = warp_to_ego(self.encoder(grid).feature, newest, self.range_m)
-                else:
-                    moved = moved_by_true_motion(received[:, -1], batch.motion_flow[mask], self.range_m, self.oracle)
-                estimate = Compensated(feature=moved)
+            out.update(link_ego=link_ego, stale=received[:, -1], ego=ego, links=links)
+            estimate, target_attention = self.compensate(batch, received, poses, link_ego, out)
+            out["estimate"] = estimate
+            if target_attention is not None:
+                attention = target_attention
             neighbours = put_rows(neighbours, (mask,), estimate.feature)
             if estimate.attention is not None and estimate.fuse_attention:
                 attention = put_rows(ego.new_zeros(b, j, 1, h, w), (mask,), estimate.attention)
         fused = self.fuser(ego, neighbours, mask, attention)
         out.update(raw=None if skip_head else self.head(fused, [s[:b] for s in encoded.skips]), fused=fused, ego=ego)
         return out
+
+    def compensate(
+        self, batch: CollabBatch, received: Tensor, poses: Tensor, link_ego: Tensor, out: dict[str, Any]
+    ) -> tuple[Compensated, Optional[Tensor]]:
+        """The neighbours' maps brought to the present: the compensator's estimate from the k
+        received maps [E, k, C, h, w] (``poses`` [E*k, 3], their capture frames), and the fuser's
+        attention when it must come from elsewhere (None here). The one step an evaluation-only
+        pipeline replaces (the research area's oracles)."""
+        if self.compensator.passthrough or self.bypass:
+            return Compensated(feature=received[:, -1]), None
+        mask = batch.neighbour_mask
+        if getattr(self.compensator, "reads_grids", False):  # each sender's velocity from its own grids
+            k = received.shape[1]
+            grid_poses = poses.view(-1, k, 3)
+            sent_velocity = self.compensator.sender(batch.history_bev[:, :, -k:][mask], grid_poses, self.range_m)
+            velocity = vectors_to_ego(sent_velocity, grid_poses[:, -1], self.range_m)
+            return self.compensator(received, batch.tau[mask], link_ego, velocity=velocity), None
+        attention_fn = self.fuser.attention if self.fuser.has_attention else None
+        return self.compensator(received, batch.tau[mask], link_ego, attention_fn), None
 
     def targets(self, batch: CollabBatch, out: dict[str, Any]) -> dict[str, Optional[Tensor]]:
         """What the neighbours would have sent with no latency (computed once per batch, no gradient):
@@ -144,29 +136,3 @@ def split_of(batch: CollabBatch) -> str:
     split = batch.meta.get("split")
     return str(split[0]) if split else ""
 
-
-# Oracles named by a word (oracle_mode), all reading batch.motion_flow: the stale map moved by the
-# world's true motion (latcoop.model.flow_loss.moved_by_true_motion's modes), and the newest received grid
-# with its cars moved before it is encoded (grid_flow).
-MOTION_ORACLES = ("flow", "flow_erase", "flow_wide", "grid_flow")
-
-
-def oracle_mode(oracle: Union[bool, str, float, None]) -> Union[str, float, None]:
-    """``model.oracle``: false (none), true or ``target`` (the supervision target), ``flow`` (the
-    stale map moved along the world's true motion), ``flow_erase`` (the same with the cells a moved
-    car vacated set to zero), ``flow_wide`` (both one feature cell wider), ``grid_flow`` (the newest
-    received grid with its cars moved along that motion, then encoded), or a number s in (0, 1): the
-    stale map moved a fraction s of the way to the target, ``stale + s (target - stale)`` (how good an estimate must
-    be, in feature space, for the detector to use it: its skill is 1 - (1 - s)^2)."""
-    modes = {False: None, None: None, True: "target", "target": "target", **{m: m for m in MOTION_ORACLES}}
-    if isinstance(oracle, (bool, str)) or oracle is None:
-        if oracle in modes:
-            return modes[oracle]
-    elif is_number(oracle) and 0 < oracle < 1:
-        return float(oracle)
-    raise ConfigError(
-        f"model.oracle={oracle!r}: use false, true (the supervision target), flow (the world's true motion), "
-        "flow_erase (the same, vacated cells emptied), flow_wide (both a cell wider), "
-        "grid_flow (the received grid's cars moved before encoding) "
-        "or a number between 0 and 1 (that fraction of the way from the stale map to the target)."
-    )
