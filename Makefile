@@ -46,8 +46,8 @@ install: $(COMPILED) ## Create .venv (if missing) and install latcoop with dev t
 demo: $(STAMP) ## Train DiscoNet, then SyncNet on it; test DiscoNet at latency 0 and 5 frames and SyncNet at 5; print the table (the steps: python -m latcoop.cli.demo --print)
 	$(BIN)/python -m latcoop.cli.demo --runs $(RUNS)
 
-benchmark: $(COMPILED) ## The paper's comparison on the default world -> docs/results/ (38 min from a fresh clone on 2 cores, two steps at a time, 2026-12-24; see docs/results/benchmark.md)
-	$(BIN)/python -m latcoop.bench.benchmark --preset full --out docs/results --jobs $(BENCH_JOBS)
+benchmark: $(COMPILED) ## The paper's comparison on the default world -> docs/results/benchmark/ (38 min from a fresh clone on 2 cores, two steps at a time, 2026-12-24; see docs/results/benchmark/benchmark.md)
+	$(BIN)/python -m latcoop.bench.benchmark --preset full --out docs/results/benchmark --jobs $(BENCH_JOBS)
 
 benchmark-quick: $(COMPILED) ## A small version of `make benchmark` for iterating -> runs/benchmark-quick-report/ (12 min at 1 thread beside a second run, 2026-12-18)
 	$(BIN)/python -m latcoop.bench.benchmark --preset quick --out $(RUNS)/benchmark-quick-report
@@ -55,11 +55,11 @@ benchmark-quick: $(COMPILED) ## A small version of `make benchmark` for iteratin
 benchmark-fusers: $(COMPILED) ## The fuser table at tau = 0, plus DiscoNet distilled from early fusion (reuses `make benchmark`'s runs) -> docs/results/fusers/
 	$(BIN)/python -m latcoop.bench.benchmark --preset fusers --out docs/results/fusers
 
-benchmark-coarse: $(COMPILED) ## Single agent and DiscoNet with the earlier encoder (fusion at 1/8, 4 m cells) -> docs/results/coarse/
-	$(BIN)/python -m latcoop.bench.benchmark --preset coarse --out docs/results/coarse
+benchmark-coarse: $(COMPILED) ## Single agent and DiscoNet with the earlier encoder (fusion at 1/8, 4 m cells) -> runs/benchmark-coarse-report/
+	$(BIN)/python -m latcoop.bench.benchmark --preset coarse --out $(RUNS)/benchmark-coarse-report
 
-benchmark-long: $(COMPILED) ## Single agent and DiscoNet trained 4 epochs instead of 2 -> docs/results/long/
-	$(BIN)/python -m latcoop.bench.benchmark --preset long --out docs/results/long
+benchmark-long: $(COMPILED) ## Single agent and DiscoNet trained 4 epochs instead of 2 -> runs/benchmark-long-report/
+	$(BIN)/python -m latcoop.bench.benchmark --preset long --out $(RUNS)/benchmark-long-report
 
 benchmark-robustness: $(COMPILED) ## AP against pose error (std 0-0.6 m / deg) at tau = 0 and 5 for single, DiscoNet, + SyncNet, late, late + Kalman (reuses `make benchmark`'s training) -> docs/results/robustness/
 	$(BIN)/python -m latcoop.bench.benchmark --preset robustness --out docs/results/robustness
@@ -73,13 +73,13 @@ benchmark-objects: $(COMPILED) ## Objects moved (bev_flow) two-stage and end to 
 benchmark-e2e: $(COMPILED) ## SyncNet end to end (experiment=syncnet_e2e, the recipe that meets the tau = 5 target) and its fair baseline, swept at tau = 0-10, 35 min on 2 cores (reuses `make benchmark`'s DiscoNet; 2026-12-24, see docs/results/e2e/benchmark.md) -> docs/results/e2e/
 	$(BIN)/python -m latcoop.bench.benchmark --preset e2e --out docs/results/e2e
 
-bench-cost: $(COMPILED) ## Parameters and forward time per ego frame (1 thread) of every compensator -> docs/results/compensator_cost.txt
-	@mkdir -p docs/results
-	$(BIN)/python -m latcoop.bench.compensator_cost --repeats 5 --threads 1 > docs/results/.compensator_cost.tmp
-	@mv docs/results/.compensator_cost.tmp docs/results/compensator_cost.txt && cat docs/results/compensator_cost.txt
+bench-cost: $(COMPILED) ## Parameters and forward time per ego frame (1 thread) of every compensator -> docs/results/benchmark/compensator_cost.txt
+	@mkdir -p docs/results/benchmark
+	$(BIN)/python -m latcoop.bench.compensator_cost --repeats 5 --threads 1 > docs/results/benchmark/.compensator_cost.tmp
+	@mv docs/results/benchmark/.compensator_cost.tmp docs/results/benchmark/compensator_cost.txt && cat docs/results/benchmark/compensator_cost.txt
 
-world-stats: $(COMPILED) ## Who sees what and how far cars move in the default world -> docs/results/world_stats.json (docs/world.md)
-	$(BIN)/python -m latcoop.bench.world_stats --preset default --split test --json docs/results/world_stats.json
+world-stats: $(COMPILED) ## Who sees what and how far cars move in the default world -> docs/results/world/world_stats.json (docs/world.md)
+	$(BIN)/python -m latcoop.bench.world_stats --preset default --split test --json docs/results/world/world_stats.json
 
 test: $(COMPILED) ## Run the default test suite (slow tests excluded) in TEST_JOBS=2 processes
 	$(BIN)/python -m pytest -q $(if $(filter-out 0,$(TEST_JOBS)),-n $(TEST_JOBS) --dist loadfile)
@@ -87,8 +87,8 @@ test: $(COMPILED) ## Run the default test suite (slow tests excluded) in TEST_JO
 test-slow: $(COMPILED) ## Run only the slow tests
 	$(BIN)/python -m pytest -q -m slow
 
-lint: $(COMPILED) ## Ruff lint of src/, tests/ and benchmarks/, and the layers' import contracts (import-linter)
-	$(BIN)/ruff check src tests benchmarks
+lint: $(COMPILED) ## Ruff lint of src/, tests/ and the research probes and oracles, and the layers' import contracts (import-linter)
+	$(BIN)/ruff check src tests research/probes research/oracles
 	$(BIN)/lint-imports
 
 clean: ## Remove run folders and build artefacts (keeps .venv and the scene cache)

@@ -10,9 +10,10 @@ import os
 os.environ.setdefault("ONEDNN_PRIMITIVE_CACHE_CAPACITY", "8192")
 
 from latcoop.core.plugins import load_entry_points
-from latcoop.core.registry import REGISTRY
+from latcoop.core.registry import REGISTRY, register
 
 __version__ = "0.1.0"
+__all__ = ["REGISTRY", "__version__", "register"]
 
 # The registry reads the plugins' entry points before its first look-up. The loader is injected
 # here, where the package starts, so that latcoop.core.registry and latcoop.core.plugins import only one way.

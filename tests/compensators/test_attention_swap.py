@@ -1,4 +1,4 @@
-"""benchmarks/attention_swap.py: with --swap, FASE hands the fuser no attention (it recomputes it
+"""research/probes/attention_swap.py: with --swap, FASE hands the fuser no attention (it recomputes it
 from the estimated feature) and the feature estimate is unchanged; with --unmodulated, SyncNet hands
 it the estimate from before time modulation."""
 

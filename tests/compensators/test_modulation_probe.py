@@ -1,4 +1,4 @@
-"""benchmarks/modulation_probe.py: the change-weighted confidence is the share of the estimate's
+"""research/probes/modulation_probe.py: the change-weighted confidence is the share of the estimate's
 change that time modulation passes on, which the plain mean of M hides."""
 
 from __future__ import annotations

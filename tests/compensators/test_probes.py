@@ -1,4 +1,4 @@
-"""The probes under benchmarks/ read a trained checkpoint's own validation split under a latency of
+"""The probes under research/probes/ read a trained checkpoint's own validation split under a latency of
 their choosing (``latcoop.run.build.checkpoint_validation``) and print what they measure."""
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ def test_checkpoint_validation_gives_the_trained_model_and_validation_at_the_cho
     assert batch.batch_size == 8 or len(loader) == 1  # batches of 8 unless the split is smaller
     assert batch.tau[batch.neighbour_mask].eq(2).all()
     assert getattr(batch, "motion_flow", None) is None  # the world's motion only when asked for
-    _, loader = checkpoint_validation(syncnet, {"name": "fixed", "tau": 2, "drop": 0.0, "seed": 0}, {"oracle": "flow"})
+    _, loader = checkpoint_validation(syncnet, {"name": "fixed", "tau": 2, "drop": 0.0, "seed": 0}, {"flow_weight": 1.0})
     assert next(iter(loader)).motion_flow is not None
 
 

@@ -24,7 +24,11 @@ from fnmatch import fnmatchcase
 from pathlib import Path
 from typing import Optional
 
-from doc_commands import PAGES, REPO
+from doc_commands import PAGES as DOC_PAGES
+from doc_commands import REPO
+
+# The research area's pages quote their rounds' files the same way, and are checked the same way.
+PAGES = [*DOC_PAGES, *sorted((REPO / "research").rglob("*.md"))]
 
 _QUOTE = re.compile(r'\[([+\-−]?\d+(?:\.\d+)?)\s*%?\]\(([^)\s]+\.(?:csv|json))\s+"([^"]+)"\)')
 
@@ -44,7 +48,7 @@ class QuotedFigure:
 
 
 def quoted_figures(pages: Optional[list[Path]] = None) -> list[QuotedFigure]:
-    """Every quoted figure of README.md and docs/**/*.md (or of ``pages``)."""
+    """Every quoted figure of README.md, docs/**/*.md and research/**/*.md (or of ``pages``)."""
     found = []
     for page in pages if pages is not None else PAGES:
         for number, line in enumerate(page.read_text().splitlines(), 1):

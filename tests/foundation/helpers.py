@@ -22,8 +22,8 @@ TINY_FIT = ["data=tiny", "logger=none", "trainer.max_epochs=1", "trainer.limit_t
 
 
 def benchmark_script(name: str) -> ModuleType:
-    """``benchmarks/<name>.py`` imported as a module (the scripts are not a package)."""
-    path = Path(__file__).resolve().parents[2] / "benchmarks" / f"{name}.py"
+    """``research/probes/<name>.py`` imported as a module (the scripts are not a package)."""
+    path = Path(__file__).resolve().parents[2] / "research" / "probes" / f"{name}.py"
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)

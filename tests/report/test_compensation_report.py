@@ -1,4 +1,4 @@
-"""benchmarks/compensation_report.py: a round's plan runs through the benchmark's runner, its
+"""research/probes/compensation_report.py: a round's plan runs through the benchmark's runner, its
 copies of other rounds' sweeps made once, and every command reused once its outputs exist."""
 
 from __future__ import annotations

@@ -1,15 +1,15 @@
-"""`make benchmark`: train what the paper's comparison needs on the default world, sweep latency, write docs/results/.
+"""`make benchmark`: train what the paper's comparison needs on the default world, sweep latency, write docs/results/benchmark/.
 
-    python -m latcoop.bench.benchmark --preset full   --out docs/results          (the paper's comparison)
+    python -m latcoop.bench.benchmark --preset full   --out docs/results/benchmark  (the paper's comparison)
     python -m latcoop.bench.benchmark --preset fusers --out docs/results/fusers   (fusers at tau = 0, after full)
-    python -m latcoop.bench.benchmark --preset coarse --out docs/results/coarse   (the earlier encoder: fusion at 1/8)
-    python -m latcoop.bench.benchmark --preset long   --out docs/results/long     (4 training epochs instead of 2)
+    python -m latcoop.bench.benchmark --preset coarse --out runs/benchmark-coarse-report  (the earlier encoder: fusion at 1/8)
+    python -m latcoop.bench.benchmark --preset long   --out runs/benchmark-long-report    (4 training epochs instead of 2)
     python -m latcoop.bench.benchmark --preset robustness --out docs/results/robustness  (AP against pose error)
     python -m latcoop.bench.benchmark --preset bandwidth --out docs/results/bandwidth --jobs 2  (latency from message size)
     python -m latcoop.bench.benchmark --preset e2e --out docs/results/e2e         (SyncNet end to end, after full)
     python -m latcoop.bench.benchmark --preset quick  --out runs/bench-quick      (small budgets, for iterating)
 
-Measured durations are in docs/results/benchmark.md and docs/experiments.md.
+Measured durations are in docs/results/benchmark/benchmark.md and docs/experiments.md.
 
 ``--jobs N`` runs up to N steps side by side (each at cores / N threads), each once the trainings
 whose checkpoints it reads have finished. Every step is one `latcoop` command in its own process
@@ -32,7 +32,7 @@ from latcoop.bench import bandwidth as benchmark_bandwidth
 from latcoop.bench import objects as benchmark_objects
 from latcoop.bench.presets import COMMON, PRESETS, Preset
 from latcoop.bench.runner import arg_value, finished, recorded_wall, run_plan
-from latcoop.core.files import atomic_write_text
+from latcoop.core.files import atomic_write_text, portable
 from latcoop.reporting.learning_curve import learning_curves
 from latcoop.reporting.report import collect, write_report
 
@@ -164,7 +164,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--report-only", action="store_true", help="run nothing: write the report from the steps already finished"
     )
-    parser.add_argument("--out", type=Path, default=Path("docs/results"))
+    parser.add_argument("--out", type=Path, default=Path("docs/results/benchmark"))
     parser.add_argument("--runs", type=Path, default=None, help="run folders (default: runs/benchmark, quick: runs/benchmark-quick)")
     parser.add_argument(
         "--jobs", type=int, default=1,
@@ -200,6 +200,8 @@ def main(argv: list[str] | None = None) -> int:
         reused = set(walls)
     else:
         walls, reused = run_plan(make_plan, out / "logs", args.jobs)
+        for log in (out / "logs").glob("*.log"):  # committed with the pages: no path of this machine in them
+            atomic_write_text(log, portable(log.read_text(errors="replace"), runs=runs))
     plan = [(name, a) for name, a in make_plan() if name in walls]
     total = time.perf_counter() - begin
     world = world_statistics(out)
@@ -249,7 +251,7 @@ def main(argv: list[str] | None = None) -> int:
         f"## Speed and memory (same run)\n\n{speed_table(runs, [*trained, evaluate])}\n"
         f"## Commands (in order, with wall times)\n\n```\n{commands}\n```\n"
     )
-    atomic_write_text(out / "benchmark.md", text)
+    atomic_write_text(out / "benchmark.md", portable(text, runs=runs))
     print(f"wrote {out / 'benchmark.md'} ({total / 60:.1f} min)")
     return 0
 
@@ -260,7 +262,7 @@ def world_statistics(out: Path) -> str:
     from latcoop.bench.world_stats import markdown, measure
 
     result = measure("default", split="test", speed_scenes=0)
-    atomic_write_text(out / "world_stats.json", json.dumps(result, indent=2) + "\n")
+    atomic_write_text(out / "world_stats.json", portable(json.dumps(result, indent=2) + "\n"))
     return markdown({"default (test)": result})
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -54,3 +55,15 @@ def save_figure(fig: Any, path: Path, rect: tuple[float, float, float, float] = 
     atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=120))
     plt.close(fig)
     return path
+
+
+def portable(text: str, **places: str | Path) -> str:
+    """``text`` with this machine's absolute paths written as placeholders, for pages that are
+    committed and read elsewhere: each of ``places`` (name=folder) as ``<name>``, the working folder
+    as ``.``, the home folder as ``~``."""
+    table = {str(Path(folder).resolve()): f"<{name}>" for name, folder in places.items()}
+    table.setdefault(str(Path.cwd()), ".")
+    table.setdefault(str(Path.home()), "~")
+    for prefix in sorted(table, key=len, reverse=True):  # the deepest first: runs/ inside the working folder
+        text = re.sub(re.escape(prefix) + r"(?![\w.-])", lambda _m, p=prefix: table[p], text)
+    return text

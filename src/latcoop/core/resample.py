@@ -6,7 +6,7 @@ is ``U_h @ x @ U_w^T`` and ``F.avg_pool2d(x, k, ceil_mode=True)`` is ``P_h @ x @
 the edge rules are torch's). The same numbers up to float rounding, but on the CPU much faster,
 backward above all: torch's ``upsample_bilinear2d_backward`` and ``avg_pool2d_backward`` kernels
 were 13 % of a SyncNet stage-2 step, where the pyramid conv-LSTM upsamples and pools at every
-step (``benchmarks/stage2_speed.py --profile``; docs/results/findings.md).
+step (``research/probes/stage2_speed.py --profile``; docs/results/findings.md).
 """
 
 from __future__ import annotations

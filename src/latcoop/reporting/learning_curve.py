@@ -4,7 +4,7 @@ Read from each run's ``metrics.csv`` (the CSV logger): one row per validation. T
 them (``stage2_curve.png``) and tabulates them, so a reader sees whether the stage-2 budget has
 flattened the curve. To compare any runs by hand (writes ``<out>/curves.md`` and ``<out>/stage2_curve.png``):
 
-    python -m latcoop.reporting.learning_curve --out docs/results/compensation_erase off=runs/a on=runs/b
+    python -m latcoop.reporting.learning_curve --out research/rounds/compensation_erase off=runs/a on=runs/b
 """
 
 from __future__ import annotations
