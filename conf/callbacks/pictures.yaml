@@ -7,7 +7,7 @@ defaults:
   - _self_
 validation_picture:
   _target_: latcoop.run.callbacks.validation_picture.ValidationPicture
-  folder: ${hydra:runtime.output_dir}/pictures   # the PNGs when no TensorBoard logger takes the figure
+  folder: null         # the PNGs when no TensorBoard logger takes the figure (null: the run folder's pictures/)
   sample: 0            # index of the validation sample drawn
   every_n_epochs: 1
   iou: 0.5             # the AP matching's IoU threshold for the colours

@@ -58,8 +58,10 @@ def test_worst_frames_are_those_whose_ap_falls_most(runs, capsys, monkeypatch):
     assert show.choose_frames([first, second], {"worst": 2}) == [1, 2]
 
 
-def test_a_validation_picture_each_epoch(tmp_path):
+def test_a_validation_picture_each_epoch(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # the pictures go into the run folder, never the working folder
     assert main(["fit", *TINY_FIT, "trainer.max_epochs=2", "callbacks=pictures", f"hydra.run.dir={tmp_path}/run"]) == 0
+    assert not (tmp_path / "pictures").exists()
     pictures = sorted((tmp_path / "run" / "pictures").glob("*.png"))
     assert [p.name for p in pictures] == ["val_epoch001.png", "val_epoch002.png"]
     assert Image.open(pictures[0]).size == (540, 594)

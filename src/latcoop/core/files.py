@@ -47,12 +47,12 @@ def atomic_torch_save(path: str | Path, obj: Any) -> Path:
     return atomic_write(path, lambda tmp: torch.save(obj, tmp))
 
 
-def save_figure(fig: Any, path: Path, rect: tuple[float, float, float, float] = (0, 0, 1, 1)) -> Path:
+def save_figure(fig: Any, path: Path, rect: tuple[float, float, float, float] = (0, 0, 1, 1), dpi: int = 120) -> Path:
     """Lay out (within ``rect`` of the figure), write atomically as PNG and close a matplotlib figure."""
     import matplotlib.pyplot as plt
 
     fig.tight_layout(rect=rect)
-    atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=120))
+    atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=dpi))
     plt.close(fig)
     return path
 

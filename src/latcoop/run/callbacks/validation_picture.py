@@ -5,20 +5,24 @@ Chosen with ``callbacks=pictures``; without TensorBoard the pictures are PNGs in
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Optional
 
 import lightning as L
 import torch
 
 from latcoop.core.errors import ConfigError
+from latcoop.core.files import save_figure
 
 
 class ValidationPicture(L.Callback):
     """Draw validation sample ``sample`` after every ``every_n_epochs`` validation epochs."""
 
-    def __init__(self, folder: str = "pictures", sample: int = 0, every_n_epochs: int = 1, iou: float = 0.5, score_min: float = 0.3) -> None:
+    def __init__(
+        self, folder: Optional[str] = None, sample: int = 0, every_n_epochs: int = 1, iou: float = 0.5, score_min: float = 0.3
+    ) -> None:
         if sample < 0 or every_n_epochs < 1:
             raise ConfigError(f"callbacks.validation_picture: sample={sample} must be >= 0 and every_n_epochs={every_n_epochs} >= 1.")
-        self.folder = Path(folder)  # the PNGs, when no logger takes figures
+        self.folder = Path(folder) if folder else None  # the PNGs, when no logger takes figures (None: the run folder's pictures/)
         self.sample, self.every, self.iou, self.score_min = int(sample), int(every_n_epochs), float(iou), float(score_min)
 
     def on_validation_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
@@ -50,7 +54,15 @@ class ValidationPicture(L.Callback):
         boards = [lg.experiment for lg in trainer.loggers if hasattr(getattr(lg, "experiment", None), "add_figure")]
         for board in boards:  # TensorBoard
             board.add_figure("val/picture", fig, global_step=trainer.global_step, close=False)
-        if not boards:
-            self.folder.mkdir(parents=True, exist_ok=True)
-            fig.savefig(self.folder / f"val_epoch{trainer.current_epoch + 1:03d}.png", dpi=90)
-        plt.close(fig)
+        if boards:
+            plt.close(fig)
+        else:
+            save_figure(fig, (self.folder or run_folder(trainer) / "pictures") / f"val_epoch{trainer.current_epoch + 1:03d}.png", rect=(0, 0.08, 1, 1), dpi=90)
+
+
+def run_folder(trainer: L.Trainer) -> Path:
+    """The run's folder: Hydra's output folder under `latcoop`, else the trainer's root (never the
+    working folder by accident: a Trainer built by hand writes where it was told)."""
+    from hydra.core.hydra_config import HydraConfig
+
+    return Path(HydraConfig.get().runtime.output_dir) if HydraConfig.initialized() else Path(trainer.default_root_dir)
