@@ -1,5 +1,4 @@
 # @package _global_
-# Table 1 row F: FASE, pyramid, with time modulation (SyncNet).
+# Table 1 row F: FASE, pyramid, with time modulation: the paper's method itself (method=disconet_syncnet).
 defaults:
-  - override /fuser: disconet
-  - override /compensator: syncnet
+  - disconet_syncnet

@@ -29,3 +29,14 @@ def test_table_1_ablations_are_expressible():
         assert len(module.cell_feature.gates.convs) == cfg["scales"]
         assert (module.modulate_feature is not None) == cfg["time_modulation"]
         assert hasattr(module, "cell_attention") == (name != "ve")
+
+
+def test_the_recurrent_yamls_build_on_each_other():
+    """fase.yaml is ve.yaml with its own name, syncnet.yaml fase.yaml with time modulation on: one
+    file states the recurrent arguments, and the classes agree with the files."""
+    ve, fase, syncnet = (resolved(name) for name in ("ve", "fase", "syncnet"))
+    assert {**ve, "name": "fase"} == fase
+    assert {**fase, "name": "syncnet", "time_modulation": True} == syncnet
+    assert ve["time_modulation"] is False
+    built = registry.build("compensator", {**syncnet, "time_modulation": None})  # the class's own default
+    assert built.time_modulation and not registry.build("compensator", {**fase, "time_modulation": None}).time_modulation

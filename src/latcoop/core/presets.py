@@ -34,10 +34,22 @@ def preset(group: str, name_or_path: str | Path, **root: Any) -> DictConfig:
     path = Path(name_or_path)
     if not path.suffix:
         path = conf_root() / group / f"{name_or_path}.yaml"
-    node = OmegaConf.load(path)
+    node = load_with_defaults(path)
     latency = OmegaConf.load(conf_root() / "config.yaml").latency
     if package(path) == "_global_":  # the group's node plus root keys (its latency)
         latency = OmegaConf.merge(latency, node.get("latency") or {})
         node = node[group]
     tree = OmegaConf.create({**root, "latency": latency, group: node})
     return tree[group]
+
+
+def load_with_defaults(path: Path) -> DictConfig:
+    """A group's YAML merged over the YAMLs of the same group its defaults list names (``fase``
+    builds on ``ve``, ``syncnet`` on ``fase``), as Hydra composes them; ``_self_`` last unless placed."""
+    node = OmegaConf.load(path)
+    defaults = [d for d in (node.pop("defaults", None) or []) if isinstance(d, str)]  # override /group entries are a preset's own
+    if not defaults:
+        return node
+    if "_self_" not in defaults:
+        defaults.append("_self_")
+    return OmegaConf.merge(*(node if d == "_self_" else load_with_defaults(path.parent / f"{d}.yaml") for d in defaults))

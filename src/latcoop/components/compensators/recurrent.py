@@ -93,7 +93,8 @@ class RecurrentCompensator(nn.Module):
         hidden: hidden/cell channels of each LSTM branch.
         scales: pyramid levels of the gate convs (1 = plain conv-LSTM, the single-scale ablation).
         kernel_size: odd kernel of the gate convs.
-        time_modulation: blend the estimate with the newest received map by a learnt confidence.
+        time_modulation: blend the estimate with the newest received map by a learnt confidence
+            (None: the kind's default, true for ``syncnet`` only).
         max_tau: latency (frames) that maps to 1.0 in the latency map T of time modulation.
         modulation_hidden: channels of the time-modulation CNNs m_F, m_W.
         residual: estimate = previous estimate + d(h), from the newest map, zero-initialised d
@@ -134,6 +135,7 @@ class RecurrentCompensator(nn.Module):
     passthrough = False
     component_name = "recurrent"  # the registered name, for error messages
     symbiotic = False  # True: FASE's dual branch (feature + attention): reads attention_fn, estimates it
+    default_time_modulation = False  # time_modulation when the config leaves it null
 
     def __init__(
         self,
@@ -142,7 +144,7 @@ class RecurrentCompensator(nn.Module):
         hidden: int = 64,
         scales: int = 3,
         kernel_size: int = 3,
-        time_modulation: bool = False,
+        time_modulation: Optional[bool] = None,
         max_tau: int = MAX_TAU,
         modulation_hidden: int = 32,
         residual: bool = True,
@@ -185,7 +187,9 @@ class RecurrentCompensator(nn.Module):
                 "set both, or erase=false."
             )
         self.warp, self.max_flow, self.warp_state = bool(warp), float(max_flow), bool(warp_state)
-        self.channels, self.history, self.time_modulation = channels, history, time_modulation
+        if time_modulation is None:  # the kind's own default: SyncNet is FASE with time modulation
+            time_modulation = self.default_time_modulation
+        self.channels, self.history, self.time_modulation = channels, history, bool(time_modulation)
         self.residual, self.frame_differences = bool(residual), bool(frame_differences)
         self.correlation = int(correlation)
         self.lstm_stride = int(lstm_stride)
