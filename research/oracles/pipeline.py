@@ -22,7 +22,7 @@ from typing import Any, Union
 from torch import Tensor
 
 from latcoop.core.errors import ConfigError, is_number
-from latcoop.core.types import CollabBatch, Compensated
+from latcoop.core.records import CollabBatch, Compensated
 from latcoop.geometry.warp import warp_to_ego
 from latcoop.model.pipelines.intermediate import IntermediatePipeline
 from oracles.motion import flow_in_sender_frame, grid_moved_by_true_motion, moved_by_true_motion

@@ -28,8 +28,8 @@ import yaml
 from hydra import compose, initialize_config_dir
 
 from latcoop.core.presets import preset
+from latcoop.core.records import Compensated
 from latcoop.core.registry import get
-from latcoop.core.types import Compensated
 from latcoop.evaluation.skill import REGIONS, squared_errors
 from latcoop.model.losses import motion_feature_loss
 from latcoop.run.build import build_datamodule, build_model

@@ -10,7 +10,7 @@ import torch
 
 from latcoop.core.errors import ConfigError, DataError
 from latcoop.core.presets import preset as load_preset
-from latcoop.core.types import CollabBatch
+from latcoop.core.records import CollabBatch
 from latcoop.data.collate import collate
 from latcoop.data.synthetic.datamodule import SyntheticDataModule
 from latcoop.data.world.voxels import unpack

@@ -10,7 +10,7 @@ from omegaconf import OmegaConf
 
 from latcoop.components.encoders.bev_unet import BevUNetEncoder
 from latcoop.core.errors import ConfigError
-from latcoop.core.types import EncoderOutput
+from latcoop.core.records import EncoderOutput
 
 CONF = Path(__file__).resolve().parents[2] / "conf" / "encoder"
 

@@ -6,7 +6,7 @@ import torch
 from helpers import compose_config
 from torch import nn
 
-from latcoop.core.types import EncoderOutput
+from latcoop.core.records import EncoderOutput
 from latcoop.model.feature_cache import FeatureCache
 from latcoop.run.build import build_datamodule, build_model
 

@@ -9,7 +9,7 @@ import torch
 from helpers import box_polygon
 
 from latcoop.core.errors import ConfigError
-from latcoop.core.types import Detections
+from latcoop.core.records import Detections
 
 
 def greedy_nms(boxes, scores, threshold):
@@ -144,7 +144,7 @@ def _tiny_detector(compensator: str):
 
 def _shared_batch(b=4, j=3, k=3, seed=0):
     """Egos receiving copies of the same few grids (as neighbours of one time step do)."""
-    from latcoop.core.types import CollabBatch
+    from latcoop.core.records import CollabBatch
 
     gen = torch.Generator().manual_seed(seed)
     pool = (torch.rand(6, 2, 32, 32, generator=gen) > 0.8).float()

@@ -8,7 +8,7 @@ import torch
 from helpers import box_polygon
 
 from latcoop.core.errors import ConfigError, DataError
-from latcoop.core.types import Detections
+from latcoop.core.records import Detections
 from latcoop.evaluation.metrics import BEVAveragePrecision
 
 

@@ -16,7 +16,7 @@ from helpers import box_polygon  # noqa: E402
 from matplotlib.colors import to_rgba  # noqa: E402
 from PIL import Image  # noqa: E402
 
-from latcoop.core.types import Detections  # noqa: E402
+from latcoop.core.records import Detections  # noqa: E402
 from latcoop.evaluation.metrics import BEVAveragePrecision  # noqa: E402
 from latcoop.reporting.pictures.bev import COLOURS, Panel, draw_panel, legend, outcomes  # noqa: E402
 

@@ -15,7 +15,7 @@ import sys
 import torch
 import torch.distributed as dist
 
-from latcoop.core.types import Detections
+from latcoop.core.records import Detections
 from latcoop.evaluation.metrics import BEVAveragePrecision
 
 FRAMES, BATCH, SORTS = 14, 3, ("global", "frame")

@@ -13,7 +13,7 @@ from typing import Literal, NamedTuple, Optional, Protocol, Union
 from torch import Tensor
 
 from latcoop.core.errors import ConfigError
-from latcoop.core.types import AttentionFn, Compensated, Detections, EncoderOutput
+from latcoop.core.records import AttentionFn, Compensated, Detections, EncoderOutput
 
 
 class Encoder(Protocol):

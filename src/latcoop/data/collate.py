@@ -1,4 +1,4 @@
-"""Collation of synthetic samples into exactly ``latcoop.core.types.CollabBatch``."""
+"""Collation of synthetic samples into exactly ``latcoop.core.records.CollabBatch``."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from typing import Optional
 import torch
 
 from latcoop.core.errors import DataError
-from latcoop.core.types import CollabBatch
+from latcoop.core.records import CollabBatch
 
 _STACKED = ("ego_bev", "history_bev", "history_pose", "tau", "neighbour_mask", "current_bev", "current_pose")
 

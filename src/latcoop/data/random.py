@@ -10,8 +10,8 @@ import torch
 from torch.utils.data import Dataset
 
 from latcoop.core.errors import ConfigError
+from latcoop.core.records import CollabBatch
 from latcoop.core.registry import register
-from latcoop.core.types import CollabBatch
 from latcoop.data.base import CollabDataModule
 from latcoop.data.resumable import sample_key
 

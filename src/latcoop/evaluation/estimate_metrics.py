@@ -10,7 +10,7 @@ from typing import Any, Optional
 import torch
 from torch import Tensor, nn
 
-from latcoop.core.types import CollabBatch
+from latcoop.core.records import CollabBatch
 from latcoop.evaluation.motion_error import MotionError
 from latcoop.evaluation.skill import FeatureSkill, squared_errors
 

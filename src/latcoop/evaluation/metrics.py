@@ -20,7 +20,7 @@ from torchmetrics import Metric
 from torchmetrics.utilities import dim_zero_cat
 
 from latcoop.core.errors import ConfigError, DataError
-from latcoop.core.types import Detections
+from latcoop.core.records import Detections
 from latcoop.geometry.iou import rotated_iou
 
 SortMode = Literal["global", "frame"]

@@ -17,7 +17,7 @@ from torch import Tensor, nn
 
 from latcoop.core.contracts import Parts
 from latcoop.core.errors import ConfigError
-from latcoop.core.types import CollabBatch, Detections
+from latcoop.core.records import CollabBatch, Detections
 from latcoop.evaluation.estimate_metrics import EstimateMetrics
 from latcoop.evaluation.metrics import split_metrics
 from latcoop.latency.frames import FRAME_S

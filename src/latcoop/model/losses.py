@@ -11,7 +11,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from latcoop.core.errors import ConfigError
-from latcoop.core.types import CollabBatch
+from latcoop.core.records import CollabBatch
 from latcoop.geometry.warp import warp_to_ego
 from latcoop.model.flow_loss import flow_loss, motion_loss
 

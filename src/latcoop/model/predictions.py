@@ -14,7 +14,7 @@ import torch
 
 from latcoop.core.errors import DataError
 from latcoop.core.files import atomic_torch_save
-from latcoop.core.types import CollabBatch, Detections
+from latcoop.core.records import CollabBatch, Detections
 
 FORMAT = "latcoop-predictions/1"
 log = logging.getLogger("latcoop")

@@ -7,7 +7,7 @@ from typing import Optional
 import torch
 from torch import Tensor, nn
 
-from latcoop.core.types import AttentionFn, Compensated
+from latcoop.core.records import AttentionFn, Compensated
 
 
 class LinearExtrapolation(nn.Module):

@@ -31,8 +31,8 @@ from latcoop.components.compensators.grid_velocity import GridVelocity
 from latcoop.components.compensators.inputs import check_estimator_sizes, check_feature_inputs
 from latcoop.components.compensators.unet import UNet
 from latcoop.core.errors import ConfigError, DataError
+from latcoop.core.records import AttentionFn, Compensated
 from latcoop.core.registry import register
-from latcoop.core.types import AttentionFn, Compensated
 from latcoop.geometry.splat import forward_splat
 from latcoop.latency.frames import MAX_TAU
 

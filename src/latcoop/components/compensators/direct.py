@@ -26,8 +26,8 @@ from torch import Tensor, nn
 
 from latcoop.components.compensators.inputs import check_estimator_sizes, check_feature_inputs
 from latcoop.components.compensators.unet import run_unet
+from latcoop.core.records import AttentionFn, Compensated
 from latcoop.core.registry import register
-from latcoop.core.types import AttentionFn, Compensated
 from latcoop.geometry.warp import sample_flow
 from latcoop.latency.frames import MAX_TAU
 

@@ -6,7 +6,7 @@ import torch
 from torch import Tensor
 
 from latcoop.core.errors import ConfigError, DataError
-from latcoop.core.types import AttentionFn
+from latcoop.core.records import AttentionFn
 
 
 def frame_attention(attention_fn: AttentionFn, ego: Tensor, history: Tensor) -> Tensor:

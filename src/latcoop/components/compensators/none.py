@@ -7,8 +7,8 @@ from typing import Optional
 from torch import Tensor, nn
 
 from latcoop.components.compensators.inputs import check_feature_inputs
+from latcoop.core.records import AttentionFn, Compensated
 from latcoop.core.registry import register
-from latcoop.core.types import AttentionFn, Compensated
 
 
 @register("compensator", "none")

@@ -65,9 +65,9 @@ from latcoop.components.compensators.inputs import check_feature_inputs, frame_a
 from latcoop.components.compensators.pyramid_lstm import LSTMState, PyramidConvLSTMCell
 from latcoop.components.compensators.time_modulation import TimeModulation
 from latcoop.core.errors import ConfigError
+from latcoop.core.records import AttentionFn, Compensated
 from latcoop.core.resample import avg_pool, upsample_bilinear
 from latcoop.core.tensors import put_rows
-from latcoop.core.types import AttentionFn, Compensated
 from latcoop.geometry.warp import sample_flow
 from latcoop.latency.frames import MAX_TAU
 

@@ -20,8 +20,8 @@ from torch import Tensor
 from latcoop.components.compensators.direct import DirectEstimation
 from latcoop.components.compensators.inputs import check_feature_inputs, frame_attention
 from latcoop.components.compensators.time_modulation import TimeModulation
+from latcoop.core.records import AttentionFn, Compensated
 from latcoop.core.registry import register
-from latcoop.core.types import AttentionFn, Compensated
 from latcoop.latency.frames import MAX_TAU
 
 

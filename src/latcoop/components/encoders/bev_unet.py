@@ -6,8 +6,8 @@ from torch import Tensor, nn
 
 from latcoop.components.encoders.precision import MessagePrecision
 from latcoop.core.errors import ConfigError
+from latcoop.core.records import EncoderOutput
 from latcoop.core.registry import register
-from latcoop.core.types import EncoderOutput
 
 
 def conv_bn_relu(in_channels: int, out_channels: int, stride: int = 1, kernel_size: int = 3) -> nn.Sequential:

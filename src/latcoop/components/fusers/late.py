@@ -8,8 +8,8 @@ import torch
 from torch import Tensor, nn
 
 from latcoop.core.errors import ConfigError
+from latcoop.core.records import Detections
 from latcoop.core.registry import register
-from latcoop.core.types import Detections
 from latcoop.geometry.nms import batched_rotated_nms
 
 # Fixed pseudo-random weights per (grid size, dtype, device): the fingerprint of a received grid.

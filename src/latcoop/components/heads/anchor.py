@@ -12,9 +12,9 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from latcoop.core.errors import ConfigError, DataError
+from latcoop.core.records import Detections
 from latcoop.core.registry import register
 from latcoop.core.resample import upsample_bilinear
-from latcoop.core.types import Detections
 from latcoop.geometry import boxes as box_ops
 from latcoop.geometry.iou import rotated_iou
 from latcoop.geometry.nms import batched_rotated_nms, used_columns

@@ -8,7 +8,7 @@ from typing import Any, Optional
 from torch import Tensor
 
 from latcoop.core.contracts import Parts
-from latcoop.core.types import CollabBatch, Detections
+from latcoop.core.records import CollabBatch, Detections
 from latcoop.model.feature_cache import FeatureCache
 
 

@@ -7,7 +7,7 @@ from typing import Any
 
 import torch
 
-from latcoop.core.types import CollabBatch
+from latcoop.core.records import CollabBatch
 from latcoop.geometry.warp import warp_to_ego
 from latcoop.model.pipelines.base import Pipeline
 

@@ -10,8 +10,8 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
+from latcoop.core.records import CollabBatch, Compensated
 from latcoop.core.tensors import put_rows
-from latcoop.core.types import CollabBatch, Compensated
 from latcoop.geometry.warp import vectors_to_ego, warp_to_ego
 from latcoop.model.pipelines.base import Pipeline
 

@@ -8,7 +8,7 @@ from typing import Any
 import torch
 from torch import Tensor
 
-from latcoop.core.types import CollabBatch, Detections
+from latcoop.core.records import CollabBatch, Detections
 from latcoop.geometry.boxes import transform_boxes
 from latcoop.latency.frames import FRAME_S
 from latcoop.model.pipelines.base import Pipeline
