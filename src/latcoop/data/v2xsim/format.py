@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from latcoop.core.errors import DataError
+from latcoop.core.safe_npy import load_npy
 from latcoop.data.world.boxes import points_in_boxes, wrap
 from latcoop.data.world.config import GridConfig
 
@@ -82,7 +83,7 @@ class AgentFrame:
 def load_record(path: Path) -> dict | None:
     """The pickled dict of ``path``, or None for a placeholder; DataError for anything else."""
     try:
-        raw = np.load(path, allow_pickle=True)
+        raw = load_npy(path)  # a pickled dict, read without running code from the file
     except (OSError, ValueError, EOFError, pickle.UnpicklingError, zipfile.BadZipFile, AttributeError, ImportError) as err:
         raise DataError(
             f"V2X-Sim file '{path}' cannot be read ({type(err).__name__}: {err}); it is truncated or not "
