@@ -56,6 +56,10 @@ CASES = {
     "test_after_fit misspelt": (["fit", *QUICK, "test_after_fit=flase"], "test_after_fit='flase'"),
     "negative largest latency": (["fit", *QUICK, "latency.max_tau=-1"], "latency.max_tau=-1"),
     "zero frame period": (["fit", *QUICK, "latency.frame_s=0"], "latency.frame_s=0"),
+    "learning rate nan": (["fit", *QUICK, "model.lr=nan"], "model.lr=nan: it must be a positive number"),
+    "negative learning rate": (["fit", *QUICK, "model.lr=-1"], "model.lr=-1: it must be a positive number"),
+    "zero grid cell": (["fit", "data=tiny", "data.grid.cell=0", "logger=none", "trainer=debug"], "data.grid.cell=0: it must be a positive"),
+    "a misspelt group added with +": (["fit", *QUICK, "+chanel.tau=5"], "adds 'chanel', which nothing reads"),
     # the compensator-bypass switch is for evaluation only
     "fit with the compensator bypassed": (["fit", *QUICK, "compensator=bev_flow", "model.bypass_compensator=true"],
                                           "model.bypass_compensator=true is for evaluating a checkpoint"),
@@ -127,3 +131,16 @@ def test_ctrl_c_during_data_generate_is_one_line(capsys, monkeypatch):
     assert main(["data", "generate", "data=tiny"]) == 130
     err = capsys.readouterr().err
     assert err.strip().startswith("latcoop: error: interrupted") and "Traceback" not in err
+
+
+def test_a_finished_run_is_never_reused_or_resumed(capsys, isolated_runs, tmp_path):
+    """hydra.run.dir= of a finished run would mix a second run into it, and resume= would rewrite
+    its results.json and last.ckpt: both are one line, and the finished run stays as it was."""
+    run = tmp_path / "finished"
+    assert main(["fit", *QUICK, "fuser=mean", f"hydra.run.dir={run}"]) == 0
+    before = {p.name: p.stat().st_mtime_ns for p in run.rglob("*") if p.is_file()}
+    _check(["fit", *QUICK, "fuser=mean", f"hydra.run.dir={run}"], "holds a finished run", capsys, isolated_runs)
+    _check(["test", *QUICK, f"ckpt_path={run}/checkpoints/last.ckpt", f"hydra.run.dir={run}"], "holds a finished run",
+           capsys, isolated_runs)
+    _check(["fit", *QUICK, "fuser=mean", f"resume={run}"], "is a finished run", capsys, isolated_runs)
+    assert {p.name: p.stat().st_mtime_ns for p in run.rglob("*") if p.is_file()} == before

@@ -13,8 +13,10 @@ from __future__ import annotations
 
 import argparse
 import shlex
+import shutil
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Optional
 
 
@@ -40,6 +42,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     args = parser.parse_args(argv)
     from latcoop.cli.main import main as latcoop
 
+    previous = Path(args.runs) / "demo"
+    if previous.is_dir() and not args.print:  # the demo's own folders: a rerun starts afresh, never mixed with the last
+        print(f"latcoop: removing the previous demo's runs in {previous}", flush=True)
+        shutil.rmtree(previous)
     for step in steps(args.runs):
         print("latcoop " + shlex.join(step), flush=True)
         if args.print:

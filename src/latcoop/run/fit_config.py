@@ -6,6 +6,7 @@ a latency."""
 from __future__ import annotations
 
 import logging
+import math
 from typing import Any, Optional
 
 from omegaconf import DictConfig, OmegaConf, open_dict
@@ -57,6 +58,18 @@ def check_root_keys(cfg: DictConfig) -> None:
         raise ConfigError(f"latency.max_tau={max_tau!r}: the largest latency is a whole number of frames >= 0, e.g. latency.max_tau=10.")
     if isinstance(frame_s, bool) or not isinstance(frame_s, (int, float)) or not 0 < frame_s < float("inf"):
         raise ConfigError(f"latency.frame_s={frame_s!r}: the frame period is a positive number of seconds, e.g. latency.frame_s=0.2.")
+
+
+def check_learning_rate(cfg: DictConfig) -> None:
+    """model.lr is a positive finite number and model.weight_decay a finite one >= 0 (nan trains
+    nothing and writes a normal-looking run; a negative lr climbs the loss)."""
+    model = cfg.get("model") or {}
+    for key, low, strict in (("lr", 0.0, True), ("weight_decay", 0.0, False)):
+        value = model.get(key, 1.0)
+        number = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+        if not number or value < low or (strict and value == low):
+            wanted = "a positive number, e.g. model.lr=0.001" if strict else "a number >= 0, e.g. model.weight_decay=0"
+            raise ConfigError(f"model.{key}={value!r}: it must be {wanted}.")
 
 
 def check_no_bypass(cfg: DictConfig) -> None:

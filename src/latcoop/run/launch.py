@@ -78,6 +78,11 @@ def resume_overrides(task: str, overrides: list[str], multirun: bool) -> list[st
             "+callbacks.model_checkpoint.every_n_train_steps=N to checkpoint inside epochs)."
         )
     folder = folder.resolve()
+    if (folder / "results.json").is_file():
+        raise LatcoopError(
+            f"resume={wanted}: {folder} is a finished run (its results.json exists); resuming would rewrite it. "
+            f"To train on from it, start a new run with model.init_from={folder / 'checkpoints' / 'last.ckpt'}."
+        )
     # before Hydra configures logging, so straight to the console
     print(f"latcoop: resuming {folder} from {last}", file=sys.stderr)
     return [*kept, f"hydra.run.dir={_quoted(str(folder))}", f"ckpt_path={_quoted(str(folder / 'checkpoints' / 'last.ckpt'))}"]
@@ -117,12 +122,27 @@ def run_dir_overrides(task: str, overrides: list[str], multirun: bool) -> tuple[
     """Overrides with the run (or sweep) folder made unique up front, unless the user named one;
     returns them and the folder created (None when the user named it)."""
     key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
-    if any(o.split("=", 1)[0].lstrip("+") == key for o in overrides) or _configured_dir(overrides, key):
+    named = [o.split("=", 1)[1].strip("'\"") for o in overrides if o.split("=", 1)[0].lstrip("+") == key]
+    if named:
+        if not multirun:
+            check_unused_run_dir(Path(named[-1]).expanduser())
+        return overrides, None
+    if _configured_dir(overrides, key):
         return overrides, None
     stamp = time.strftime("%Y-%m-%d_%H-%M-%S")
     parts = ("multirun", task) if multirun else (task,)
     folder = unique_run_dir(Path(_runs_dir(overrides)).joinpath(*parts, stamp))
     return [*overrides, f"{key}={_quoted(str(folder))}"], folder
+
+
+def check_unused_run_dir(folder: Path) -> None:
+    """A run folder named by hand must not hold a finished run, whose results, config and
+    checkpoints a second run would replace or mix with its own (a resumed run has no results yet)."""
+    if (folder / "results.json").is_file():
+        raise LatcoopError(
+            f"hydra.run.dir={folder} holds a finished run (results.json); a second run there would mix with it. "
+            "Name a new folder, or leave hydra.run.dir out for a dated one under runs_dir."
+        )
 
 
 def _configured_dir(overrides: list[str], key: str) -> bool:

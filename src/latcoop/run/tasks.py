@@ -31,6 +31,7 @@ from latcoop.run.callbacks.throughput import run_speed
 from latcoop.run.checkpoint_config import with_checkpoint_config
 from latcoop.run.fit_config import (
     check_frozen_parts_load,
+    check_learning_rate,
     check_no_bypass,
     check_root_keys,
     with_learnable_latency,
@@ -63,6 +64,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
 def fit(cfg: DictConfig) -> dict[str, Any]:
     """``latcoop fit``: train (or resume from ``ckpt_path``), then test the best checkpoint."""
     check_no_bypass(cfg)
+    check_learning_rate(cfg)
     cfg = with_learnable_latency(cfg, HydraConfig.get().overrides.task)
     if cfg.trainer.get("max_epochs") == 0:
         log.warning("trainer.max_epochs=0: nothing is trained; the run validates%s the initial weights.",

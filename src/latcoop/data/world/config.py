@@ -101,6 +101,16 @@ class GridConfig:
     z_min: float = 0.2
     z_max: float = 5.0
 
+    def __post_init__(self) -> None:
+        for key in ("range", "cell"):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 < value < float("inf"):
+                raise ConfigError(f"data.grid.{key}={value!r}: it must be a positive number of metres (default {getattr(GridConfig, key)}).")
+        if isinstance(self.z_cells, bool) or not isinstance(self.z_cells, int) or self.z_cells < 1:
+            raise ConfigError(f"data.grid.z_cells={self.z_cells!r}: the grid needs a whole number >= 1 of height cells (default 8).")
+        if not self.z_min < self.z_max:
+            raise ConfigError(f"data.grid.z_min={self.z_min} and z_max={self.z_max}: z_min must be below z_max.")
+
     @property
     def cells(self) -> int:
         return int(round(2 * self.range / self.cell))
