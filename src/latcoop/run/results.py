@@ -9,6 +9,7 @@ from typing import Any
 
 from omegaconf import DictConfig
 
+from latcoop.core.console import format_metric
 from latcoop.latency.message_size import message_bytes
 from latcoop.run.build import plain
 
@@ -75,7 +76,7 @@ def print_results(results: dict[str, Any]) -> None:
             by_distance[name.split("/", 1)[1]] = value
         if "/" in name or "@tau" in name:
             continue
-        table.add_row(key, f"{value:.4f}")
+        table.add_row(key, format_metric(key, value))
     console.print(table)
     if by_distance:
         console.print("AP@0.5 by distance from the ego: " + " | ".join(f"{b} {100 * v:.1f}" for b, v in by_distance.items()))

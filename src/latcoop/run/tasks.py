@@ -81,7 +81,9 @@ def fit(cfg: DictConfig) -> dict[str, Any]:
     trainer.fit(model, datamodule=datamodule, ckpt_path=cfg.ckpt_path, weights_only=True)
     metrics = _scalars(trainer.callback_metrics, ("val/",))
     if cfg.get("test_after_fit", True) and not trainer.fast_dev_run:
-        tested = trainer.test(model, datamodule=datamodule, ckpt_path=_best_checkpoint(trainer), weights_only=True, verbose=not job.quiet)
+        best = _best_checkpoint(trainer)
+        log.info("testing %s", best or "the weights as training left them (no checkpoint was saved)")
+        tested = trainer.test(model, datamodule=datamodule, ckpt_path=best, weights_only=True, verbose=not job.quiet)
         metrics.update(_scalars(_first(tested), ("test/",)))
     if trainer.is_global_zero and earlier_metrics:  # after fit and test: the CSV logger rewrites the file while it runs
         _merge_metrics(job.run_dir / "metrics.csv", earlier_metrics)

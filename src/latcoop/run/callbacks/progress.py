@@ -9,7 +9,7 @@ import time
 import lightning as L
 from lightning.pytorch.callbacks import Callback, RichProgressBar
 
-from latcoop.core.console import console_handler
+from latcoop.core.console import console_handler, format_metric
 
 log = logging.getLogger("latcoop")
 
@@ -63,7 +63,7 @@ class EpochLog(Callback):
 
     def _emit(self, trainer: L.Trainer, what: str, prefix: str) -> None:
         shown = {k: float(v) for k, v in trainer.callback_metrics.items() if k.startswith(prefix) and v.numel() == 1}
-        metrics = "  ".join(f"{k}={v:.4f}" for k, v in sorted(shown.items()))
+        metrics = "  ".join(f"{k}={format_metric(k, v).replace(' ', '')}" for k, v in sorted(shown.items()))
         log.info("%s (%.1f s)  %s", what, time.perf_counter() - self._start, metrics)
 
 
