@@ -127,6 +127,13 @@ def check_choices(overrides: list[str], keys: bool = False) -> None:
     groups, roots = config_groups(), _root_keys()
     for override in parsed:
         group = override.key_or_group
+        if "." not in group and group not in groups and group not in roots:
+            # `compensater=x` makes Hydra advise `+compensater=x`, which would be silently ignored
+            close = difflib.get_close_matches(group, list(groups), n=1, cutoff=0.75)
+            if close:
+                raise LatcoopError(
+                    f"'{group}' is not a config group; did you mean {close[0]}= ? The groups: {', '.join(sorted(groups))}."
+                )
         root = group.split(".", 1)[0].split("@", 1)[0]
         if (override.is_add() or override.is_force_add()) and root not in groups and root not in roots and root != "hydra":
             # `+chanel.tau=5` adds a node that no component, job or callback reads
@@ -135,13 +142,6 @@ def check_choices(overrides: list[str], keys: bool = False) -> None:
                 f"{override.input_line} adds '{root}', which nothing reads: it is neither a config group nor a root key"
                 + (f"; did you mean {close[0]}{group[len(root):]}= (without the +)?" if close else ".")
             )
-        if "." not in group and group not in groups and group not in roots:
-            # `compensater=x` makes Hydra advise `+compensater=x`, which would be silently ignored
-            close = difflib.get_close_matches(group, list(groups), n=1, cutoff=0.75)
-            if close:
-                raise LatcoopError(
-                    f"'{group}' is not a config group; did you mean {close[0]}= ? The groups: {', '.join(sorted(groups))}."
-                )
         if group not in groups or override.is_delete():
             continue
         value = override.value()
