@@ -35,6 +35,8 @@ ENTRIES = {
                      "docs/results/objects/report.csv", "disconet_e2e"),
     "bev_flow_e2e": ("train/bev_flow_e2e", "DiscoNet + `bev_flow` end to end, recommended (`experiment=bev_flow_e2e`)",
                      "docs/results/objects/report.csv", "disconet_bev_flow_e2e"),
+    "syncnet_e2e": ("train/syncnet_e2e", "DiscoNet + `syncnet_direct` end to end (`experiment=syncnet_e2e`)",
+                    "docs/results/e2e/report.csv", "disconet_syncnet_e2e"),
 }
 KEPT = ("epoch", "global_step", "pytorch-lightning_version", "state_dict", "hparams_name", "hyper_parameters", OVERRIDES_KEY)
 CHECK = ["channel=fixed", "channel.tau=5", "trainer.limit_test_batches=2", "logger=none"]

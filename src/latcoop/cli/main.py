@@ -12,6 +12,7 @@
     latcoop report runs/multirun/test/<date>            (AP table, CSV and plots of many runs; --help)
     latcoop config fuser=v2vnet                         (print the composed config)
     latcoop plugins                                      (every registered component)
+    latcoop zoo                                          (the shipped checkpoints: ckpt_path=zoo:<name>)
     latcoop data generate data=default                  (fill the scene cache)
     latcoop data show data=tiny                         (a PNG of a scene)
     latcoop data stats data=default                     (how much latency can matter on a world)
@@ -35,7 +36,7 @@ from latcoop.core.errors import LatcoopError
 from latcoop.core.registry import unknown_choice_message
 
 TASKS = ("fit", "validate", "test", "predict")
-COMMANDS = (*TASKS, "config", "plugins", "data", "report", "show")
+COMMANDS = (*TASKS, "config", "plugins", "zoo", "data", "report", "show")
 MULTIRUN_FLAGS = ("-m", "--multirun")
 
 log = logging.getLogger("latcoop")
@@ -69,6 +70,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             from latcoop.cli.plugins_table import print_plugins
 
             print_plugins()
+            return 0
+        if command == "zoo":
+            from latcoop.cli.zoo_table import print_zoo
+
+            print_zoo()
             return 0
         if command == "data":
             return data_command(rest)

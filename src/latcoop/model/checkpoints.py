@@ -9,6 +9,7 @@ from typing import Any, Optional
 import torch
 
 from latcoop.core.errors import DataError
+from latcoop.model.zoo import resolve
 
 # Where a checkpoint keeps the overrides of the `latcoop fit` command line that wrote it
 # (latcoop.run.callbacks.command_line.StoreOverrides); evaluating it recomposes them.
@@ -18,7 +19,7 @@ OVERRIDES_KEY = "latcoop_overrides"
 def load_checkpoint(path: str | Path, key: str = "ckpt_path") -> dict[str, Any]:
     """Load a Lightning checkpoint on the CPU (tensors and plain data only); a missing, unreadable
     or unsafe file is a DataError. ``key``: the config key that named the file, for the message."""
-    path = Path(path).expanduser()
+    path = resolve(path).expanduser()  # zoo:<name> is a shipped checkpoint
     if not path.is_file():
         raise DataError(f"Checkpoint not found: {path}. Pass {key}=<run folder>/checkpoints/last.ckpt of a finished run.")
     try:

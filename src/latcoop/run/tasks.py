@@ -19,12 +19,13 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from lightning.pytorch.utilities.model_summary import get_human_readable_count
 from lightning.pytorch.utilities.rank_zero import rank_zero_only
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf, open_dict
 
 from latcoop.core.errors import ConfigError
 from latcoop.core.files import atomic_write_text
 from latcoop.model.checkpoints import check_fits, load_checkpoint
 from latcoop.model.predictions import write_predictions
+from latcoop.model.zoo import resolve
 from latcoop.run.build import build_datamodule, build_model, build_trainer
 from latcoop.run.callbacks.command_line import StoreOverrides
 from latcoop.run.callbacks.throughput import run_speed
@@ -101,6 +102,8 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     checkpoint = load_checkpoint(cfg.ckpt_path) if cfg.ckpt_path else None
     if checkpoint is not None:
         cfg = with_checkpoint_config(cfg, checkpoint, cfg.ckpt_path, HydraConfig.get().overrides.task)
+        with open_dict(cfg):
+            cfg.ckpt_path = str(resolve(cfg.ckpt_path))  # zoo:<name> -> the shipped file, which Lightning reads too
     job = prepare(cfg, checkpoint, warm_start=checkpoint is None)
     announce(job)
     trainer, model, datamodule = job.trainer, job.model, job.datamodule
