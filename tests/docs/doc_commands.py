@@ -47,13 +47,13 @@ def doc_commands() -> list[DocCommand]:
     found = []
     for page in PAGES:
         text = page.read_text()
-        in_block, block = False, []
+        in_block, block, python = False, [], False
         for number, line in enumerate(text.splitlines(), 1):
             if line.lstrip().startswith("```"):
-                if in_block:
+                if in_block and not python:  # a Python block's `latcoop` is a module, not a command
                     for first, joined in _joined(block):
                         found += _from_text(page, first, joined, whole_line=True)
-                in_block, block = not in_block, []
+                in_block, block, python = not in_block, [], line.strip() == "```python"
                 continue
             if in_block:
                 block.append((number, line))

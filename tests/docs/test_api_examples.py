@@ -1,4 +1,4 @@
-"""Every Python example of docs/api.md runs as written, each in its own process (one registers a
+"""Every Python example of docs/api.md and README.md runs as written, each in its own process (one registers a
 component, which a second run in the same process would refuse as a duplicate)."""
 
 from __future__ import annotations
@@ -11,11 +11,11 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
-EXAMPLES = re.findall(r"```python\n(.*?)```", (REPO / "docs" / "api.md").read_text(), re.S)
+EXAMPLES = [code for page in ("docs/api.md", "README.md") for code in re.findall(r"```python\n(.*?)```", (REPO / page).read_text(), re.S)]
 
 
 def test_the_page_has_its_examples():
-    assert len(EXAMPLES) >= 3
+    assert len(EXAMPLES) >= 4
 
 
 @pytest.mark.parametrize("code", EXAMPLES, ids=[f"example{i + 1}" for i in range(len(EXAMPLES))])
