@@ -16,7 +16,7 @@ TEST_JOBS ?= 2
 BENCH_JOBS ?= 2
 
 .DEFAULT_GOAL := help
-.PHONY: help install demo test test-slow lint benchmark benchmark-objects benchmark-quick benchmark-fusers benchmark-coarse benchmark-long benchmark-robustness benchmark-bandwidth benchmark-e2e bench-cost world-stats clean
+.PHONY: help install demo test test-slow docs lint benchmark benchmark-objects benchmark-quick benchmark-fusers benchmark-coarse benchmark-long benchmark-robustness benchmark-bandwidth benchmark-e2e bench-cost world-stats clean
 
 help: ## List the targets
 	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-12s %s\n", $$1, $$2}'
@@ -86,6 +86,9 @@ test: $(COMPILED) ## Run the default test suite (slow tests excluded) in TEST_JO
 
 test-slow: $(COMPILED) ## Run only the slow tests
 	$(BIN)/python -m pytest -q -m slow
+
+docs: $(COMPILED) ## Build the docs site (MkDocs, API reference from the docstrings) into site/ in strict mode: a warning fails it
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
 
 lint: $(COMPILED) ## Ruff lint of src/, tests/ and the research probes and oracles, and the layers' import contracts (import-linter)
 	$(BIN)/ruff check src tests research/probes research/oracles
