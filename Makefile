@@ -16,7 +16,7 @@ TEST_JOBS ?= 2
 BENCH_JOBS ?= 2
 
 .DEFAULT_GOAL := help
-.PHONY: help install demo test test-slow docs lint benchmark benchmark-objects benchmark-quick benchmark-fusers benchmark-coarse benchmark-long benchmark-robustness benchmark-bandwidth benchmark-e2e bench-cost world-stats clean
+.PHONY: help install demo tour test test-slow docs lint benchmark benchmark-objects benchmark-quick benchmark-fusers benchmark-coarse benchmark-long benchmark-robustness benchmark-bandwidth benchmark-e2e bench-cost world-stats clean
 
 help: ## List the targets
 	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-12s %s\n", $$1, $$2}'
@@ -45,6 +45,12 @@ install: $(COMPILED) ## Create .venv (if missing) and install latcoop with dev t
 
 demo: $(STAMP) ## Train DiscoNet, then SyncNet on it; test DiscoNet at latency 0 and 5 frames and SyncNet at 5; print the table (the steps: python -m latcoop.cli.demo --print)
 	$(BIN)/python -m latcoop.cli.demo --runs $(RUNS)
+
+tour: $(COMPILED) ## The effect in a minute, no training: the zoo's DiscoNet at tau = 0 and 5 and bev_flow end to end at 5 on 4 test batches, then their table -> runs/tour/
+	@rm -rf $(RUNS)/tour
+	$(BIN)/latcoop test -m ckpt_path=zoo:disconet channel=fixed channel.tau=0,5 trainer.limit_test_batches=4 logger=none hydra.sweep.dir=$(RUNS)/tour/disconet
+	$(BIN)/latcoop test ckpt_path=zoo:bev_flow_e2e channel=fixed channel.tau=5 trainer.limit_test_batches=4 logger=none hydra.run.dir=$(RUNS)/tour/bev_flow_e2e
+	$(BIN)/latcoop report $(RUNS)/tour
 
 benchmark: $(COMPILED) ## The paper's comparison on the default world -> docs/results/benchmark/ (38 min from a fresh clone on 2 cores, two steps at a time, 2026-12-24; see docs/results/benchmark/benchmark.md)
 	$(BIN)/python -m latcoop.bench.benchmark --preset full --out docs/results/benchmark --jobs $(BENCH_JOBS)

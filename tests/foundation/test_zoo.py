@@ -45,3 +45,14 @@ def test_an_entry_reproduces_its_stored_values(name, tmp_path):
 def test_an_unknown_entry_names_the_known_ones():
     with pytest.raises(DataError, match="Did you mean 'disconet'"):
         resolve("zoo:disconett")
+
+
+def test_the_tour_shows_the_effect(tmp_path):
+    """`make tour` in small: on the first 2 test batches latency costs the zoo's DiscoNet AP, and
+    bev_flow end to end wins some of it back (its stored value at tau 5)."""
+    check = ZOO["disconet"]["check"]
+    at_zero = [o.replace("channel.tau=5", "channel.tau=0") for o in check["overrides"]]
+    assert main(["test", "ckpt_path=zoo:disconet", *at_zero, f"hydra.run.dir={tmp_path}/run"]) == 0
+    no_latency = json.loads((tmp_path / "run" / "results.json").read_text())["metrics"]["test/ap@0.5"]
+    late, compensated = check["ap@0.5"], ZOO["bev_flow_e2e"]["check"]["ap@0.5"]
+    assert 0 < late < no_latency - 0.1 and compensated > late + 0.05
