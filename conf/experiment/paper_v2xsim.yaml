@@ -1,9 +1,10 @@
 # @package _global_
 # The paper's setting on V2X-Sim 2.0 (SyncNet, ECCV 2022, Sec. 4):
-#   latcoop fit experiment=paper_v2xsim data.root=/path/to/V2X-Sim-det
+#   latcoop fit experiment=paper_v2xsim trainer=gpu data.root=/path/to/V2X-Sim-det
 # 256 x 256 x 13 grid (0.25 x 0.25 x 0.4 m), coperception encoder widths, messages 256 -> 64
 # channels (c = 2), k = 3, DiscoNet fusion + SyncNet, the latency curriculum (+1 frame every 10
-# epochs up to 10, then exponential with mean 5), one GPU. The latency horizon (10 frames, as in the
+# epochs up to 10, then exponential with mean 5); the paper trained on one GPU (trainer=gpu: the
+# recipe names no hardware). The latency horizon (10 frames, as in the
 # paper) is the root config's `latency` block: data, compensator, channel and curriculum follow it.
 # Test at a fixed latency with
 #   latcoop test ckpt_path=... channel=fixed channel.tau=5
@@ -15,7 +16,6 @@ defaults:
   - override /fuser: disconet
   - override /head: anchor
   - override /channel: exponential
-  - override /trainer: gpu
   - override /callbacks: curriculum
 
 data:
@@ -66,7 +66,7 @@ model:
   feature_weight: 1.0
   attention_weight: 0.1
 
-trainer:                    # on top of trainer=gpu (one GPU, 16-mixed precision)
+trainer:                    # on top of the trainer you name (trainer=gpu: one GPU, 16-mixed precision)
   max_epochs: 120           # 100 curriculum epochs (tau 1..10, 10 epochs each) + 20 at random tau
   gradient_clip_val: 5.0
   log_every_n_steps: 50

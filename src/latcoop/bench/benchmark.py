@@ -100,6 +100,8 @@ def steps(preset: Preset, runs: Path, evaluate: Path) -> list[tuple[str, list[st
 # The end-to-end preset's trainings (run folder -> overrides after experiment=syncnet_e2e): the recipe,
 # and its fair baseline, the same fine-tuning with no compensator (so no feature target to render)
 E2E_TRAININGS = {"syncnet_e2e": [], "disconet_e2e": ["method=disconet", "data.supervision=current"]}
+# ... on the two CPU processes of 4 samples its published rows trained on (the recipe names no hardware)
+E2E_TRAINER = ["trainer=ddp_cpu", "data.batch_size=4"]
 
 
 def end_to_end_steps(preset: Preset, disconet: Path, train: Path, evaluate: Path) -> list[tuple[str, list[str]]]:
@@ -107,7 +109,7 @@ def end_to_end_steps(preset: Preset, disconet: Path, train: Path, evaluate: Path
     plan = []
     for name, extra in E2E_TRAININGS.items():
         plan.append((f"train-{name}", [
-            "fit", "experiment=syncnet_e2e", *extra, f"model.init_from={disconet}", "logger=csv", "test_after_fit=false",
+            "fit", "experiment=syncnet_e2e", *E2E_TRAINER, *extra, f"model.init_from={disconet}", "logger=csv", "test_after_fit=false",
             f"hydra.run.dir={train / name}",
         ]))
     taus = ",".join(str(t) for t in preset.taus)

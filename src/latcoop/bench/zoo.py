@@ -21,6 +21,7 @@ from pathlib import Path
 
 import torch
 
+from latcoop.bench.benchmark import E2E_TRAINER
 from latcoop.core.files import atomic_write, atomic_write_text
 from latcoop.model.checkpoints import OVERRIDES_KEY, load_checkpoint
 from latcoop.model.zoo import FOLDER, PREFIX
@@ -38,6 +39,8 @@ ENTRIES = {
     "syncnet_e2e": ("train/syncnet_e2e", "DiscoNet + `syncnet_direct` end to end (`experiment=syncnet_e2e`)",
                     "docs/results/e2e/report.csv", "disconet_syncnet_e2e"),
 }
+# what the recipe leaves to the user and these runs named (the hardware), for the command that retrains them
+HARDWARE = {"syncnet_e2e": E2E_TRAINER}
 KEPT = ("epoch", "global_step", "pytorch-lightning_version", "state_dict", "hparams_name", "hyper_parameters", OVERRIDES_KEY)
 CHECK = ["channel=fixed", "channel.tau=5", "trainer.limit_test_batches=2", "logger=none"]
 
@@ -75,6 +78,9 @@ def main(argv: list[str] | None = None) -> int:
     for name, (run, what, page, row) in ENTRIES.items():
         checkpoint = load_checkpoint(args.runs / run / "checkpoints" / "last.ckpt")
         kept = {key: zoo_names(checkpoint[key], folders) for key in KEPT if key in checkpoint}
+        # the command line the run was trained with, as today's recipe needs it said (evaluating
+        # recomposes it: the per-process batch is part of what the checkpoint was trained on)
+        kept[OVERRIDES_KEY] = [*kept.get(OVERRIDES_KEY, []), *HARDWARE.get(name, [])]
         buffer = io.BytesIO()
         torch.save(kept, buffer)
         atomic_write(FOLDER / f"{name}.ckpt", lambda tmp, data=buffer.getvalue(): tmp.write_bytes(data))
@@ -82,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
             "file": f"{name}.ckpt", "what": what, "bytes": len(buffer.getvalue()),
             "sha256": hashlib.sha256(buffer.getvalue()).hexdigest(),
             "parameters": sum(t.numel() for k, t in kept["state_dict"].items() if not k.endswith(("running_mean", "running_var", "num_batches_tracked"))),
-            "trained_by": "latcoop fit " + " ".join(o for o in kept.get(OVERRIDES_KEY, []) if not o.startswith(("hydra.", "task="))),
+            "trained_by": "latcoop fit " + " ".join(o for o in kept[OVERRIDES_KEY] if not o.startswith(("hydra.", "task="))),
             "row": {"page": page, "run": row},
         }
     atomic_write_text(FOLDER / "zoo.json", json.dumps({"entries": index}, indent=2) + "\n")
