@@ -1,3 +1,4 @@
+# Over 300 lines: one metric; matching, AP, distance bins and the bootstrap interval share its states.
 """BEV average precision for rotated boxes (single class), as a DDP-safe ``torchmetrics.Metric``.
 
 Protocol (docs/metrics.md): rotated BEV IoU; in every frame, detections are taken in descending
@@ -238,6 +239,10 @@ class BEVAveragePrecision(Metric):
         getattr(self, f"tp{suffix}").append(tp[valid].to(torch.uint8))
         getattr(self, f"frame{suffix}").append(frame.unsqueeze(1).expand_as(valid)[valid])
         getattr(self, f"n_gt{suffix}").append(gt_mask.sum(1))
+
+    def frames(self) -> Tensor:
+        """How many ego frames were seen since the last reset (over every DDP rank once synced)."""
+        return torch.tensor(0.0 if _empty(self.n_gt) else float(dim_zero_cat(self.n_gt).numel()), device=self.device)
 
     def compute(self) -> dict[str, Tensor]:
         """AP per threshold over everything seen since the last reset; with distance bins also

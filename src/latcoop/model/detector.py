@@ -153,6 +153,8 @@ class CollaborativeDetector(L.LightningModule):
     def _log_metrics(self, stage: str) -> None:
         metric = self.metrics[stage]
         self.log_dict({f"{stage}/{k}": v for k, v in metric.compute().items()}, prog_bar=stage == "val")
+        # the ego frames the AP is over, summed over DDP ranks: a run limited to a few batches says so
+        self.log(f"{stage}/frames", metric.frames(), sync_dist=True, reduce_fx="sum")
         metric.reset()
         self.log_dict({f"{stage}/{k}": v for k, v in self.estimate_metrics.compute(stage).items()})
 

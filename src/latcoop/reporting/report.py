@@ -84,6 +84,7 @@ def collect(folder: Path, mixed: bool = False) -> list[dict[str, Any]]:
     if not files:
         raise LatcoopError(f"No runs under {folder}: found no results.json (written by `latcoop fit` or `latcoop test`).")
     rows, reference = [], None
+    counted: dict[str, tuple[Path, float]] = {}  # split -> (first run, its ego frames)
     for path in files:
         try:
             results = json.loads(path.read_text())
@@ -110,6 +111,15 @@ def collect(folder: Path, mixed: bool = False) -> list[dict[str, Any]]:
                     )
         metrics = results.get("metrics", {})
         stage = "test" if any(k.startswith("test/") for k in metrics) else "val"
+        frames = metrics.get(f"{stage}/frames")  # absent in results written before it was recorded
+        if frames is not None and not mixed:
+            first = counted.setdefault(stage, (path, frames))
+            if first[1] != frames:
+                raise LatcoopError(
+                    f"Runs over different parts of the {stage} split cannot share a report: {first[0]} evaluated "
+                    f"{first[1]:.0f} ego frames, {path} {frames:.0f} (a trainer.limit_{stage}_batches run beside a "
+                    "full one?). Report them separately, or pass mixed=true to put them in one table anyway."
+                )
         channel = protocol.get("channel", {})
         size = _bytes_of(results, stage)
         rows.append({
@@ -126,6 +136,7 @@ def collect(folder: Path, mixed: bool = False) -> list[dict[str, Any]]:
             # AP@0.5 by distance from the ego (test runs with metric.distance_bins): "ap@0.5/0-10m", ...
             **{k.split("/", 1)[1]: v for k, v in metrics.items() if k.startswith(f"{stage}/ap@0.5/")},
             "split": stage,
+            "frames": frames if frames is not None else float("nan"),
             **({"world": protocol.get("world")} if mixed else {}),
             "run": str(path.parent.relative_to(folder)) or ".",
         })

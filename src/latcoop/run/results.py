@@ -38,6 +38,8 @@ def protocol(cfg: DictConfig, model: Any) -> dict[str, Any]:
         "history": data.get("history"),
         "data": data.get("name"),
         "world": world_fingerprint(data),
+        # how much of each split the job read (1.0: all of it; an int: that many batches)
+        "limit_batches": {split: plain(cfg.trainer.get(f"limit_{split}_batches", 1.0)) for split in ("train", "val", "test", "predict")},
     }
 
 
