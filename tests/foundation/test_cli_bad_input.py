@@ -26,6 +26,7 @@ CASES = {
     "picture where nothing can be written": (["data", "show", "data=tiny", "out=/proc/x/y.png"], "/proc/x"),
     "unknown data action": (["data", "draw"], "generate|show|stats|check"),
     "report of a missing folder": (["report", "/nonexistent/runs"], "/nonexistent/runs"),
+    "report into a folder that cannot be written": (["report", "tests", "out=/proc/latcoop-report"], "out=/proc/latcoop-report cannot be written"),
     # pose error (standard deviations with their unit in the key)
     "negative pose std": (["fit", *QUICK, "pose_error=gaussian", "pose_error.std_x_m=-0.5"],
                           "pose_error.std_x_m=-0.5 is not a standard deviation in metres"),

@@ -74,6 +74,7 @@ def test_a_validation_picture_each_epoch(tmp_path, monkeypatch):
     (["{p0}", "colour=red"], "unknown option 'colour'"),
     (["{p0}", "scene=77"], "scene=77 is not in"),
     (["{p0}", "worst=2"], "pass two runs"),
+    (["{p0}", "out=/proc/latcoop-pictures"], "out=/proc/latcoop-pictures cannot be written"),
     ([], "needs a predict run folder"),
 ])
 def test_bad_input_is_one_line(runs, capsys, args, says):

@@ -24,6 +24,7 @@ import torch
 from omegaconf import OmegaConf
 
 from latcoop.core.errors import ConfigError, DataError
+from latcoop.core.files import writable_folder
 from latcoop.evaluation.metrics import average_precision, match_detections
 from latcoop.model.predictions import Predictions, load_predictions
 from latcoop.reporting.pictures.bev import Panel, draw_panel, legend, sample_grids
@@ -130,13 +131,12 @@ def show_main(rest: list[str]) -> int:
 
     paths, options = parse(rest)
     runs = [load_predictions(p) for p in paths]
+    out = writable_folder(options.get("out", Path(runs[0].path).parent / "pictures"), "out")  # before any drawing
     learnt = [run for run in runs if "links" in run.frames[0]]
     if options.get("features") == "true" and not learnt:
         check_features(runs[0])
     frames = choose_frames(runs, options)
     grids = [Grids(run) for run in runs]
-    out = Path(options.get("out", Path(runs[0].path).parent / "pictures"))
-    out.mkdir(parents=True, exist_ok=True)
     iou, score_min = options.get("iou", 0.5), options.get("score_min", 0.3)
     figures = []
     for index in frames:

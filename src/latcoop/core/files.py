@@ -67,3 +67,23 @@ def portable(text: str, **places: str | Path) -> str:
     for prefix in sorted(table, key=len, reverse=True):  # the deepest first: runs/ inside the working folder
         text = re.sub(re.escape(prefix) + r"(?![\w.-])", lambda _m, p=prefix: table[p], text)
     return text
+
+
+def writable_folder(folder: str | Path, key: str) -> Path:
+    """``folder``, created if missing, once a file can be written in it; else one LatcoopError
+    naming the option (``key``) and the reason, before any work starts."""
+    from latcoop.core.errors import LatcoopError
+
+    folder = Path(folder).expanduser()
+    try:
+        if folder.exists() and not folder.is_dir():
+            raise NotADirectoryError(f"{folder} is a file")
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".latcoop-write-check.", dir=folder)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as err:
+        raise LatcoopError(
+            f"{key}={folder} cannot be written ({err.strerror or err}); name a folder you can write."
+        ) from None
+    return folder

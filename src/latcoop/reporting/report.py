@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any, Optional
 
 from latcoop.core.errors import LatcoopError
-from latcoop.core.files import atomic_write_text, save_figure
+from latcoop.core.files import atomic_write_text, save_figure, writable_folder
 
 AP_KEYS = ("ap@0.3", "ap@0.5", "ap@0.7")
 SKILL_KEYS = ("skill_moving", "skill_static", "confidence")
@@ -370,7 +370,9 @@ def report_main(args: list[str]) -> int:
     mixed = [a.split("=", 1)[1].lower() for a in args if a.startswith("mixed=")]
     if len(folders) != 1 or any(m not in ("true", "false") for m in mixed):
         raise LatcoopError(REPORT_USAGE.splitlines()[0])
-    paths = write_report(Path(folders[0]), Path(outs[0]) if outs else None, mixed=bool(mixed) and mixed[-1] == "true")
+    folder = Path(folders[0])
+    out = writable_folder(outs[0] if outs else folder, "out") if outs or folder.is_dir() else None  # checked before the runs are read
+    paths = write_report(folder, out, mixed=bool(mixed) and mixed[-1] == "true")
     print(paths["markdown"].read_text())
     for kind, path in paths.items():
         print(f"{kind}: {path}")
