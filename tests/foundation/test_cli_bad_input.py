@@ -145,3 +145,17 @@ def test_a_finished_run_is_never_reused_or_resumed(capsys, isolated_runs, tmp_pa
            capsys, isolated_runs)
     _check(["fit", *QUICK, "fuser=mean", f"resume={run}"], "is a finished run", capsys, isolated_runs)
     assert {p.name: p.stat().st_mtime_ns for p in run.rglob("*") if p.is_file()} == before
+
+
+def test_ctrl_c_during_fit_says_so_and_exits_130(capsys, isolated_runs, monkeypatch):
+    """Lightning catches the interrupt, shuts down and exits 1 without a word; latcoop says what
+    happened in one line and exits 130, as for any Ctrl-C."""
+    from latcoop.model.detector import CollaborativeDetector
+
+    def interrupted(self, batch, batch_idx):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(CollaborativeDetector, "training_step", interrupted)
+    assert main(["fit", *QUICK]) == 130
+    err = capsys.readouterr().err
+    assert "latcoop: error: interrupted (Ctrl-C)" in err and "Traceback" not in err

@@ -79,12 +79,12 @@ def fit(cfg: DictConfig) -> dict[str, Any]:
     announce(job)
     trainer, model, datamodule = job.trainer, job.model, job.datamodule
     # Lightning loads checkpoints with tensors and plain data only, as latcoop.model.checkpoints does
-    trainer.fit(model, datamodule=datamodule, ckpt_path=cfg.ckpt_path, weights_only=True)
+    interruptible(trainer, trainer.fit, model, datamodule=datamodule, ckpt_path=cfg.ckpt_path, weights_only=True)
     metrics = _scalars(trainer.callback_metrics, ("val/",))
     if cfg.get("test_after_fit", True) and not trainer.fast_dev_run:
         best = _best_checkpoint(trainer)
         log.info("testing %s", best or "the weights as training left them (no checkpoint was saved)")
-        tested = trainer.test(model, datamodule=datamodule, ckpt_path=best, weights_only=True, verbose=not job.quiet)
+        tested = interruptible(trainer, trainer.test, model, datamodule=datamodule, ckpt_path=best, weights_only=True, verbose=not job.quiet)
         metrics.update(_scalars(_first(tested), ("test/",)))
     if trainer.is_global_zero and earlier_metrics:  # after fit and test: the CSV logger rewrites the file while it runs
         _merge_metrics(job.run_dir / "metrics.csv", earlier_metrics)
@@ -110,13 +110,24 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     args = dict(datamodule=datamodule, ckpt_path=cfg.ckpt_path, weights_only=True)
     metrics: dict[str, float] = {}
     if task == "predict":
-        batches = trainer.predict(model, **args)
+        batches = interruptible(trainer, trainer.predict, model, **args)
         if trainer.is_global_zero:  # one record per ego frame, for pictures (latcoop show)
             write_predictions(job.run_dir, batches, describe(cfg), OmegaConf.to_container(cfg.channel, resolve=True))
     else:
         step, prefix = (trainer.validate, "val/") if task == "validate" else (trainer.test, "test/")
-        metrics = _scalars(_first(step(model, **args, verbose=not job.quiet)), (prefix,))
+        metrics = _scalars(_first(interruptible(trainer, step, model, **args, verbose=not job.quiet)), (prefix,))
     return finish(job, metrics)
+
+
+def interruptible(trainer: L.Trainer, call: Any, *args: Any, **kwargs: Any) -> Any:
+    """``call(*args, **kwargs)``; Ctrl-C stays a KeyboardInterrupt (Lightning turns it into exit 1 with
+    no word after its graceful shutdown), so the command line says so and exits 130."""
+    try:
+        return call(*args, **kwargs)
+    except SystemExit:
+        if trainer.interrupted:
+            raise KeyboardInterrupt from None
+        raise
 
 
 def prepare(cfg: DictConfig, checkpoint: Optional[dict], warm_start: bool) -> Job:
