@@ -159,3 +159,14 @@ def test_ctrl_c_during_fit_says_so_and_exits_130(capsys, isolated_runs, monkeypa
     assert main(["fit", *QUICK]) == 130
     err = capsys.readouterr().err
     assert "latcoop: error: interrupted (Ctrl-C)" in err and "Traceback" not in err
+
+
+def test_a_resume_refuses_overrides_it_cannot_apply(capsys, isolated_runs, tmp_path):
+    """A resumed run restores model, optimiser and data order from its checkpoint: `model.lr=` or
+    `seed=` would be recorded and not applied, so they are refused; a longer training is not."""
+    run = tmp_path / "interrupted"
+    assert main(["fit", *QUICK, "fuser=mean", f"hydra.run.dir={run}"]) == 0
+    (run / "results.json").unlink()  # as a run killed before its end leaves it
+    _check(["fit", *QUICK, "fuser=mean", "model.lr=0.5", "seed=999", f"resume={run}"],
+           "model.lr=0.5 seed=999 would not apply to the resumed run", capsys, isolated_runs)
+    assert main(["fit", *QUICK, "fuser=mean", "trainer.max_epochs=2", f"resume={run}"]) == 0

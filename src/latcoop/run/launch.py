@@ -83,9 +83,33 @@ def resume_overrides(task: str, overrides: list[str], multirun: bool) -> list[st
             f"resume={wanted}: {folder} is a finished run (its results.json exists); resuming would rewrite it. "
             f"To train on from it, start a new run with model.init_from={folder / 'checkpoints' / 'last.ckpt'}."
         )
+    check_resume_overrides(folder, kept, wanted)
     # before Hydra configures logging, so straight to the console
     print(f"latcoop: resuming {folder} from {last}", file=sys.stderr)
     return [*kept, f"hydra.run.dir={_quoted(str(folder))}", f"ckpt_path={_quoted(str(folder / 'checkpoints' / 'last.ckpt'))}"]
+
+
+# What a resumed run may change: how long and how it trains and logs, not what it trains.
+RESUMABLE_ROOTS = ("trainer", "callbacks", "logger", "hydra", "verbose", "runs_dir", "test_after_fit")
+
+
+def check_resume_overrides(folder: Path, overrides: list[str], wanted: str) -> None:
+    """A resumed run restores its model, optimiser and data order from its checkpoint: an override of
+    anything else than RESUMABLE_ROOTS that the run was not started with would be recorded in its
+    config but not applied, so it is refused in one line."""
+    import yaml
+
+    stored_file = folder / ".hydra" / "overrides.yaml"
+    stored = yaml.safe_load(stored_file.read_text()) if stored_file.is_file() else None
+    if not isinstance(stored, list):
+        return  # a run folder of an older latcoop, or not Hydra's: nothing to compare with
+    changed = [o for o in overrides if o not in stored and o.split("=", 1)[0].lstrip("+~").split(".")[0].split("/")[0] not in RESUMABLE_ROOTS]
+    if changed:
+        raise LatcoopError(
+            f"resume={wanted}: {' '.join(changed)} would not apply to the resumed run, which continues as it was started "
+            f"({' '.join(stored) or 'no overrides'}); only trainer, callbacks and logger settings may change. Drop them, "
+            f"or start a new run from its weights with model.init_from={folder / 'checkpoints' / 'last.ckpt'}."
+        )
 
 
 def _runs_dir(overrides: list[str]) -> str:
