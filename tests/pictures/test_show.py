@@ -88,3 +88,24 @@ def test_a_file_that_is_not_predictions_is_refused(tmp_path, capsys):
     torch.save([1, 2, 3], tmp_path / "predictions.pt")
     assert main(["show", str(tmp_path)]) == 2
     assert "is not a latcoop-predictions/1 file" in capsys.readouterr().err
+
+
+def test_runs_of_different_worlds_or_an_unreadable_config_are_one_line(runs, tmp_path, capsys):
+    """Two predict runs of different worlds would put unrelated scenes side by side as one frame;
+    a config.yaml that is not YAML (or tagged) would be a traceback."""
+    import shutil
+
+    from omegaconf import OmegaConf
+
+    other, broken = tmp_path / "other", tmp_path / "broken"
+    shutil.copytree(runs / "p0", other)
+    shutil.copytree(runs / "p0", broken)
+    cfg = OmegaConf.load(other / "config.yaml")
+    cfg.data.seeds.test = int(cfg.data.seeds.test) + 1
+    OmegaConf.save(cfg, other / "config.yaml")
+    (broken / "config.yaml").write_text("data: !!python/object/apply:os.system ['true']\n  - [\n")
+    for argv, says in (([str(runs / "p0"), str(other)], "come from different worlds"), ([str(broken)], "cannot be read")):
+        capsys.readouterr()
+        assert main(["show", *argv, f"out={tmp_path / 'pictures'}"]) == 2
+        err = capsys.readouterr().err.strip()
+        assert says in err and len(err.splitlines()) == 1

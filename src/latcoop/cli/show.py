@@ -100,17 +100,35 @@ def choose_frames(runs: list[Predictions], options: dict[str, Any]) -> list[int]
     return [index for drop, index in sorted((d, i) for d, i in loss if np.isfinite(d))[::-1][:count]]
 
 
+def run_config(run: Predictions) -> Any:
+    """The config.yaml of a predict run's folder; one-line DataError when it is missing or unreadable."""
+    config = run.path.parent / "config.yaml"
+    if not config.is_file():
+        raise DataError(f"{config} is missing: `latcoop show` re-reads the grids through the run's config; pass a predict run folder.")
+    try:
+        return OmegaConf.load(config)
+    except Exception as err:  # malformed YAML, or a tag the safe loader refuses
+        raise DataError(f"{config} cannot be read ({type(err).__name__}); it is not the config `latcoop predict` wrote.") from None
+
+
+def check_one_world(runs: list[Predictions]) -> None:
+    """Runs drawn side by side must show the same scenes: their worlds' fingerprints must agree."""
+    from latcoop.run.results import world_fingerprint
+
+    worlds = {run.path.parent: world_fingerprint(OmegaConf.to_container(run_config(run).data, resolve=True)) for run in runs}
+    if len(set(worlds.values())) > 1:
+        listed = ", ".join(f"{folder} ({world})" for folder, world in worlds.items())
+        raise DataError(f"These predict runs come from different worlds, so their frames are different scenes: {listed}. "
+                        "Show runs of one world together.")
+
+
 class Grids:
     """The ego's and the neighbours' (warped) occupied cells of a run's samples, from its data."""
 
     def __init__(self, run: Predictions) -> None:
         from latcoop.run.build import build_datamodule
 
-        config = run.path.parent / "config.yaml"
-        if not config.is_file():
-            raise DataError(f"{config} is missing: `latcoop show` re-reads the grids through the run's config; pass a predict run folder.")
-        cfg = OmegaConf.load(config)
-        self.datamodule = build_datamodule(cfg)
+        self.datamodule = build_datamodule(run_config(run))
         self.datamodule.setup("predict")
         self.range_m = self.datamodule.range_m
 
@@ -132,6 +150,7 @@ def show_main(rest: list[str]) -> int:
     paths, options = parse(rest)
     runs = [load_predictions(p) for p in paths]
     out = writable_folder(options.get("out", Path(runs[0].path).parent / "pictures"), "out")  # before any drawing
+    check_one_world(runs)
     learnt = [run for run in runs if "links" in run.frames[0]]
     if options.get("features") == "true" and not learnt:
         check_features(runs[0])
