@@ -58,6 +58,13 @@ CASES = {
     "negative largest latency": (["fit", *QUICK, "latency.max_tau=-1"], "latency.max_tau=-1"),
     "zero frame period": (["fit", *QUICK, "latency.frame_s=0"], "latency.frame_s=0"),
     "learning rate nan": (["fit", *QUICK, "model.lr=nan"], "model.lr=nan: it must be a positive number"),
+    # latcoop config makes the checks fit makes (it printed Hydra's raw block, or the config as typed)
+    "config with a misspelt key": (["config", "trainer.max_epoch=1"], "did you mean trainer.max_epochs="),
+    "config with a misspelt group": (["config", "compensater=syncnet"], "did you mean compensator="),
+    "config with a switch that is not a boolean": (["config", "untrained=maybe"], "untrained='maybe'"),
+    "config with a component boolean that is not one": (["config", "compensator=bev_flow", "compensator.ego=no"],
+                                                          "compensator.ego='no' (str) does not fit the expected type bool"),
+    "a nan argument": (["fit", *QUICK, "compensator=bev_flow", "compensator.max_flow=nan"], "compensator.max_flow=nan is not a number"),
     "negative learning rate": (["fit", *QUICK, "model.lr=-1"], "model.lr=-1: it must be a positive number"),
     "zero grid cell": (["fit", "data=tiny", "data.grid.cell=0", "logger=none", "trainer=debug"], "data.grid.cell=0: it must be a positive"),
     "a misspelt group added with +": (["fit", *QUICK, "+chanel.tau=5"], "adds 'chanel', which nothing reads"),

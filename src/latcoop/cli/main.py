@@ -65,6 +65,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         if task:  # Lightning's DDP re-runs `latcoop <overrides> task=<task>` once per extra GPU process
             return run_hydra(task, [a for a in args if not a.startswith("task=")])
         if command == "config":
+            check_config(rest)
             return run_hydra("fit", ["--cfg", "job", *rest])
         if command == "plugins":
             from latcoop.cli.plugins_table import print_plugins
@@ -243,6 +244,22 @@ def _check_trained_key(override, parsed: list, choices: list[str], groups: dict[
     )
 
 
+def check_config(overrides: list[str]) -> None:
+    """`latcoop config` makes the checks `fit` makes before it prints: misspelt groups and keys,
+    and every value the composed config holds (latcoop.run.validate)."""
+    from hydra.errors import HydraException
+
+    from latcoop.run.compose import compose_config
+    from latcoop.run.validate import validate_config
+
+    check_choices(overrides, keys=True)
+    try:
+        cfg = compose_config(overrides)
+    except HydraException:
+        return  # Hydra's own message follows, when it prints
+    validate_config(cfg)
+
+
 def run_hydra(task: str, rest: list[str]) -> int:
     """Run a Hydra job (or multirun) of ``task`` with the given overrides."""
     import hydra
@@ -252,7 +269,7 @@ def run_hydra(task: str, rest: list[str]) -> int:
 
     multirun = any(a in MULTIRUN_FLAGS for a in rest)
     overrides = [a for a in rest if a not in MULTIRUN_FLAGS]
-    check_choices(overrides, keys=True)
+    check_choices([o for o in overrides if "=" in o or o.startswith("~")], keys=True)  # not --cfg's value
     check_launcher(overrides, multirun)
     overrides = resume_overrides(task, overrides, multirun)
     created = None

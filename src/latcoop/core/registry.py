@@ -181,8 +181,9 @@ def _matches(value: Any, annotation: Any) -> bool:
     return True
 
 
-def check_arguments(factory: Callable, args: Mapping[str, Any], where: str, prefix: str = "") -> None:
-    """Fail with one clear message if ``args`` do not fit ``factory``'s signature."""
+def check_arguments(factory: Callable, args: Mapping[str, Any], where: str, prefix: str = "", complete: bool = True) -> None:
+    """Fail with one clear message if ``args`` do not fit ``factory``'s signature (``complete``
+    false: arguments the builder adds itself may be missing)."""
     target = factory.__init__ if inspect.isclass(factory) else factory
     signature = inspect.signature(target)
     params = {n: p for n, p in signature.parameters.items() if n != "self"}
@@ -195,15 +196,17 @@ def check_arguments(factory: Callable, args: Mapping[str, Any], where: str, pref
             f"Its arguments are: {', '.join(accepted)}."
         )
     missing = [n for n in accepted if params[n].default is inspect.Parameter.empty and n not in args]
-    if missing:
+    if missing and complete:
         raise ConfigError(f"{where} needs {', '.join(missing)}; add them to its config.")
     try:
         hints = typing.get_type_hints(target)
     except Exception:  # unresolvable forward references: skip type checks rather than fail
         hints = {}
     for key, value in args.items():
+        shown = f"{prefix}.{key}" if prefix else key
+        if isinstance(value, float) and value != value:
+            raise ConfigError(f"{where}: {shown}=nan is not a number a run can use. Fix the override or the YAML.")
         if key in hints and not _matches(value, hints[key]):
-            shown = f"{prefix}.{key}" if prefix else key
             raise ConfigError(
                 f"{where}: {shown}={value!r} ({type(value).__name__}) does not fit the expected type "
                 f"{_type_name(hints[key])}. Fix the override or the YAML."
