@@ -142,7 +142,7 @@ def test_the_presets_hold_the_published_errors_and_the_root_default_is_exact_pos
 
 BAD = [
     ("gaussian", {"std_x_m": -0.1}, r"^pose_error\.std_x_m=-0\.1 is not a standard deviation in metres: .*pose_error\.std_x_m=0\.2"),
-    ("gaussian", {"std_y_m": float("nan")}, r"^pose_error\.std_y_m=nan is not a standard deviation in metres"),
+    ("gaussian", {"std_y_m": float("nan")}, r"pose_error\.std_y_m=nan is not a number a run can use"),  # any argument's nan
     ("drift", {"std_yaw_deg": -1}, r"^pose_error\.std_yaw_deg=-1 is not a standard deviation in degrees"),
     ("drift", {"time_constant_s": 0}, r"^pose_error\.time_constant_s=0 is not a time constant in seconds: give a finite number > 0"),
     ("drift", {"time_constant_s": -2.0}, r"^pose_error\.time_constant_s=-2\.0 is not a time constant in seconds.*pose_error=gaussian"),

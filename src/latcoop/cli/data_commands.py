@@ -13,6 +13,7 @@ import numpy as np
 import torch
 
 from latcoop.core.errors import ConfigError
+from latcoop.core.files import atomic_write, writable_folder
 from latcoop.data.groundtruth import ground_truth
 from latcoop.data.synthetic.datamodule import SyntheticDataModule
 from latcoop.data.world.boxes import corners, relative_pose
@@ -36,10 +37,19 @@ def generate(cfg_data: Any) -> list[Path]:
     return _module(cfg_data).prepare_data()
 
 
+IMAGE_SUFFIXES = (".png", ".pdf", ".svg", ".jpg")
+
+
 def show(cfg_data: Any, out: Path, scene: int = 0, t: Optional[int] = None, tau: int = 5, split: str = "test") -> Path:
     """Write a PNG of one scene at frame ``t`` (default: the last): the town with every agent's
     points and the ground truth; the ego's (agent 0) grid with its nearest neighbour's view at t
     warped in; and the same with that neighbour's view delayed by ``tau`` frames."""
+    out = Path(out)
+    if not out.suffix:
+        out = out.with_suffix(".png")  # what matplotlib would write, said in the "wrote" line
+    if out.suffix.lower() not in IMAGE_SUFFIXES:
+        raise ConfigError(f"out={out}: a picture is written as {', '.join(IMAGE_SUFFIXES)}; name the file with one of them.")
+    writable_folder(out.parent, "out")
     import matplotlib
 
     matplotlib.use("Agg")
@@ -109,9 +119,7 @@ def show(cfg_data: Any, out: Path, scene: int = 0, t: Optional[int] = None, tau:
     shift = np.linalg.norm(data["car_boxes"][t, moving, :2] - data["car_boxes"][t - tau, moving, :2], axis=-1).mean()
     fig.suptitle(f"Moving cars travel {shift:.1f} m on average in tau={tau} frames: the delayed view puts them in the wrong place")
     fig.tight_layout()
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
+    atomic_write(out, lambda tmp: fig.savefig(tmp, format=out.suffix[1:].lower(), dpi=110))
     plt.close(fig)
     if not math.isfinite(float(shift)):  # pragma: no cover - a scene always has moving cars
         raise ConfigError("The scene has no moving cars to show.")

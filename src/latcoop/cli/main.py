@@ -25,6 +25,7 @@ from __future__ import annotations
 import difflib
 import gc
 import logging
+import os
 import sys
 import warnings
 from collections.abc import Sequence
@@ -47,6 +48,9 @@ _failures: list[str] = []
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Entry point of the console script; returns the exit status (0 ok, 1 Hydra error, 2 user error)."""
     args = list(sys.argv[1:] if argv is None else argv)
+    for variable in ("LATCOOP_RUNS", "LATCOOP_CACHE"):  # set but empty means unset, not the working folder
+        if os.environ.get(variable) == "":
+            del os.environ[variable]
     if not args or args[0] in ("-h", "--help", "help"):
         print(__doc__)
         return 0

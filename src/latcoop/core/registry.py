@@ -214,6 +214,14 @@ def check_arguments(factory: Callable, args: Mapping[str, Any], where: str, pref
 
 
 def _type_name(annotation: Any) -> str:
+    """A type hint as a reader wants it: ``bool``, ``int or None``, ``one of '32-true', '16-mixed'``."""
+    origin = typing.get_origin(annotation)
+    if origin in (Union, types.UnionType):
+        return " or ".join(dict.fromkeys(_type_name(a) for a in typing.get_args(annotation)))
+    if origin is typing.Literal:
+        return "one of " + ", ".join(repr(v) for v in typing.get_args(annotation))
+    if annotation is type(None):
+        return "None"
     return getattr(annotation, "__name__", None) or str(annotation).replace("typing.", "")
 
 

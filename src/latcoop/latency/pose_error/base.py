@@ -98,10 +98,12 @@ def perturb(poses: np.ndarray, errors: np.ndarray) -> np.ndarray:
 
 
 def check_std(value: float, key: str, unit: str) -> float:
-    """A standard deviation must be a finite number >= 0."""
-    if not (is_number(value) and value >= 0):
+    """A standard deviation must be a finite number >= 0, and within what a pose can be wrong by
+    (100 m, 180 degrees: beyond that the error's square overflows into nan losses)."""
+    if not (is_number(value) and 0 <= value <= (180.0 if unit == "degrees" else 100.0)):
         raise ConfigError(
-            f"pose_error.{key}={value!r} is not a standard deviation in {unit}: give a finite number >= 0 "
+            f"pose_error.{key}={value!r} is not a standard deviation in {unit}: give a number from 0 to "
+            f"{180 if unit == 'degrees' else 100} "
             f"(e.g. pose_error.{key}=0.2; 0 turns that axis off)."
         )
     return float(value)
