@@ -15,10 +15,10 @@ def console_handler() -> logging.Handler:
 
 def format_metric(name: str, value: float) -> str:
     """A metric as the documents write it: AP in per cent (``ap@0.5`` 0.7598 -> ``76.0 %``), byte
-    counts as whole numbers (``131,072``), anything else to four decimals."""
+    and frame counts as whole numbers (``131,072``), anything else to four decimals."""
     leaf = name.split("/", 1)[-1]  # without the stage: ap@0.5, ap@0.5/0-10m, bytes_per_message
     if leaf.startswith("ap@"):
         return f"{100 * value:.1f} %"
-    if leaf.startswith("bytes"):
+    if leaf.startswith(("bytes", "frames")):
         return f"{round(value):,}"
     return f"{value:.4f}"
