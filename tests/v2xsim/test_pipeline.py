@@ -44,10 +44,15 @@ def test_paper_preset_trains_one_step_on_the_fixture(v2xsim, tmp_path, isolated_
 
 
 def test_paper_preset_has_the_paper_setting(capsys):
+    """The paper's setting; the hardware is the user's to name (the paper's: one GPU, trainer=gpu)."""
     assert main(["config", "experiment=paper_v2xsim"]) == 0
     out = capsys.readouterr().out
-    for line in ("cell: 0.25", "z_cells: 13", "channels: 256", "compression: 2", "history: 3", "every_n_epochs: 10", "precision: 16-mixed"):
+    for line in ("cell: 0.25", "z_cells: 13", "channels: 256", "compression: 2", "history: 3", "every_n_epochs: 10"):
         assert line in out, line
+    assert "precision: 32-true" in out and "max_epochs: 120" in out
+    assert main(["config", "experiment=paper_v2xsim", "trainer=gpu"]) == 0
+    out = capsys.readouterr().out
+    assert "precision: 16-mixed" in out and "max_epochs: 120" in out
 
 
 def test_missing_root_through_the_cli_is_one_clear_line(capsys, tmp_path):
