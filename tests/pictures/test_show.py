@@ -109,3 +109,8 @@ def test_runs_of_different_worlds_or_an_unreadable_config_are_one_line(runs, tmp
         assert main(["show", *argv, f"out={tmp_path / 'pictures'}"]) == 2
         err = capsys.readouterr().err.strip()
         assert says in err and len(err.splitlines()) == 1
+
+
+def test_help_is_the_usage_not_a_run(capsys):
+    assert main(["show", "--help"]) == 0
+    assert "latcoop show RUN [RUN ...]" in capsys.readouterr().out

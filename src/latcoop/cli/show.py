@@ -147,6 +147,9 @@ def show_main(rest: list[str]) -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    if any(a in ("-h", "--help") for a in rest):
+        print(__doc__)
+        return 0
     paths, options = parse(rest)
     runs = [load_predictions(p) for p in paths]
     out = writable_folder(options.get("out", Path(runs[0].path).parent / "pictures"), "out")  # before any drawing
