@@ -51,12 +51,11 @@ def zoo_names(value, folders: dict[str, str]):
         return {k: zoo_names(v, folders) for k, v in value.items()}
     if isinstance(value, list):
         return [zoo_names(v, folders) for v in value]
-    if isinstance(value, str):
+    if isinstance(value, str) and value.endswith(".ckpt"):
         for folder, name in folders.items():
-            for ckpt in ("last.ckpt", "best"):
-                if folder in value and ckpt in value:
-                    key, sep, _ = value.partition("=")
-                    return f"{key}={PREFIX}{name}" if sep and "/" not in key else f"{PREFIX}{name}"
+            if folder in value:  # a bare path, or an override key=path
+                key, sep, _ = value.partition("=")
+                return f"{key}={PREFIX}{name}" if sep and "/" not in key else f"{PREFIX}{name}"
     return value
 
 
