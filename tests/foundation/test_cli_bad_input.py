@@ -68,6 +68,7 @@ CASES = {
                                      "pose_error.std_x_m=1e+308 is not a standard deviation in metres"),
     "an unknown precision": (["fit", *QUICK, "trainer.precision=int4"], "trainer.precision='int4' (str) does not fit the expected type one of"),
     "a picture of an unknown format": (["data", "show", "data=tiny", "out=scene.xyz"], "out=scene.xyz: a picture is written as .png"),
+    "a key of another channel": (["fit", *QUICK, "channel.tau=5"], "it belongs to channel=fixed: add channel=fixed to the command"),
     "a nan argument": (["fit", *QUICK, "compensator=bev_flow", "compensator.max_flow=nan"], "compensator.max_flow=nan is not a number"),
     "negative learning rate": (["fit", *QUICK, "model.lr=-1"], "model.lr=-1: it must be a positive number"),
     "zero grid cell": (["fit", "data=tiny", "data.grid.cell=0", "logger=none", "trainer=debug"], "data.grid.cell=0: it must be a positive"),

@@ -204,10 +204,30 @@ def _check_keys(parsed: list, groups: dict[str, list[str]], roots: set[str]) -> 
         _check_trained_key(o, parsed, choices, groups)
         close = difflib.get_close_matches(leaf, [str(k) for k in node.keys()], n=1, cutoff=0.6)
         hint = f"; did you mean {parent + '.' if parent else ''}{close[0]}=" if close else ""
+        owners = _options_with_key(parent, leaf, groups) if "." not in parent else []
+        if owners:  # `channel.tau=5` while the channel is exponential: the key of another option
+            raise LatcoopError(
+                f"'{key}' is not a key of the {parent} this command composes ({parent}={node.get('name', '?')}); it belongs "
+                f"to {', '.join(f'{parent}={o}' for o in owners)}: add {parent}={owners[0]} to the command."
+            )
         raise LatcoopError(
             f"'{key}' is not a config key{hint}? `latcoop config` prints every key (a '+' would add a key "
             "that nothing reads)."
         )
+
+
+def _options_with_key(group: str, key: str, groups: dict[str, list[str]]) -> list[str]:
+    """The options of config group ``group`` whose YAML states ``key`` (and so take it)."""
+    from latcoop.core.presets import preset
+
+    found = []
+    for option in groups.get(group, []):
+        try:
+            if key in preset(group, option):
+                found.append(option)
+        except Exception:  # a preset that needs the full config to load is not a candidate
+            continue
+    return found
 
 
 def _check_trained_key(override, parsed: list, choices: list[str], groups: dict[str, list[str]]) -> None:
