@@ -68,6 +68,8 @@ CASES = {
                                      "pose_error.std_x_m=1e+308 is not a standard deviation in metres"),
     "an unknown precision": (["fit", *QUICK, "trainer.precision=int4"], "trainer.precision='int4' (str) does not fit the expected type one of"),
     "a picture of an unknown format": (["data", "show", "data=tiny", "out=scene.xyz"], "out=scene.xyz: a picture is written as .png"),
+    "an AP the checkpoint monitors but nothing computes": (["fit", *QUICK, "metric.iou_thresholds=[0.3,0.7]"],
+                                                           "monitors val/ap@0.5, but metric.iou_thresholds=[0.3, 0.7] does not compute it"),
     "a key of another channel": (["fit", *QUICK, "channel.tau=5"], "it belongs to channel=fixed: add channel=fixed to the command"),
     "a nan argument": (["fit", *QUICK, "compensator=bev_flow", "compensator.max_flow=nan"], "compensator.max_flow=nan is not a number"),
     "negative learning rate": (["fit", *QUICK, "model.lr=-1"], "model.lr=-1: it must be a positive number"),

@@ -178,6 +178,20 @@ def _cause(err: BaseException) -> str:
     return f"{type(err).__name__}: {err}"
 
 
+def check_monitored(callbacks: list, cfg: DictConfig) -> None:
+    """A callback that monitors an AP (the checkpoint's ``val/ap@0.5``) needs that IoU among
+    ``metric.iou_thresholds``; otherwise Lightning fails only after the first epoch's validation."""
+    thresholds = [float(x) for x in (cfg.get("metric") or {}).get("iou_thresholds") or []]
+    for callback in callbacks:
+        monitor = str(getattr(callback, "monitor", None) or "")
+        if "/ap@" in monitor and thresholds and float(monitor.rsplit("@", 1)[1]) not in thresholds:
+            raise ConfigError(
+                f"The checkpoint callback monitors {monitor}, but metric.iou_thresholds={thresholds} does not compute it: "
+                f"add {monitor.rsplit('@', 1)[1]} to metric.iou_thresholds, or set "
+                f"callbacks.model_checkpoint.monitor=val/ap@{thresholds[0]:g}."
+            )
+
+
 def build_trainer(cfg: DictConfig) -> L.Trainer:
     """A Lightning Trainer with the configured callbacks and loggers plus the progress display."""
     args = plain(cfg.trainer)
@@ -193,6 +207,8 @@ def build_trainer(cfg: DictConfig) -> L.Trainer:
     if not loggers:  # nothing to report learning rates to (logger=none)
         callbacks = [c for c in callbacks if not isinstance(c, LearningRateMonitor)]
     registry.check_arguments(L.Trainer, args, where="trainer", prefix="trainer")
+    if cfg.get("task") == "fit":  # an evaluation saves no checkpoint
+        check_monitored(callbacks, cfg)
     if not any(hasattr(c, "monitor") for c in callbacks):
         args.setdefault("enable_checkpointing", False)
     # latcoop's start line gives the parameter count; Lightning's table comes with verbose=true
