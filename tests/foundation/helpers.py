@@ -10,11 +10,9 @@ from pathlib import Path
 from types import ModuleType
 
 import shapely
-from hydra import compose, initialize_config_module
-from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig, open_dict
+from omegaconf import DictConfig
 
-from latcoop.core.searchpath import register_search_path
+from latcoop.run.compose import compose_config as latcoop_compose
 
 # A fit of seconds on the tiny world: two training batches, one validation batch, no logger or test.
 TINY_FIT = ["data=tiny", "logger=none", "trainer.max_epochs=1", "trainer.limit_train_batches=2",
@@ -31,16 +29,8 @@ def benchmark_script(name: str) -> ModuleType:
 
 
 def compose_config(overrides: list[str], output_dir: Path) -> DictConfig:
-    """The composed run config with a Hydra runtime set, so ${hydra:...} resolves."""
-    register_search_path()
-    with initialize_config_module("latcoop.conf", version_base="1.3"):
-        cfg = compose("config", overrides=overrides, return_hydra_config=True)
-    with open_dict(cfg):
-        cfg.hydra.runtime.output_dir = str(output_dir)
-    HydraConfig.instance().set_config(cfg)
-    with open_dict(cfg):
-        del cfg["hydra"]
-    return cfg
+    """The composed run config with ``output_dir`` as its run folder, so ${hydra:...} resolves."""
+    return latcoop_compose(overrides, run_dir=output_dir)
 
 
 def box_polygon(box) -> shapely.Polygon:
