@@ -88,10 +88,16 @@ def message_bytes(cfg: Any) -> Optional[int]:
     encoder = OmegaConf.to_container(cfg.encoder, resolve=True)
     if "channels" not in encoder or "stride" not in encoder:
         return None
-    channels = int(encoder["channels"]) // 2 ** int(encoder.get("compression", 0))
+    channels, extra = int(encoder["channels"]) // 2 ** int(encoder.get("compression", 0)), 0
     compensator = cfg.get("compensator")
     if compensator is not None and compensator.get("name") is not None:  # what a compensator adds to the message
-        sent = getattr(REGISTRY.get("compensator", compensator.name), "sent_channels", None)
-        channels += sent(OmegaConf.to_container(compensator, resolve=True)) if sent is not None else 0
+        cls, args = REGISTRY.get("compensator", compensator.name), OmegaConf.to_container(compensator, resolve=True)
+        sent = getattr(cls, "sent_channels", None)
+        channels += sent(args) if sent is not None else 0
+        boxes = getattr(cls, "sends_boxes", None)
+        if boxes is not None and boxes(args):  # the sender's own detections beside its features
+            if cfg.head.get("max_detections") is None:
+                return None
+            extra = boxes_message_bytes(int(cfg.head.max_detections))
     side = cells // int(encoder["stride"])
-    return feature_message_bytes(channels, side, side, encoder.get("precision", "float32"))
+    return feature_message_bytes(channels, side, side, encoder.get("precision", "float32")) + extra

@@ -10,8 +10,9 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
-from latcoop.core.records import CollabBatch, Compensated
+from latcoop.core.records import CollabBatch, Compensated, Detections
 from latcoop.core.tensors import put_rows
+from latcoop.geometry.boxes import transform_boxes
 from latcoop.geometry.warp import vectors_to_ego, warp_to_ego
 from latcoop.model.pipelines.base import Pipeline
 
@@ -76,8 +77,29 @@ class IntermediatePipeline(Pipeline):
             sent_velocity = self.compensator.sender(batch.history_bev[:, :, -k:][mask], grid_poses, self.range_m)
             velocity = vectors_to_ego(sent_velocity, grid_poses[:, -1], self.range_m)
             return self.compensator(received, batch.tau[mask], link_ego, velocity=velocity), None
+        if getattr(self.compensator, "reads_boxes", False):  # each sender's own detections of its frames
+            boxes = self.sender_boxes(batch.history_bev[:, :, -received.shape[1]:][mask], poses)
+            return self.compensator(received, batch.tau[mask], link_ego, boxes=boxes), None
         attention_fn = self.fuser.attention if self.fuser.has_attention else None
         return self.compensator(received, batch.tau[mask], link_ego, attention_fn), None
+
+    def sender_boxes(self, grids: Tensor, poses: Tensor) -> Detections:
+        """What each sender detects alone in each of its k frames ``grids`` [E, k, Z, H, W] (this
+        model's encoder and head with no neighbour, as the sender runs it), in the ego's frame now
+        (``poses`` [E*k, 3]): boxes [E, k, D, 5], scores and mask [E, k, D]. The sender's own
+        computation: no gradient, and batch norm in inference mode."""
+        e, k = grids.shape[:2]
+        modes = (self.encoder.training, self.head.training)
+        self.encoder.eval(), self.head.eval()
+        try:
+            with torch.no_grad():
+                encoded = self.encoder(grids.flatten(0, 1))
+                alone = self.head.decode(self.head(encoded.feature, encoded.skips))
+        finally:
+            self.encoder.train(modes[0]), self.head.train(modes[1])
+        d = alone.boxes.shape[1]
+        boxes = transform_boxes(alone.boxes, poses).view(e, k, d, 5)
+        return Detections(boxes=boxes, scores=alone.scores.view(e, k, d), mask=alone.mask.view(e, k, d))
 
     def targets(self, batch: CollabBatch, out: dict[str, Any]) -> dict[str, Optional[Tensor]]:
         """What the neighbours would have sent with no latency (computed once per batch, no gradient):

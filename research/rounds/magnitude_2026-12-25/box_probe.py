@@ -1,0 +1,54 @@
+"""box_flow on the frozen DiscoNet (N val batches, fixed tau): with the senders' own detections,
+and with their ground-truth boxes instead (perfect detections: what the tracker alone allows).
+Overrides after the tau go to compose (e.g. compensator.min_speed=0).
+
+    python research/rounds/magnitude_2026-12-25/box_probe.py <DiscoNet checkpoint> <tau> [overrides]
+"""
+import os
+import sys
+
+import torch
+from hydra import compose, initialize_config_dir
+
+from latcoop.core.records import Detections
+from latcoop.core.searchpath import conf_root, register_search_path
+from latcoop.geometry.boxes import transform_boxes
+from latcoop.run.build import build_datamodule, build_model
+
+register_search_path()
+ckpt, tau = sys.argv[1], sys.argv[2]
+N = int(os.environ.get("N", 10))
+with initialize_config_dir(config_dir=str(conf_root()), version_base=None):
+    cfg = compose("config", overrides=["method=disconet_box_flow", "data=default", "data.batch_size=8", "channel=fixed", f"channel.tau={tau}", *sys.argv[3:]])
+model = build_model(cfg).eval()
+missing = model.load_state_dict(torch.load(ckpt, map_location="cpu", weights_only=False)["state_dict"], strict=False)
+print("fresh tensors:", missing.missing_keys)
+dm = build_datamodule(cfg); dm.setup("validate")
+batches = [b for _, b in zip(range(N), dm.val_dataloader())]
+pipeline = model.pipeline
+detected = pipeline.sender_boxes
+
+
+def ap(mode):
+    metric = model.metrics["val"]; metric.reset()
+    pipeline.bypass = mode == "none"
+    with torch.no_grad():
+        for b in batches:
+            if mode == "truth":
+                m = b.neighbour_mask
+                k = b.history_gt_boxes.shape[2]
+                poses = b.history_pose[:, :, -k:][m].flatten(0, 1)
+                gt = b.history_gt_boxes[m]  # [E, k, M, 5] in each sender's frame
+                boxes = transform_boxes(gt.flatten(0, 1), poses).view_as(gt)
+                mask = b.history_gt_mask[m]
+                pipeline.sender_boxes = lambda g, p, d=Detections(boxes=boxes, scores=mask.float(), mask=mask): d
+            else:
+                pipeline.sender_boxes = detected
+            metric.update(model.detect(b, model(b)), b.gt_boxes, b.gt_mask)
+    pipeline.sender_boxes = detected
+    pipeline.bypass = False
+    return {k: round(float(v) * 100, 1) for k, v in metric.compute().items() if k in ("ap@0.5", "ap@0.7")}
+
+
+for mode in ("none", "detected", "truth"):
+    print(mode, ap(mode), flush=True)
