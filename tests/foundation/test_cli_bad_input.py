@@ -75,6 +75,8 @@ CASES = {
     "negative learning rate": (["fit", *QUICK, "model.lr=-1"], "model.lr=-1: it must be a positive number"),
     "zero grid cell": (["fit", "data=tiny", "data.grid.cell=0", "logger=none", "trainer=debug"], "data.grid.cell=0: it must be a positive"),
     "a misspelt group added with +": (["fit", *QUICK, "+chanel.tau=5"], "adds 'chanel', which nothing reads"),
+    "evaluating no batch": (["predict", *QUICK, "untrained=true", "trainer.limit_predict_batches=0"],
+                            "trainer.limit_predict_batches=0 predicts no batch at all"),
     # the compensator-bypass switch is for evaluation only
     "fit with the compensator bypassed": (["fit", *QUICK, "compensator=bev_flow", "model.bypass_compensator=true"],
                                           "model.bypass_compensator=true is for evaluating a checkpoint"),
@@ -184,3 +186,54 @@ def test_a_resume_refuses_overrides_it_cannot_apply(capsys, isolated_runs, tmp_p
     _check(["fit", *QUICK, "fuser=mean", "model.lr=0.5", "seed=999", f"resume={run}"],
            "model.lr=0.5 seed=999 would not apply to the resumed run", capsys, isolated_runs)
     assert main(["fit", *QUICK, "fuser=mean", "trainer.max_epochs=2", f"resume={run}"]) == 0
+
+
+def test_a_failed_point_of_a_multirun_leaves_no_folder(capsys, isolated_runs):
+    """channel.tau=1,-3: the good point's run stays; the bad one is one line and leaves nothing."""
+    assert main(["fit", "-m", *QUICK, "channel=fixed", "channel.tau=1,-3"]) == 2
+    err = capsys.readouterr().err
+    assert "latcoop: error: channel.tau=-3" in err and "Traceback" not in err
+    points = sorted(p.name.split("_")[0] for p in isolated_runs.rglob("*channel.tau=*") if p.is_dir())
+    assert points == ["0"] and len(list(isolated_runs.rglob("results.json"))) == 1
+
+
+def test_a_scene_file_that_is_a_folder_is_one_line(capsys, tmp_path):
+
+    assert main(["data", "generate", "data=tiny", f"data.cache_dir={tmp_path}"]) == 0
+    scene = sorted(tmp_path.rglob("test-*.npz"))[0]
+    scene.unlink()
+    scene.mkdir()
+    assert main(["data", "generate", "data=tiny", f"data.cache_dir={tmp_path}"]) == 2
+    err = capsys.readouterr().err
+    assert f"latcoop: error: The scene cache path '{scene}' is a folder" in err and "Traceback" not in err
+
+
+def test_no_home_and_no_cache_setting_is_one_line(capsys, monkeypatch):
+    monkeypatch.delenv("HOME", raising=False)
+    monkeypatch.delenv("LATCOOP_CACHE", raising=False)
+    assert main(["data", "generate", "data=tiny"]) == 2
+    err = capsys.readouterr().err
+    assert "latcoop: error: HOME is not set" in err and "LATCOOP_CACHE" in err
+
+
+def test_garbage_in_a_checkpoint_is_called_corrupt(capsys, isolated_runs, tmp_path):
+    """Random bytes after a pickle header: corrupt, not "could run code"."""
+    ckpt = tmp_path / "noise.ckpt"
+    ckpt.write_bytes(b"\x80\x02" + bytes(range(256)) * 8)
+    _check(["test", *QUICK, f"ckpt_path={ckpt}"], "it is corrupt or not a checkpoint", capsys, isolated_runs)
+    assert "could run code" not in capsys.readouterr().err
+
+
+def test_a_checkpoint_on_data_with_another_grid_names_the_grid(capsys, isolated_runs, tmp_path):
+    assert main(["fit", *QUICK, f"hydra.run.dir={tmp_path / 'trained'}"]) == 0
+    ckpt = tmp_path / "trained" / "checkpoints" / "last.ckpt"
+    _check(["test", "data=tiny", "logger=none", f"ckpt_path={ckpt}"],
+           "data=tiny gives other grids than checkpoint", capsys, isolated_runs)
+
+
+def test_report_only_of_an_empty_folder_is_one_line_before_any_work(capsys, tmp_path):
+    from latcoop.bench.benchmark import main as benchmark
+
+    out = tmp_path / "out"
+    assert benchmark(["--preset", "quick", "--report-only", "--runs", str(tmp_path / "none"), "--out", str(out)]) == 2
+    assert "--report-only found no finished step" in capsys.readouterr().err and not out.exists()

@@ -197,6 +197,13 @@ def main(argv: list[str] | None = None) -> int:
     missing: list[str] = []
     if args.report_only:
         missing = [name for name, step_args in plan if not finished(step_args)]
+        if len(missing) == len(plan):  # before the world statistics, which generate the scenes
+            print(
+                f"latcoop: error: --report-only found no finished step of preset {args.preset} under {runs}: run the "
+                "benchmark first, or point --runs at the folder that holds its runs.",
+                file=sys.stderr,
+            )
+            return 2
         print(f"report only; not run yet: {', '.join(missing) or 'none'}", flush=True)
         walls = {name: recorded_wall(a) for name, a in plan if name not in missing}
         reused = set(walls)

@@ -315,6 +315,10 @@ def run_hydra(task: str, rest: list[str]) -> int:
         except LatcoopError as err:
             _failures.append(str(err))
             print_error(str(err))
+            from hydra.core.hydra_config import HydraConfig
+
+            # a failed point of a multirun leaves no half-written folder beside the good ones
+            _discard_unfinished(Path(HydraConfig.get().runtime.output_dir))
         finally:
             # A job's model, trainer and data module hold each other in reference cycles, which
             # Python's collector frees only when it next runs a full pass: in a multirun every

@@ -27,6 +27,8 @@ def load_checkpoint(path: str | Path, key: str = "ckpt_path") -> dict[str, Any]:
         # (latcoop's own checkpoints hold nothing else)
         checkpoint = torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as err:
+        if "Unsupported global" not in str(err):  # garbage that starts like a pickle, not a refused object
+            raise DataError(f"Checkpoint {path} cannot be read (not a valid pickle); it is corrupt or not a checkpoint.") from err
         raise DataError(
             f"Checkpoint {path} was refused: it holds Python objects beyond tensors and plain data, and "
             "loading it could run code. latcoop's checkpoints never do; if you trust its source, load it "

@@ -21,9 +21,9 @@ from lightning.pytorch.utilities.model_summary import get_human_readable_count
 from lightning.pytorch.utilities.rank_zero import rank_zero_only
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from latcoop.core.errors import ConfigError
+from latcoop.core.errors import ConfigError, DataError
 from latcoop.core.files import atomic_write_text
-from latcoop.model.checkpoints import check_fits, load_checkpoint
+from latcoop.model.checkpoints import check_fits, load_checkpoint, stored_config
 from latcoop.model.predictions import write_predictions
 from latcoop.model.zoo import resolve
 from latcoop.run.build import build_datamodule, build_model, build_trainer
@@ -94,6 +94,12 @@ def fit(cfg: DictConfig) -> dict[str, Any]:
 def evaluate(cfg: DictConfig) -> dict[str, Any]:
     """``latcoop validate|test|predict``: a trained checkpoint (its own config recomposed) on one split."""
     task = cfg.task
+    limit = f"limit_{'val' if task == 'validate' else task}_batches"
+    if cfg.trainer.get(limit) in (0, 0.0):
+        raise ConfigError(
+            f"trainer.{limit}=0 {task}s no batch at all: pass a positive count (or a fraction of the split), "
+            "or leave it out for the whole split."
+        )
     if not cfg.ckpt_path and not cfg.get("untrained", False):
         raise ConfigError(
             f"latcoop {task} needs a trained model: pass ckpt_path=<run folder>/checkpoints/last.ckpt "
@@ -144,11 +150,27 @@ def prepare(cfg: DictConfig, checkpoint: Optional[dict], warm_start: bool) -> Jo
     datamodule = build_datamodule(cfg)
     model = build_model(cfg, warm_start=warm_start)  # resuming needs init_lr_scale's groups
     if checkpoint is not None:
+        _check_same_input(cfg, checkpoint)
         check_fits(model, checkpoint["state_dict"], cfg.ckpt_path)
     quiet = not cfg.get("verbose", False)
     if quiet:
         _quiet_lightning()
     return Job(cfg, run_dir, datamodule, model, build_trainer(cfg), quiet)
+
+
+def _check_same_input(cfg: DictConfig, checkpoint: dict) -> None:
+    """DataError (one line) when the data's grid, which sets the encoder's input, is not the one the
+    checkpoint was trained on: the usual cause of a checkpoint that does not fit, named as such."""
+    theirs = stored_config(checkpoint, cfg.ckpt_path).get("data", {}).get("grid") or {}
+    ours = OmegaConf.to_container(cfg.data.get("grid") or {}, resolve=True)
+    differ = [k for k in ("z_cells", "range", "cell") if k in theirs and k in ours and theirs[k] != ours[k]]
+    if differ:
+        said = ", ".join(f"data.grid.{k}={ours[k]} (trained: {theirs[k]})" for k in differ)
+        chosen = HydraConfig.get().runtime.choices.get("data") or cfg.data.name
+        raise DataError(
+            f"data={chosen} gives other grids than checkpoint {cfg.ckpt_path} was trained on: {said}. "
+            "Evaluate it on data with the grid it was trained on, or train a model on this data."
+        )
 
 
 def announce(job: Job) -> None:

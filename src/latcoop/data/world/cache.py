@@ -43,7 +43,14 @@ class CorruptSceneWarning(UserWarning):
 
 def cache_root(cache_dir: str | os.PathLike | None = None) -> Path:
     """The cache root folder (created if needed); DataError naming the path if it cannot be used."""
-    chosen = cache_dir or os.environ.get("LATCOOP_CACHE") or Path.home() / ".cache" / "latcoop"
+    chosen = cache_dir or os.environ.get("LATCOOP_CACHE")
+    if not chosen:
+        if not os.environ.get("HOME"):  # Path.home() would fall back to the password file, or to '/'
+            raise DataError(
+                "HOME is not set, so the scene cache has no ~/.cache/latcoop: set LATCOOP_CACHE (or "
+                "data.cache_dir) to a writable folder."
+            )
+        chosen = Path.home() / ".cache" / "latcoop"
     root = Path(os.path.expanduser(str(chosen)))
     try:
         root.mkdir(parents=True, exist_ok=True)
@@ -129,6 +136,11 @@ def ensure_scene(
     """
     path = scene_path(root, cfg, split, split_seed, index)
     key, identity = cfg.key(), path.stem
+    if path.is_dir():  # no scene can be written there: regenerating would fail after the work
+        raise DataError(
+            f"The scene cache path '{path}' is a folder, not a scene file: remove it (the scene is then "
+            "generated again) or set data.cache_dir to another folder."
+        )
     if path.exists():
         try:
             scene = read_scene(path, key, identity)
