@@ -75,6 +75,9 @@ CASES = {
     "negative learning rate": (["fit", *QUICK, "model.lr=-1"], "model.lr=-1: it must be a positive number"),
     "zero grid cell": (["fit", "data=tiny", "data.grid.cell=0", "logger=none", "trainer=debug"], "data.grid.cell=0: it must be a positive"),
     "a misspelt group added with +": (["fit", *QUICK, "+chanel.tau=5"], "adds 'chanel', which nothing reads"),
+    "channel state probability": (["fit", "data=tiny", "logger=none", "trainer=debug", "channel=gilbert_elliott", "channel.p_good_to_bad=1.5"],
+                                  "channel.p_good_to_bad=1.5 must be a probability in [0, 1]"),
+    "channel with memory on data without links": (["fit", *QUICK, "channel=gilbert_elliott"], "needs each sample's scene, frame and agents"),
     "evaluating no batch": (["predict", *QUICK, "untrained=true", "trainer.limit_predict_batches=0"],
                             "trainer.limit_predict_batches=0 predicts no batch at all"),
     # the compensator-bypass switch is for evaluation only

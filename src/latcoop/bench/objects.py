@@ -27,6 +27,7 @@ SEEDS = (43, 44)
 SWEEPS = {
     "disconet": ("disconet", []),
     "disconet_bev_flow": ("bev_flow", []),
+    "disconet_box_flow": ("disconet", ["method=disconet_box_flow"]),  # no weights of its own: the frozen DiscoNet's
     "disconet_bev_flow_e2e": ("bev_flow_e2e", ["tag=e2e"]),
     "disconet_bev_flow_e2e_bypassed": ("bev_flow_e2e", ["tag=e2e", "model.bypass_compensator=true"]),
     "disconet_e2e": ("finetune_e2e", ["tag=e2e"]),
@@ -40,6 +41,7 @@ ALSO = ("disconet", "disconet_bev_flow", "disconet_bev_flow_e2e", "disconet_bev_
 ROWS = [
     ("disconet", "DiscoNet (`none`)"),
     ("disconet_bev_flow", "DiscoNet + `bev_flow`, two-stage (DiscoNet frozen)"),
+    ("disconet_box_flow", "DiscoNet + `box_flow` (the senders' tracked boxes; DiscoNet as it is)"),
     ("disconet_e2e", "DiscoNet fine-tuned under latency, no compensator (fair baseline)"),
     ("disconet_bev_flow_e2e_bypassed", "DiscoNet + `bev_flow` end to end, compensator bypassed"),
     ("disconet_bev_flow_e2e", "DiscoNet + `bev_flow` end to end (`experiment=bev_flow_e2e`)"),
@@ -47,8 +49,8 @@ ROWS = [
     ("late_kalman", "late fusion + `kalman`"),
     ("late_kalman_heading", "late fusion + `kalman` along the heading (`method=late_kalman_heading`)"),
 ]
-# (two-stage bev_flow bypassed is the frozen DiscoNet itself: the same weights)
-TWINS = {"disconet_bev_flow": "disconet", "disconet_bev_flow_e2e": "disconet_bev_flow_e2e_bypassed", "late_kalman": "late", "late_kalman_heading": "late"}
+# (two-stage bev_flow and box_flow bypassed are the frozen DiscoNet itself: the same weights)
+TWINS = {"disconet_bev_flow": "disconet", "disconet_box_flow": "disconet", "disconet_bev_flow_e2e": "disconet_bev_flow_e2e_bypassed", "late_kalman": "late", "late_kalman_heading": "late"}
 
 
 def steps(preset: Preset, train: Path, evaluate: Path) -> list[tuple[str, list[str]]]:

@@ -33,7 +33,7 @@ from latcoop.data.world.config import WorldConfig
 from latcoop.data.world.extrapolate import extrapolate_boxes
 from latcoop.data.world.scene import moved_grid
 from latcoop.data.world.voxels import unpack
-from latcoop.latency.channel.base import Channel
+from latcoop.latency.channel.base import Channel, Links
 from latcoop.latency.pose_error.base import PoseError
 from latcoop.latency.pose_error.none import NoPoseError
 
@@ -101,7 +101,8 @@ class SyntheticCollabDataset(Dataset):
         scene, grid, k = self.scenes[s], self.world.grid, self.history
         num_agents = scene["bev"].shape[0]
         neighbours = np.delete(np.arange(num_agents), ego)
-        tau, delivered = self.channel.sample(self.channel.generator(self.split, i, epoch), len(neighbours))
+        links = Links(self.split, epoch, s, t, ego, neighbours)
+        tau, delivered = self.channel.sample(self.channel.generator(self.split, i, epoch), len(neighbours), links)
         if tau.max(initial=0) > self.reach:
             raise DataError(
                 f"The channel drew tau={int(tau.max())} but the {self.split} samples only support latencies up "

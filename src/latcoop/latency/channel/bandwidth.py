@@ -24,7 +24,7 @@ import numpy as np
 
 from latcoop.core.errors import ConfigError, is_number
 from latcoop.core.registry import register
-from latcoop.latency.channel.base import Channel, check_tau
+from latcoop.latency.channel.base import Channel, Links, check_tau
 from latcoop.latency.frames import FRAME_S, MAX_TAU
 
 log = logging.getLogger("latcoop")
@@ -114,10 +114,10 @@ class BandwidthChannel(Channel):
         frames = self.draw_latency_s(rng, num_links) / FRAME_S
         return np.maximum(np.ceil(frames - BOUNDARY_FRAMES), 0).astype(np.int64)
 
-    def sample(self, rng: np.random.Generator, num_links: int) -> tuple[np.ndarray, np.ndarray]:
+    def sample(self, rng: np.random.Generator, num_links: int, links: Links | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Like every channel's, but a message older than ``max_tau`` is dropped (its tau is
         capped at ``max_tau`` so the sample's history stays inside the data's reach)."""
-        tau, delivered = super().sample(rng, num_links)
+        tau, delivered = super().sample(rng, num_links, links)
         late = tau > self._max
         return np.where(late, self._max, tau), delivered & ~late
 

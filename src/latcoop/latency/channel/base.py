@@ -2,11 +2,29 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from latcoop.core.errors import ConfigError
 
 SPLIT_IDS = {"train": 0, "val": 1, "test": 2, "predict": 2}
+
+
+@dataclass(frozen=True)
+class Links:
+    """Who and when one sample's links are: what a channel with memory keys its state on.
+
+    ``split`` and ``epoch`` as the sample's generator; ``scene`` the scene's index in its split,
+    ``frame`` the ego's frame, ``ego`` its agent index and ``neighbours`` [J] the senders' indices.
+    """
+
+    split: str
+    epoch: int
+    scene: int
+    frame: int
+    ego: int
+    neighbours: np.ndarray
 
 
 class Channel:
@@ -33,8 +51,9 @@ class Channel:
     def draw_tau(self, rng: np.random.Generator, num_links: int) -> np.ndarray:
         raise NotImplementedError
 
-    def sample(self, rng: np.random.Generator, num_links: int) -> tuple[np.ndarray, np.ndarray]:
-        """(tau int64 [num_links], delivered bool [num_links]) for one sample's links."""
+    def sample(self, rng: np.random.Generator, num_links: int, links: Links | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(tau int64 [num_links], delivered bool [num_links]) for one sample's links. ``links``
+        says who and when they are; the independent channels here ignore it."""
         tau = np.asarray(self.draw_tau(rng, num_links), dtype=np.int64).reshape(num_links)
         delivered = rng.random(num_links) >= self.drop
         return tau, delivered
