@@ -21,7 +21,7 @@ from latcoop.data.world import traffic
 from latcoop.latency import frames as latency
 from latcoop.latency.channel import IdealChannel
 from latcoop.run.build import build_datamodule, plain
-from latcoop.run.results import world_fingerprint
+from latcoop.core.fingerprint import world_fingerprint
 
 SRC = Path(__file__).resolve().parents[2] / "src" / "latcoop"
 # Keys that state a latency horizon or a frame period, wherever they sit (curriculum, channels, ...).

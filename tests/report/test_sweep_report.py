@@ -95,7 +95,9 @@ def test_a_single_latency_report_draws_bars(sweep, tmp_path):
 
 
 def test_runs_on_different_worlds_do_not_share_a_report(sweep, tmp_path, capsys):
-    from latcoop.run.results import world_fingerprint
+    import yaml
+
+    from latcoop.core.fingerprint import world_fingerprint
 
     runs = sorted(sweep.rglob("results.json"))
     worlds = {json.loads(p.read_text())["protocol"]["world"] for p in runs}
@@ -111,6 +113,12 @@ def test_runs_on_different_worlds_do_not_share_a_report(sweep, tmp_path, capsys)
     results = json.loads(other.read_text())
     results["protocol"]["world"] = world_fingerprint({**base, "town": {"blocks": 3}})
     other.write_text(json.dumps(results))
+    assert main(["report", str(mixed)]) == 0  # the run's config.yaml still names the same world: it wins
+    config = other.parent / "config.yaml"
+    cfg = yaml.safe_load(config.read_text())
+    cfg["data"]["town"]["blocks"] += 1
+    config.write_text(yaml.safe_dump(cfg))
+    capsys.readouterr()
     assert main(["report", str(mixed)]) == 2
     assert "'world'" in capsys.readouterr().err
 

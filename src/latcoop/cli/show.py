@@ -113,7 +113,7 @@ def run_config(run: Predictions) -> Any:
 
 def check_one_world(runs: list[Predictions]) -> None:
     """Runs drawn side by side must show the same scenes: their worlds' fingerprints must agree."""
-    from latcoop.run.results import world_fingerprint
+    from latcoop.core.fingerprint import world_fingerprint
 
     worlds = {run.path.parent: world_fingerprint(OmegaConf.to_container(run_config(run).data, resolve=True)) for run in runs}
     if len(set(worlds.values())) > 1:

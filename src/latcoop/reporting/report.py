@@ -26,6 +26,7 @@ from typing import Any, Optional
 
 from latcoop.core.errors import LatcoopError
 from latcoop.core.files import atomic_write_text, save_figure, writable_folder
+from latcoop.core.fingerprint import world_fingerprint
 
 AP_KEYS = ("ap@0.3", "ap@0.5", "ap@0.7")
 SKILL_KEYS = ("skill_moving", "skill_static", "confidence")
@@ -74,6 +75,18 @@ def _bytes_of(results: dict[str, Any], stage: str) -> float:
     return float("nan") if value is None else float(value)
 
 
+def _world_of(config: Path) -> Optional[str]:
+    """The fingerprint of the data section of a run's config.yaml (None without a readable one):
+    the same world gets the same identity however old the results file that recorded it."""
+    import yaml
+
+    try:
+        data = yaml.safe_load(config.read_text()).get("data")
+    except (OSError, yaml.YAMLError, AttributeError):
+        return None
+    return world_fingerprint(data) if isinstance(data, dict) else None
+
+
 def collect(folder: Path, mixed: bool = False) -> list[dict[str, Any]]:
     """One row per run under ``folder`` (recursively), checked for a common protocol (``mixed``:
     not checked; each row then names its world)."""
@@ -97,6 +110,8 @@ def collect(folder: Path, mixed: bool = False) -> list[dict[str, Any]]:
             )
         protocol = results.get("protocol", {})
         shared = {k: protocol.get(k) for k in SHARED_PROTOCOL}
+        if shared.get("world") is not None:  # today's fingerprint of the world the run's config names
+            shared["world"] = _world_of(path.parent / "config.yaml") or shared["world"]
         if reference is None:
             reference = (path, shared)
         elif not mixed:

@@ -3,13 +3,12 @@ world's fingerprint, and the console table."""
 
 from __future__ import annotations
 
-import hashlib
-import json
 from typing import Any
 
 from omegaconf import DictConfig
 
 from latcoop.core.console import format_metric
+from latcoop.core.fingerprint import world_fingerprint
 from latcoop.latency.message_size import message_bytes
 from latcoop.run.build import plain
 
@@ -47,17 +46,6 @@ def protocol(cfg: DictConfig, model: Any) -> dict[str, Any]:
 # and frame_s, which the data module only checks (it admits one value: the fingerprints of results
 # written before the key existed stay the same).
 # (shuffle_seed orders the training samples; the world it draws them from is the same)
-_LOADING_KEYS = ("batch_size", "num_workers", "cache_dir", "supervision", "frame_s", "shuffle_seed")
-
-
-def world_fingerprint(data: dict[str, Any]) -> str:
-    """``<data name>-<hash>`` of the data config minus its loading keys: runs on different worlds
-    (tiny, default, a changed town or split) get different fingerprints."""
-    kept = {k: v for k, v in data.items() if k not in _LOADING_KEYS}
-    digest = hashlib.sha1(json.dumps(kept, sort_keys=True, default=str).encode()).hexdigest()[:12]
-    return f"{data.get('name', 'data')}-{digest}"
-
-
 def print_results(results: dict[str, Any]) -> None:
     """A small results table on the console."""
     from rich.console import Console

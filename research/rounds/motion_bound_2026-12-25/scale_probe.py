@@ -1,7 +1,7 @@
 """AP on N val batches at a fixed tau: bev_flow's learnt displacement scaled by s (the estimate is
 shrunk: median |estimate| / |truth| about 0.6 on moving cars), beside none and the true motion.
 
-    python research/rounds/magnitude_2026-12-25/scale_probe.py <bev_flow checkpoint> <tau> [overrides]
+    python research/rounds/motion_bound_2026-12-25/scale_probe.py <bev_flow checkpoint> <tau> [overrides]
 """
 import os
 import sys

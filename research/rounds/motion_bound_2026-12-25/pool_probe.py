@@ -2,7 +2,7 @@
 at least ``thr`` cells, by the longest displacement within a ``size`` x ``size`` window (N val
 batches, fixed tau, frozen DiscoNet). Beside it the learnt and the truth's length (decompose_probe).
 
-    python research/rounds/magnitude_2026-12-25/pool_probe.py <bev_flow checkpoint> <tau> [overrides]
+    python research/rounds/motion_bound_2026-12-25/pool_probe.py <bev_flow checkpoint> <tau> [overrides]
 """
 import os
 import sys

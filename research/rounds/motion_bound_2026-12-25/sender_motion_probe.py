@@ -2,7 +2,7 @@
 cells, split by whether the sender moved over its k received frames (a moving sender's older frames
 are resampled differently from its newest when warped to the ego's present; a parked one's are not).
 
-    python research/rounds/magnitude_2026-12-25/sender_motion_probe.py <bev_flow checkpoint> <tau>
+    python research/rounds/motion_bound_2026-12-25/sender_motion_probe.py <bev_flow checkpoint> <tau>
 """
 import os
 import sys

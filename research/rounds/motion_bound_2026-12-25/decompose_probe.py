@@ -7,7 +7,7 @@ displacement with parts of it replaced by the truth.
     true_length     the estimate's direction with the truth's length on those cells
     true            the truth everywhere
 
-    python research/rounds/magnitude_2026-12-25/decompose_probe.py <bev_flow checkpoint> <tau> [overrides]
+    python research/rounds/motion_bound_2026-12-25/decompose_probe.py <bev_flow checkpoint> <tau> [overrides]
 """
 import os
 import sys

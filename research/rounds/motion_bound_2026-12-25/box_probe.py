@@ -2,7 +2,7 @@
 and with their ground-truth boxes instead (perfect detections: what the tracker alone allows).
 Overrides after the tau go to compose (e.g. compensator.min_speed=0).
 
-    python research/rounds/magnitude_2026-12-25/box_probe.py <DiscoNet checkpoint> <tau> [overrides]
+    python research/rounds/motion_bound_2026-12-25/box_probe.py <DiscoNet checkpoint> <tau> [overrides]
 """
 import os
 import sys
