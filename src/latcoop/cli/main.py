@@ -7,6 +7,7 @@
     latcoop test ckpt_path=runs/fit/.../checkpoints/last.ckpt channel=fixed channel.tau=5
     latcoop validate ckpt_path=...                      (the validation split; same overrides as test)
     latcoop predict ckpt_path=...                       (detections of the test split -> predictions.pt)
+    latcoop stream ckpt_path=... channel=gilbert_elliott (the test split played in time order: AP, ms per frame)
     latcoop show runs/predict/<a> [runs/predict/<b>]    (PNGs of frames, runs side by side: TP / FP / missed)
     latcoop test ... untrained=true                     (evaluate random weights on purpose)
     latcoop report runs/multirun/test/<date>            (AP table, CSV and plots of many runs; --help)
@@ -36,7 +37,7 @@ from latcoop.core.console import console_handler
 from latcoop.core.errors import LatcoopError
 from latcoop.core.registry import unknown_choice_message
 
-TASKS = ("fit", "validate", "test", "predict")
+TASKS = ("fit", "validate", "test", "predict", "stream")
 COMMANDS = (*TASKS, "config", "plugins", "zoo", "data", "report", "show")
 MULTIRUN_FLAGS = ("-m", "--multirun")
 

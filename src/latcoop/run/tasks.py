@@ -1,4 +1,4 @@
-"""The jobs behind `latcoop fit|validate|test|predict`: one composed config in, one run folder out."""
+"""The jobs behind `latcoop fit|validate|test|predict|stream`: one composed config in, one run folder out."""
 
 from __future__ import annotations
 
@@ -92,7 +92,7 @@ def fit(cfg: DictConfig) -> dict[str, Any]:
 
 
 def evaluate(cfg: DictConfig) -> dict[str, Any]:
-    """``latcoop validate|test|predict``: a trained checkpoint (its own config recomposed) on one split."""
+    """``latcoop validate|test|predict|stream``: a trained checkpoint (its own config recomposed) on one split."""
     task = cfg.task
     limit = f"limit_{'val' if task == 'validate' else task}_batches"
     if cfg.trainer.get(limit) in (0, 0.0):
@@ -115,7 +115,11 @@ def evaluate(cfg: DictConfig) -> dict[str, Any]:
     trainer, model, datamodule = job.trainer, job.model, job.datamodule
     args = dict(datamodule=datamodule, ckpt_path=cfg.ckpt_path, weights_only=True)
     metrics: dict[str, float] = {}
-    if task == "predict":
+    if task == "stream":  # the test split in time order, one ego frame at a time (latcoop.run.stream)
+        from latcoop.run.stream import play
+
+        metrics = play(job, checkpoint)
+    elif task == "predict":
         batches = interruptible(trainer, trainer.predict, model, **args)
         if trainer.is_global_zero:  # one record per ego frame, for pictures (latcoop show)
             write_predictions(job.run_dir, batches, describe(cfg), OmegaConf.to_container(cfg.channel, resolve=True))

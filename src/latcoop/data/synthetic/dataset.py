@@ -98,9 +98,7 @@ class SyntheticCollabDataset(Dataset):
     def __getitem__(self, key) -> dict:
         epoch, i = sample_key(key)
         s, t, ego = (int(v) for v in self.index[i])
-        scene, grid, k = self.scenes[s], self.world.grid, self.history
-        num_agents = scene["bev"].shape[0]
-        neighbours = np.delete(np.arange(num_agents), ego)
+        neighbours = np.delete(np.arange(self.scenes[s]["bev"].shape[0]), ego)
         links = Links(self.split, epoch, s, t, ego, neighbours)
         tau, delivered = self.channel.sample(self.channel.generator(self.split, i, epoch), len(neighbours), links)
         if tau.max(initial=0) > self.reach:
@@ -108,7 +106,17 @@ class SyntheticCollabDataset(Dataset):
                 f"The channel drew tau={int(tau.max())} but the {self.split} samples only support latencies up "
                 f"to {self.reach} frames (data.max_tau). Raise data.max_tau to at least {int(tau.max())}."
             )
-        frames = t - tau[:, None] - np.arange(k - 1, -1, -1)[None, :]  # [J, k], oldest first
+        frames = t - tau[:, None] - np.arange(self.history - 1, -1, -1)[None, :]  # [J, k], oldest first
+        return self.sample(i, epoch, frames, delivered)
+
+    def sample(self, i: int, epoch: int, frames: np.ndarray, delivered: np.ndarray) -> dict:
+        """Sample ``i``'s ego frame with the neighbours' messages captured at ``frames`` [J, k]
+        (oldest first; the newest sets each link's tau) and ``delivered`` [J]: the window's k
+        consecutive captures (``__getitem__``), or what a stream had received (``latcoop.run.stream``)."""
+        s, t, ego = (int(v) for v in self.index[i])
+        scene, grid, k = self.scenes[s], self.world.grid, self.history
+        neighbours = np.delete(np.arange(scene["bev"].shape[0]), ego)
+        tau = t - frames[:, -1]
         ego_pose = scene["agent_pose"][ego, t].astype(np.float64)
         history_bev = unpack(scene["bev"][neighbours[:, None], frames], grid)
         history_bev[~delivered] = 0  # a dropped message carries nothing

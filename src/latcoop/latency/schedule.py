@@ -1,0 +1,69 @@
+"""When each message arrives: the delivery schedule of a stream (``latcoop stream``).
+
+In a window sample the channel draws each link's age once per ego frame. In a stream every
+*message* (one sender, one capture) gets its own delay from the channel, at its capture frame, and
+arrives ``delay`` frames later, unless dropped; at ego frame t a link holds what has arrived by t,
+so a message can arrive after a newer one (out of order, never used) and a link's age grows while
+nothing new arrives. With a fixed delay and no drops both views give the same samples.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from latcoop.latency.channel.base import Channel, Links
+
+# the epoch of the messages' generators: apart from every training epoch's sample draws
+STREAM_EPOCH = 1_000_003
+
+
+@dataclass
+class Schedule:
+    """The messages of one ego's links over a scene: ``arrival`` [J, T] frame each capture arrives
+    (``np.inf`` if dropped), ``delivered`` [J, T] bool."""
+
+    arrival: np.ndarray
+    delivered: np.ndarray
+
+
+def draw_schedule(channel: Channel, split: str, scene: int, ego: int, neighbours: np.ndarray, frames: int) -> Schedule:
+    """Each capture's delay on every link, from ``channel`` at its capture frame; a function of
+    (channel seed, split, scene, ego, capture) only."""
+    neighbours = np.asarray(neighbours)
+    arrival = np.full((len(neighbours), frames), np.inf)
+    delivered = np.zeros((len(neighbours), frames), dtype=bool)
+    for c in range(frames):  # data preparation: one draw per capture frame
+        key = (scene * frames + c) * 64 + ego
+        tau, ok = channel.sample(channel.generator(split, key, STREAM_EPOCH), len(neighbours), Links(split, 0, scene, c, ego, neighbours))
+        arrival[:, c] = np.where(ok, c + tau, np.inf)
+        delivered[:, c] = ok
+    return Schedule(arrival, delivered)
+
+
+def received(schedule: Schedule, t: int, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """At ego frame t: each link's k newest captures that have arrived, oldest first ([J, k]; a link
+    with fewer repeats its oldest), and whether anything has arrived at all ([J] bool)."""
+    captures = np.arange(t + 1)
+    arrived = schedule.arrival[:, : t + 1] <= t  # [J, t+1]
+    newest_first = np.sort(np.where(arrived, captures, -1), axis=1)[:, ::-1][:, :k]  # [J, k], -1: none
+    present = newest_first[:, 0] >= 0
+    oldest = np.where(newest_first >= 0, newest_first, t + 1).min(axis=1, keepdims=True)
+    frames = np.where(newest_first >= 0, newest_first, oldest)[:, ::-1]
+    return np.where(present[:, None], frames, t), present
+
+
+def message_shares(schedule: Schedule, used: np.ndarray, first: int) -> dict[str, int]:
+    """Counts of the messages that fall in the evaluated frames [first, T): ``used`` (the newest
+    a link held at some evaluated frame; ``used`` [J, T] bool), ``late`` (arrived in time but after a
+    newer one: never used), ``dropped`` (captured in that span and lost)."""
+    frames = schedule.arrival.shape[1]
+    in_span = (schedule.arrival >= first) & (schedule.arrival < frames)
+    captured = np.zeros_like(schedule.delivered)
+    captured[:, first:] = True
+    return {
+        "used": int((used & in_span).sum()),
+        "late": int((in_span & ~used).sum()),
+        "dropped": int((captured & ~schedule.delivered).sum()),
+    }

@@ -1,0 +1,90 @@
+"""``latcoop stream``: each message arrives when its own delay says; with a fixed delay and no
+drops the stream's samples are the window test's (so its AP is the window AP); a channel with drops
+and random delays makes messages late and links age; the run records timing and message shares."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from latcoop.cli.main import main
+from latcoop.latency.channel import ExponentialChannel, FixedChannel
+from latcoop.latency.schedule import Schedule, draw_schedule, message_shares, received
+
+
+def test_a_link_holds_the_newest_captures_that_have_arrived():
+    # captures 0..5 on one link: delays 1, 4, 1, 1, dropped, 1 -> arrivals 1, 5, 3, 4, inf, 6
+    arrival = np.array([[1, 5, 3, 4, np.inf, 6]], dtype=float)
+    schedule = Schedule(arrival, np.isfinite(arrival))
+    frames, present = received(schedule, 4, 3)
+    assert present.tolist() == [True] and frames.tolist() == [[0, 2, 3]]  # capture 1 has not arrived yet
+    frames, _ = received(schedule, 5, 3)
+    assert frames.tolist() == [[1, 2, 3]]  # capture 1 arrives at 5, after 2 and 3: out of order
+    frames, present = received(Schedule(np.full((1, 6), np.inf), np.zeros((1, 6), bool)), 5, 3)
+    assert present.tolist() == [False]
+    used = np.zeros((1, 6), dtype=bool)
+    for t in range(1, 6):
+        f, p = received(schedule, t, 3)
+        used[0, f[0, -1]] |= bool(p[0])
+    assert message_shares(schedule, used, first=1) == {"used": 3, "late": 1, "dropped": 1}  # 0, 2, 3 used; 1 late; 4 lost
+
+
+def test_fixed_delay_streams_are_the_window_samples(tiny_test_split):
+    """Every sample of the stream equals the window dataset's sample of that ego frame."""
+    data = tiny_test_split(FixedChannel(tau=2))
+    first = data.reach + data.history - 1
+    for i, (s, t, ego) in enumerate(data.index):
+        neighbours = np.delete(np.arange(data.scenes[s]["bev"].shape[0]), ego)
+        schedule = draw_schedule(data.channel, data.split, int(s), int(ego), neighbours, data.scenes[s]["bev"].shape[1])
+        frames, present = received(schedule, int(t), data.history)
+        stream, window = data.sample(i, 0, frames, present), data[i]
+        for key, value in window.items():
+            if isinstance(value, torch.Tensor):
+                assert torch.equal(stream[key], value), key
+        assert int(t) >= first
+
+
+def test_random_delays_make_messages_late_and_links_age(tiny_test_split):
+    data = tiny_test_split(ExponentialChannel(mean=2.0, max_tau=6, drop=0.2, seed=3))
+    s, ego = 0, int(data.index[0, 2])
+    neighbours = np.delete(np.arange(data.scenes[s]["bev"].shape[0]), ego)
+    frames_in_scene = data.scenes[s]["bev"].shape[1]
+    schedule = draw_schedule(data.channel, data.split, s, ego, neighbours, frames_in_scene)
+    assert not schedule.delivered.all()
+    ages = [t - received(schedule, t, 3)[0][:, -1] for t in range(8, frames_in_scene)]
+    assert len({int(a) for age in ages for a in age}) > 2  # ages vary along the stream
+
+
+@pytest.fixture
+def tiny_test_split(preset):
+    from latcoop.data.synthetic.datamodule import SyntheticDataModule
+
+    def make(channel):
+        dm = SyntheticDataModule(channel=channel, **preset(max_tau=6))
+        dm.prepare_data()
+        dm.setup("test")
+        return dm.datasets["test"]
+
+    return make
+
+
+def test_the_command_equals_the_window_test_and_records_the_stream(isolated_runs, tmp_path):
+    quick = ["data=tiny", "logger=none", "trainer=debug"]
+    assert main(["fit", *quick, f"hydra.run.dir={tmp_path / 'trained'}"]) == 0
+    ckpt = tmp_path / "trained" / "checkpoints" / "last.ckpt"
+    fixed = ["channel=fixed", "channel.tau=2", f"ckpt_path={ckpt}", "logger=none"]
+    assert main(["test", *fixed, f"hydra.run.dir={tmp_path / 'window'}"]) == 0
+    assert main(["stream", *fixed, f"hydra.run.dir={tmp_path / 'stream'}"]) == 0
+    window = json.loads((tmp_path / "window" / "results.json").read_text())["metrics"]
+    stream = json.loads((tmp_path / "stream" / "results.json").read_text())
+    for key in ("test/ap@0.3", "test/ap@0.5", "test/ap@0.7", "test/frames"):
+        assert stream["metrics"][key] == pytest.approx(window[key], abs=1e-6), key
+    assert stream["task"] == "stream" and stream["metrics"]["stream/used_share"] == 1.0
+    assert stream["metrics"]["stream/ms_per_frame"] > 0 and stream["metrics"]["stream/real_time_factor"] > 0
+    assert main(["stream", f"ckpt_path={ckpt}", "logger=none", "channel=gilbert_elliott", "channel.max_tau=6",
+                 f"hydra.run.dir={tmp_path / 'bursty'}"]) == 0
+    bursty = json.loads((tmp_path / "bursty" / "results.json").read_text())["metrics"]
+    assert bursty["stream/dropped_share"] > 0 and bursty["stream/mean_age_frames"] > 0
