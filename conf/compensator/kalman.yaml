@@ -8,3 +8,4 @@ gate: 4.0                # largest centre distance (m) for associating a detecti
 max_coast: 0             # also output tracks missed for up to this many of the newest frames
 min_speed: 3.0           # static prior: tracks slower than this (m/s) are not moved; 0 = off
 heading: false           # predict along each box's heading only (the filtered velocity projected on its yaw axis)
+memory: 0                # latcoop stream: received messages kept per link and filtered over (0: the window's k)

@@ -225,3 +225,28 @@ def test_greedy_match_equals_one_pair_at_a_time_greedy():
             cost = torch.rand(E, T, D, generator=gen, dtype=torch.float64) * 5
         cost = cost.masked_fill(torch.rand(E, T, D, generator=gen) < 0.4, float("inf"))
         assert torch.equal(greedy_match(cost), _sequential_greedy_match(cost)), trial
+
+
+def test_irregular_intervals_are_filtered_at_their_real_gaps():
+    """Captures 0, 2 and 3 of a car at 5 m/s (a stream's: capture 1 was lost): with their gaps the
+    prediction lands on the car; read as consecutive frames it overshoots."""
+    v, captures, tau = 5.0, [0, 2, 3], torch.tensor([1])
+    boxes = torch.zeros(1, 3, 1, 5, dtype=torch.float64)
+    boxes[0, :, 0, 0] = torch.tensor([v * DT * c for c in captures], dtype=torch.float64)
+    ones, present = torch.ones(1, 3, 1), torch.ones(1, 3, 1, dtype=torch.bool)
+    filt = KalmanCompensator(process_noise=1e-6, measurement_noise=1e-6, min_speed=0.0)
+    def predicted(**gaps) -> float:
+        out, _, kept = filt(boxes, ones, present, tau, DT, **gaps)
+        assert kept[0].sum() == 1  # one track
+        return float(out[0][kept[0]][0, 0])
+
+    with_gaps, consecutive = predicted(gaps=torch.tensor([[1, 2, 1]])), predicted()
+    truth = v * DT * 4
+    assert abs(with_gaps - truth) < 0.05 and consecutive - truth > 0.5
+
+
+def test_memory_must_be_a_whole_number_of_messages():
+    with pytest.raises(ConfigError, match="compensator.memory=-1"):
+        KalmanCompensator(memory=-1)
+    with pytest.raises(ConfigError, match="compensator.memory=2.5"):
+        KalmanCompensator(memory=2.5)

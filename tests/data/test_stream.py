@@ -88,3 +88,26 @@ def test_the_command_equals_the_window_test_and_records_the_stream(isolated_runs
                  f"hydra.run.dir={tmp_path / 'bursty'}"]) == 0
     bursty = json.loads((tmp_path / "bursty" / "results.json").read_text())["metrics"]
     assert bursty["stream/dropped_share"] > 0 and bursty["stream/mean_age_frames"] > 0
+
+
+def test_a_compensator_with_memory_reads_more_received_messages(isolated_runs, tmp_path):
+    """``kalman`` with memory=5 filters over each link's 5 newest arrived captures in a stream."""
+    from latcoop.model.pipelines.late import LatePipeline
+
+    assert main(["fit", "data=tiny", "logger=none", "trainer=debug", "fuser=single", f"hydra.run.dir={tmp_path / 'single'}"]) == 0
+    seen = []
+    original = LatePipeline.detect
+
+    def spy(self, batch, out):
+        seen.append((batch.history, batch.history_age[batch.neighbour_mask].tolist()))
+        return original(self, batch, out)
+
+    LatePipeline.detect = spy
+    try:
+        assert main(["stream", f"ckpt_path={tmp_path / 'single' / 'checkpoints' / 'last.ckpt'}", "method=late_kalman",
+                     "compensator.memory=5", "channel=fixed", "channel.tau=1", "logger=none",
+                     f"hydra.run.dir={tmp_path / 'stream'}"]) == 0
+    finally:
+        LatePipeline.detect = original
+    assert seen and all(k == 5 for k, _ in seen)
+    assert seen[0][1][0] == [5, 4, 3, 2, 1]  # the five newest captures, one frame apart, the newest 1 frame old

@@ -50,6 +50,9 @@ class CollabBatch:
         history_key: optional [B, J, k] int64, an id of each received grid (one per agent-frame of
             the split): equal keys are equal grids, so a frozen encoder's features can be cached.
         current_key: optional [B, J] int64, the id of each neighbour's grid at time t.
+        history_age: optional [B, J, k] int64, frames from each received grid's capture to the
+            ego's present (its last entry is ``tau``; consecutive captures differ by 1, a stream's
+            irregular ones by more).
         meta: free-form per-sample info (scene id, t, ego index), not used by the model.
     """
 
@@ -69,6 +72,7 @@ class CollabBatch:
     forward_motion: Optional[Tensor] = None
     history_key: Optional[Tensor] = None
     current_key: Optional[Tensor] = None
+    history_age: Optional[Tensor] = None
     meta: dict = field(default_factory=dict)
 
     @property

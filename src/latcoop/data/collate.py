@@ -53,6 +53,7 @@ def collate(samples: list[dict]) -> CollabBatch:
         motion_flow=_stack_optional(samples, "motion_flow"),
         forward_motion=_stack_optional(samples, "forward_motion"),
         history_key=_stack_optional(samples, "history_key"),
+        history_age=_stack_optional(samples, "history_age"),
         current_key=_stack_optional(samples, "current_key"),
         gt_boxes=gt_boxes,
         gt_mask=gt_mask,

@@ -5,7 +5,9 @@ Each test scene is played once per ego, frame after frame at the world's frame r
 many frames later unless dropped (``latcoop.latency.schedule``); at each ego frame the model sees,
 per link, the k newest captures that have arrived, and the age of the newest is that link's tau. A
 message overtaken by a newer one is never used (late); a link that receives nothing new ages.
-Window-only compensators run unchanged. With a fixed delay and no drops the stream's samples are
+Window-only compensators run unchanged; one that keeps state across ego frames declares it as
+``memory`` (the received messages per link it keeps, reset at each stream's start: ``kalman``
+filters over its last ``memory`` received captures at their real intervals). With a fixed delay and no drops the stream's samples are
 the window test's, so its AP is the window AP (``tests/data/test_stream.py``).
 
 Beside AP it reports the model's wall time per ego frame (forward pass and decoding, one frame at
@@ -50,6 +52,9 @@ def play(job: Any, checkpoint: dict | None) -> dict[str, float]:
     for i, (s, t, ego) in enumerate(dataset.index):  # (scene, ego) -> its samples in time order
         streams[(int(s), int(ego))].append(i)
     first = dataset.reach + dataset.history - 1
+    # a compensator's state across ego frames: the last `memory` messages per link it keeps
+    # (``kalman``'s), else the window's k
+    keep = max(dataset.history, int(getattr(model.compensator, "memory", 0) or 0))
     counts: dict[str, int] = defaultdict(int)
     walls, ages = [], []
     for (s, ego), rows in progress(list(streams.items()), "stream", total=len(streams)):
@@ -59,7 +64,7 @@ def play(job: Any, checkpoint: dict | None) -> dict[str, float]:
         used = np.zeros_like(schedule.delivered)
         for i in sorted(rows, key=lambda r: int(dataset.index[r, 1])):
             t = int(dataset.index[i, 1])
-            captures, present = received(schedule, t, dataset.history)
+            captures, present = received(schedule, t, keep)
             used[np.flatnonzero(present), captures[present, -1]] = True
             ages.extend((t - captures[present, -1]).tolist())
             batch = collate([dataset.sample(i, 0, captures, present)]).to(device)

@@ -18,19 +18,21 @@ from latcoop.core.errors import ConfigError, DataError
 from latcoop.core.registry import register
 
 
-def constant_velocity_model(dt: float, process_noise: float, dtype: torch.dtype = torch.float64):
-    """Transition F [4,4] and process noise Q [4,4] on state (x, y, vx, vy).
+def constant_velocity_model(dt: float | Tensor, process_noise: float, dtype: torch.dtype = torch.float64):
+    """Transition F [4,4] and process noise Q [4,4] on state (x, y, vx, vy); ``dt`` [E] gives one
+    of each per link ([E, 4, 4]).
 
     Q is the discrete white-noise-acceleration model with variance ``process_noise`` per axis:
     ``q * [[dt^4/4, dt^3/2], [dt^3/2, dt^2]]`` on (position, velocity) of each axis.
     """
-    transition = torch.eye(4, dtype=dtype)
-    transition[0, 2] = transition[1, 3] = dt
-    noise = torch.zeros(4, 4, dtype=dtype)
+    dt = torch.as_tensor(dt, dtype=dtype)
+    transition = torch.eye(4, dtype=dtype).expand(*dt.shape, 4, 4).clone()
+    transition[..., 0, 2] = transition[..., 1, 3] = dt
+    noise = torch.zeros(*dt.shape, 4, 4, dtype=dtype)
     for pos, vel in ((0, 2), (1, 3)):
-        noise[pos, pos] = dt**4 / 4
-        noise[pos, vel] = noise[vel, pos] = dt**3 / 2
-        noise[vel, vel] = dt**2
+        noise[..., pos, pos] = dt**4 / 4
+        noise[..., pos, vel] = noise[..., vel, pos] = dt**3 / 2
+        noise[..., vel, vel] = dt**2
     return transition, noise * process_noise
 
 
@@ -80,6 +82,9 @@ class KalmanCompensator(nn.Module):
         heading: predict along the box's heading only (a car moves where it points): the filtered
             velocity is projected on the carried box's yaw axis, so the noise across the car, which
             at 1 s of prediction moves a box off its lane, is dropped.
+        memory: in ``latcoop stream``, the received messages per link it keeps and filters over
+            (its state across ego frames: the last ``memory`` captures that arrived, at their real
+            intervals); 0 keeps the window's k. A window sample has no past, so there it reads k.
     """
 
     level = "detection"
@@ -93,6 +98,7 @@ class KalmanCompensator(nn.Module):
         max_coast: int = 0,
         min_speed: float = 3.0,
         heading: bool = False,
+        memory: int = 0,
     ) -> None:
         super().__init__()
         for key, value in (
@@ -107,7 +113,9 @@ class KalmanCompensator(nn.Module):
             raise ConfigError(f"compensator.max_coast={max_coast}: it must be >= 0 frames.")
         if min_speed < 0:
             raise ConfigError(f"compensator.min_speed={min_speed}: it must be >= 0 m/s (0 disables the static prior).")
-        self.min_speed, self.heading = float(min_speed), bool(heading)
+        if isinstance(memory, bool) or int(memory) != memory or memory < 0:
+            raise ConfigError(f"compensator.memory={memory}: a whole number of messages per link, 0 for the window's k.")
+        self.min_speed, self.heading, self.memory = float(min_speed), bool(heading), int(memory)
         self.process_noise, self.measurement_noise = float(process_noise), float(measurement_noise)
         self.velocity_variance, self.gate, self.max_coast = (
             float(velocity_variance),
@@ -115,15 +123,17 @@ class KalmanCompensator(nn.Module):
             int(max_coast),
         )
 
-    def forward(self, boxes: Tensor, scores: Tensor, mask: Tensor, tau: Tensor, dt: float):
-        """boxes [E,k,D,5], scores [E,k,D], mask [E,k,D] bool, tau [E] frames, dt seconds per frame
+    def forward(self, boxes: Tensor, scores: Tensor, mask: Tensor, tau: Tensor, dt: float, gaps: Tensor | None = None):
+        """boxes [E,k,D,5], scores [E,k,D], mask [E,k,D] bool, tau [E] frames, dt seconds per frame,
+        ``gaps`` [E,k] frames between each received frame and the one before (None: 1, consecutive)
         -> (boxes [E,k*D,5], scores [E,k*D], mask [E,k*D]) predicted to the present."""
         self._check(boxes, scores, mask, tau, dt)
         E, k, D, _ = boxes.shape
         T = k * D
         out_dtype, device, f64 = boxes.dtype, boxes.device, torch.float64
         boxes, scores = boxes.to(f64), scores.to(f64)
-        transition, noise = (m.to(device) for m in constant_velocity_model(dt, self.process_noise))
+        steps = torch.ones(E, k, dtype=f64, device=device) if gaps is None else gaps.to(device=device, dtype=f64).clamp_min(1)
+        transitions, noises = (m.to(device) for m in constant_velocity_model(steps * dt, self.process_noise))  # [E, k, 4, 4]
         r = self.measurement_noise
         R = torch.eye(2, dtype=f64, device=device) * r
         new_cov = torch.diag(
@@ -139,9 +149,10 @@ class KalmanCompensator(nn.Module):
 
         for q in range(k):  # frames oldest -> newest (a fixed, small number of steps)
             centre, present = boxes[:, q, :, :2], mask[:, q]
-            if q > 0:
-                state = state @ transition.T
-                cov = transition @ cov @ transition.T + noise
+            if q > 0:  # predict each link's tracks over its own interval to this frame
+                transition, noise = transitions[:, q, None], noises[:, q, None]  # [E, 1, 4, 4]
+                state = (transition @ state.unsqueeze(-1)).squeeze(-1)
+                cov = transition @ cov @ transition.transpose(-1, -2) + noise
                 distance = torch.cdist(state[..., :2], centre)  # [E, T, D]
                 allowed = alive[:, :, None] & present[:, None, :] & (distance <= self.gate)
                 match = greedy_match(distance.masked_fill(~allowed, float("inf")))

@@ -114,7 +114,7 @@ class SyntheticCollabDataset(Dataset):
         (oldest first; the newest sets each link's tau) and ``delivered`` [J]: the window's k
         consecutive captures (``__getitem__``), or what a stream had received (``latcoop.run.stream``)."""
         s, t, ego = (int(v) for v in self.index[i])
-        scene, grid, k = self.scenes[s], self.world.grid, self.history
+        scene, grid, k = self.scenes[s], self.world.grid, frames.shape[1]
         neighbours = np.delete(np.arange(scene["bev"].shape[0]), ego)
         tau = t - frames[:, -1]
         ego_pose = scene["agent_pose"][ego, t].astype(np.float64)
@@ -155,6 +155,7 @@ class SyntheticCollabDataset(Dataset):
             "current_bev": _grid(current_bev),
             "current_pose": torch.from_numpy(current_pose.astype(np.float32)),
             "history_key": torch.from_numpy(first_key + neighbours[:, None] * num_frames + frames),
+            "history_age": torch.from_numpy((t - frames).astype(np.int64)),
             "current_key": torch.from_numpy(current_key),
             "gt_boxes": torch.from_numpy(gt[0]),
             "gt_mask": torch.from_numpy(gt_mask[0]),

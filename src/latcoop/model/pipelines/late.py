@@ -76,7 +76,9 @@ class LatePipeline(Pipeline):
             in_ego = in_ego.view(e, k, dn, 5)
             s, m = own.scores.view(e, k, dn), own.mask.view(e, k, dn)
             if level == "detection":
-                in_ego, s, m = self.compensator(in_ego, s, m, batch.tau[mask], FRAME_S)
+                age = batch.history_age
+                gaps = None if age is None else torch.diff(age[:, :, -k:][mask], dim=1, prepend=age[:, :, -k:][mask][:, :1] + 1).neg()
+                in_ego, s, m = self.compensator(in_ego, s, m, batch.tau[mask], FRAME_S, gaps)
             else:
                 in_ego, s, m = in_ego[:, -1], s[:, -1], m[:, -1]
             d = max(d, in_ego.shape[1])
