@@ -12,6 +12,7 @@ nav:
   - Using latcoop:
       - Python API: api.md
       - Experiments and benchmarks: experiments.md
+      - Streaming: streaming.md
       - Pictures: pictures.md
       - Scaling out: scaling.md
       - Datasets: datasets.md
