@@ -16,7 +16,7 @@ TEST_JOBS ?= 2
 BENCH_JOBS ?= 2
 
 .DEFAULT_GOAL := help
-.PHONY: help install demo tour test test-slow docs lint benchmark benchmark-objects benchmark-quick benchmark-fusers benchmark-coarse benchmark-long benchmark-robustness benchmark-bandwidth benchmark-e2e bench-cost world-stats clean
+.PHONY: help install demo tour test test-slow docs lint benchmark benchmark-objects benchmark-quick benchmark-fusers benchmark-coarse benchmark-long benchmark-robustness benchmark-bandwidth benchmark-e2e benchmark-stream bench-cost world-stats clean
 
 help: ## List the targets
 	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-12s %s\n", $$1, $$2}'
@@ -43,7 +43,7 @@ $(COMPILED): $(STAMP)
 install: $(COMPILED) ## Create .venv (if missing) and install latcoop with dev tools; TORCH=... pins torch, TORCH_INDEX=<url> picks the wheel index (e.g. a CUDA build)
 	@echo "latcoop installed in $(VENV) ($$($(BIN)/python -c 'import torch; print("torch", torch.__version__)'))"
 
-demo: $(STAMP) ## Train DiscoNet, then SyncNet on it; test DiscoNet at latency 0 and 5 frames and SyncNet at 5; print the table (the steps: python -m latcoop.cli.demo --print)
+demo: $(STAMP) ## Train DiscoNet briefly and test it at latency 0 and 5 frames; then the zoo's DiscoNet and bev_flow end to end (with and without its compensator) at 5; print the tables (the steps: python -m latcoop.cli.demo --print)
 	$(BIN)/python -m latcoop.cli.demo --runs $(RUNS)
 
 tour: $(COMPILED) ## The effect in a minute, no training: the zoo's DiscoNet at tau = 0 and 5 and bev_flow end to end at 5 on 4 test batches, then their table -> runs/tour/
@@ -78,6 +78,9 @@ benchmark-objects: $(COMPILED) ## Objects moved (bev_flow) two-stage and end to 
 
 benchmark-e2e: $(COMPILED) ## SyncNet end to end (experiment=syncnet_e2e, the recipe that meets the tau = 5 target) and its fair baseline, swept at tau = 0-10, 35 min on 2 cores (reuses `make benchmark`'s DiscoNet; 2026-12-24, see docs/results/e2e/benchmark.md) -> docs/results/e2e/
 	$(BIN)/python -m latcoop.bench.benchmark --preset e2e --out docs/results/e2e
+
+benchmark-stream: $(COMPILED) ## latcoop stream of the benchmark's models under random and bursty latency, one at a time (their ms per ego frame), reusing make benchmark's and benchmark-objects' runs -> docs/results/stream/
+	$(BIN)/python -m latcoop.bench.stream --runs $(RUNS)/benchmark --out docs/results/stream
 
 bench-cost: $(COMPILED) ## Parameters and forward time per ego frame (1 thread) of every compensator -> docs/results/benchmark/compensator_cost.txt
 	@mkdir -p docs/results/benchmark

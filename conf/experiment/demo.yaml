@@ -2,8 +2,8 @@
 # `make demo`, step 1: DiscoNet on a subset of the default synthetic world, trained briefly without
 # latency so that the whole demo (world generation included) takes a few minutes on 2 CPU cores
 # (measured: README). It uses the coarse encoder (fusion at 1/8), which learns enough in one short
-# epoch; the benchmark uses the default one. Step 2 (experiment=demo_syncnet) trains SyncNet on top
-# of it; then the Makefile tests DiscoNet at tau = 0 and 5 and DiscoNet + SyncNet at tau = 5.
+# epoch; the benchmark uses the default one. The demo then tests it at tau = 0 and 5, and the zoo's
+# fully trained DiscoNet and bev_flow end to end beside it (python -m latcoop.cli.demo --print).
 defaults:
   - override /data: default
   - override /method: disconet

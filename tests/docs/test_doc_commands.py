@@ -83,11 +83,11 @@ def test_the_demo_steps_compose_and_write_under_the_runs_folder(step):
     verb, rest = step[0], step[1:]
     assert verb in COMMANDS
     if verb == "report":
-        assert rest == ["somewhere/runs/demo/latency"]
+        assert rest[0].startswith("somewhere/runs/demo/")
         return
     assert "runs_dir=somewhere/runs" in rest
     paths = [a.split("=", 1)[1] for a in rest if "/" in a]
-    assert paths and all(p.startswith("somewhere/runs") for p in paths), paths
+    assert paths and all(p.startswith("somewhere/runs") for p in paths if not p.startswith("zoo:")), paths
     _compose(_overrides(rest, multirun="-m" in rest))
 
 

@@ -78,6 +78,8 @@ CASES = {
     "channel state probability": (["fit", "data=tiny", "logger=none", "trainer=debug", "channel=gilbert_elliott", "channel.p_good_to_bad=1.5"],
                                   "channel.p_good_to_bad=1.5 must be a probability in [0, 1]"),
     "channel with memory on data without links": (["fit", *QUICK, "channel=gilbert_elliott"], "needs each sample's scene, frame and agents"),
+    "latency that is not a number": (["fit", *QUICK, "channel=per_link", "channel.taus=[1,nan]"],
+                                     "channel.taus[1]=nan must be a non-negative whole number of frames"),
     "evaluating no batch": (["predict", *QUICK, "untrained=true", "trainer.limit_predict_batches=0"],
                             "trainer.limit_predict_batches=0 predicts no batch at all"),
     # the compensator-bypass switch is for evaluation only

@@ -125,8 +125,8 @@ def test_method_preset_builds_and_runs_a_batch(method, tmp_path):
 # generated or read). trainer=gpu (paper_v2xsim) is left to test_configs.py, which builds trainers.
 @pytest.mark.parametrize("experiment", EXPERIMENTS)
 def test_experiment_preset_builds_its_model_and_data(experiment, tmp_path):
-    # demo_syncnet is the two-stage recipe: it needs model.init_from=<step 1 checkpoint>; without one
-    # the composed config has none and the model is built fresh (frozen parts and all)
+    # a two-stage recipe (bev_flow) needs model.init_from=<its DiscoNet>; without one the composed
+    # config has none and the model is built fresh (frozen parts and all)
     cfg = compose_config([f"experiment={experiment}"], tmp_path)
     values = OmegaConf.to_container(preset("experiment", experiment), resolve=False)
     for key in ("defaults", "hydra"):

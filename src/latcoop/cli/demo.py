@@ -1,12 +1,16 @@
-"""`make demo`: train DiscoNet, then BEV flow's estimator on it (``bev_flow``: the objects of the
-late messages moved along their estimated motion); test DiscoNet at latency 0 and 5 frames and
-DiscoNet + BEV flow at 5; print the report table.
+"""`make demo`: the main job on the embedded world, then the story from the zoo.
+
+1. ``latcoop fit experiment=demo``: DiscoNet trained for one epoch on part of the default world (what
+   a user's training looks like, end to end), tested with every message 0 and 5 frames (1 s) late.
+2. The zoo's fully trained models on the default world's test split (4 batches): DiscoNet at 0 and 5
+   frames, and the compensator latcoop recommends (``bev_flow`` end to end) at 5 beside the same
+   weights with it bypassed: what latency takes and what the compensator itself wins back.
 
     python -m latcoop.cli.demo [--runs runs]    # what `make demo` runs
     python -m latcoop.cli.demo --print          # the same steps as latcoop commands, to copy
 
 The steps are ordinary latcoop commands (printed as they start), run in one Python process: each
-process start imports Lightning, about 6 s on a 2-core machine, and the demo has five steps.
+process start imports Lightning, about 6 s on a 2-core machine.
 """
 
 from __future__ import annotations
@@ -23,15 +27,18 @@ from typing import Optional
 def steps(runs: str = "runs") -> list[list[str]]:
     """The demo's latcoop command lines (without the program name), run folders under ``runs``."""
     place = [f"runs_dir={runs}"]
-    fit, compensated = f"{runs}/demo/fit/checkpoints/last.ckpt", f"{runs}/demo/bev_flow/checkpoints/last.ckpt"
+    fit, zoo = f"{runs}/demo/fit/checkpoints/last.ckpt", ["trainer.limit_test_batches=4", "logger=none", *place]
+    late = ["channel=fixed", "channel.tau=5"]
     return [
         ["fit", "experiment=demo", *place],
-        ["fit", "experiment=demo_bev_flow", f"model.init_from={fit}", *place],
         ["test", "-m", f"ckpt_path={fit}", "channel=fixed", "channel.tau=0,5", "logger=none",
-         f"hydra.sweep.dir={runs}/demo/latency/disconet", *place],
-        ["test", f"ckpt_path={compensated}", "channel=fixed", "channel.tau=5", "logger=none",
-         f"hydra.run.dir={runs}/demo/latency/disconet_bev_flow", *place],
-        ["report", f"{runs}/demo/latency"],
+         f"hydra.sweep.dir={runs}/demo/trained/disconet", *place],
+        ["test", "-m", "ckpt_path=zoo:disconet", "channel=fixed", "channel.tau=0,5", f"hydra.sweep.dir={runs}/demo/zoo/disconet", *zoo],
+        ["test", "ckpt_path=zoo:bev_flow_e2e", *late, f"hydra.run.dir={runs}/demo/zoo/bev_flow_e2e", *zoo],
+        ["test", "ckpt_path=zoo:bev_flow_e2e", *late, "model.bypass_compensator=true",
+         f"hydra.run.dir={runs}/demo/zoo/bev_flow_e2e_bypassed", *zoo],
+        ["report", f"{runs}/demo/trained"],
+        ["report", f"{runs}/demo/zoo"],
     ]
 
 

@@ -150,6 +150,8 @@ def collect(folder: Path, mixed: bool = False) -> list[dict[str, Any]]:
             **{key: metrics.get(f"{stage}/{key}", float("nan")) for key in SKILL_KEYS + REGION_CONFIDENCE_KEYS},
             # AP@0.5 by distance from the ego (test runs with metric.distance_bins): "ap@0.5/0-10m", ...
             **{k.split("/", 1)[1]: v for k, v in metrics.items() if k.startswith(f"{stage}/ap@0.5/")},
+            # latcoop stream's timing and message shares (latcoop.run.stream)
+            **{k.split("/", 1)[1]: v for k, v in metrics.items() if k.startswith("stream/")},
             "split": stage,
             "frames": frames if frames is not None else float("nan"),
             **({"world": protocol.get("world")} if mixed else {}),
@@ -196,7 +198,7 @@ def markdown(rows: list[dict[str, Any]]) -> str:
         + f" | {r['split']} | {r['run']} |"
         for r in rows
     ]
-    return header + "\n".join(lines) + "\n" + distance_markdown(rows)
+    return header + "\n".join(lines) + "\n" + distance_markdown(rows) + stream_markdown(rows)
 
 
 def distance_columns(rows: list[dict[str, Any]]) -> list[str]:
@@ -221,6 +223,29 @@ def distance_markdown(rows: list[dict[str, Any]]) -> str:
         + " |"
         for r in rows
         if any(c in r for c in columns)
+    ]
+    return header + "\n".join(lines) + "\n"
+
+
+STREAM_COLUMNS = {
+    "ms_per_frame": "ms per ego frame", "real_time_factor": "real-time factor", "used_share": "used",
+    "late_share": "late", "dropped_share": "dropped", "mean_age_frames": "mean age (frames)",
+}
+
+
+def stream_markdown(rows: list[dict[str, Any]]) -> str:
+    """The streamed runs' wall time per ego frame and message shares ('' when none streamed)."""
+    streamed = [r for r in rows if "ms_per_frame" in r]
+    if not streamed:
+        return ""
+    header = (
+        "\n`latcoop stream` runs (docs/streaming.md):\n\n| method | channel | " + " | ".join(STREAM_COLUMNS.values()) + " | run |\n"
+        "|---|---|" + "---:|" * len(STREAM_COLUMNS) + "---|\n"
+    )
+    shown = lambda k, v: f"{100 * v:.0f} %" if k.endswith("_share") else f"{v:.2f}" if k != "ms_per_frame" else f"{v:.0f}"  # noqa: E731
+    lines = [
+        f"| {r['method']} | {r['channel']} | " + " | ".join(shown(k, r[k]) for k in STREAM_COLUMNS) + f" | {r['run']} |"
+        for r in streamed
     ]
     return header + "\n".join(lines) + "\n"
 

@@ -73,6 +73,7 @@ class Channel:
 
 def check_tau(value: int, what: str) -> int:
     """A latency must be a non-negative whole number of frames."""
-    if isinstance(value, bool) or int(value) != value or value < 0:
+    number = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+    if not (number and np.isfinite(value) and int(value) == value and value >= 0):  # nan, inf and text too
         raise ConfigError(f"{what}={value!r} must be a non-negative whole number of frames (one frame = 0.2 s).")
     return int(value)
