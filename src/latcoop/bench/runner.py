@@ -30,7 +30,7 @@ def finished(args: list[str]) -> bool:
     """A step whose outputs already exist, so that a rerun (after an interruption, or after deleting
     one sweep's folder to re-evaluate it) reuses it: a training (or single test) run folder with its results.json,
     or, for a sweep, one finished job per point of the sweep (see ``sweep_jobs``)."""
-    if args[0] == "fit" or (args[0] == "test" and "-m" not in args):  # one run in its own folder
+    if args[0] == "fit" or (args[0] in ("test", "stream") and "-m" not in args):  # one run in its own folder
         folder = arg_value(args, "hydra.run.dir")
         return folder is not None and (Path(folder) / "results.json").is_file()
     jobs = sweep_jobs(args)
@@ -76,7 +76,7 @@ def _job_overrides(override: Override) -> list[str]:
 
 def recorded_wall(args: list[str]) -> float:
     """Wall seconds a finished step took when it ran (from its results.json files; a sweep's jobs only)."""
-    if args[0] == "fit":
+    if args[0] in ("fit", "stream"):
         return json.loads((Path(arg_value(args, "hydra.run.dir")) / "results.json").read_text()).get("wall_s", 0.0)
     jobs = (sweep_jobs(args) or {}).values()
     return sum(json.loads((job / "results.json").read_text()).get("wall_s", 0.0) for job in jobs if job is not None)

@@ -2,7 +2,8 @@
 on an otherwise idle machine (the wall times per ego frame are the point), then their report.
 
 Every message is delayed by the paper's random latency (``channel=exponential``, mean 5 frames =
-1 s, drawn per message) or by bursty links (``channel=gilbert_elliott``). It reuses `make
+1 s, drawn per message) or by bursty links (``channel=gilbert_elliott``), and the main rows again
+at CoBEVFlow's expected delays of 100, 300 and 500 ms (``ap_vs_delay.png``). It reuses `make
 benchmark`'s single-agent, DiscoNet and `make benchmark-objects`' ``bev_flow`` end-to-end runs.
 
     python -m latcoop.bench.stream [--runs runs/benchmark] [--out docs/results/stream] [--print]
@@ -17,6 +18,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Optional
 
+from latcoop.bench.runner import run_plan
+from latcoop.core.files import atomic_write_text, portable
+from latcoop.reporting.report import report_main
+
 # run name -> (the training run whose checkpoint it streams, overrides)
 STREAMS = {
     "single-exponential": ("single", ["channel=exponential"]),
@@ -28,6 +33,21 @@ STREAMS = {
     "disconet_bev_flow_e2e-gilbert_elliott": ("bev_flow_e2e", ["channel=gilbert_elliott"]),
     "disconet-gilbert_elliott": ("disconet", ["channel=gilbert_elliott"]),
 }
+# CoBEVFlow's expected delays, 100, 300 and 500 ms (exponential per message, mean 0.5 / 1.5 / 2.5
+# frames, rounded to whole frames), beside the 1 s above: AP against the expected delay
+SWEEP_MEANS = (0.5, 1.5, 2.5)
+# swept row -> (its training run, its method overrides)
+SWEPT = {
+    "single": ("single", []),
+    "disconet": ("disconet", []),
+    "disconet_bev_flow_e2e": ("bev_flow_e2e", []),
+    "late": ("single", ["method=late"]),
+    "late_kalman_heading": ("single", ["method=late_kalman_heading"]),
+}
+STREAMS.update({
+    f"{row}-exponential{mean:g}": (source, [*method, "channel=exponential", f"channel.mean={mean}"])
+    for row, (source, method) in SWEPT.items() for mean in SWEEP_MEANS
+})
 
 
 def steps(runs: Path) -> list[list[str]]:
@@ -45,17 +65,46 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("docs/results/stream"), help="where the report goes")
     parser.add_argument("--print", action="store_true", help="print the steps as latcoop commands and exit")
     args = parser.parse_args(argv)
-    from latcoop.cli.main import main as latcoop
+    plan = [(Path(step[-1].split("=", 1)[1]).name, step) for step in steps(args.runs)]
+    if args.print:
+        for _, step in plan:
+            print("latcoop " + shlex.join(step))
+        return 0
+    # one step at a time, each in its own process: the wall times per ego frame are the point
+    run_plan(lambda: plan, args.out / "logs", jobs=1)
+    for log in (args.out / "logs").glob("*.log"):  # committed with the page: no path of this machine in them
+        atomic_write_text(log, portable(log.read_text(errors="replace"), runs=args.runs))
+    code = report_main([str(args.runs / "stream"), f"out={args.out}"])
+    if code == 0:
+        print(f"plot: {plot_against_delay(args.out)}")
+    return code
 
-    for step in steps(args.runs):
-        print("latcoop " + shlex.join(step), flush=True)
-        done = (Path(step[-1].split("=", 1)[1]) / "results.json").is_file()
-        if args.print or done:  # a finished stream is reused
-            continue
-        code = latcoop(step)
-        if code:
-            return code
-    return 0 if args.print else latcoop(["report", str(args.runs / "stream"), f"out={args.out}"])
+
+def plot_against_delay(out: Path) -> Path:
+    """AP@0.5 of each swept row against the expected delay per message (ms), from report.csv."""
+    import csv
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from latcoop.core.files import save_figure
+    from latcoop.latency.frames import FRAME_S
+
+    rows = {r["run"]: r for r in csv.DictReader((out / "report.csv").open())}
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for row in SWEPT:
+        points = [(1000 * FRAME_S * mean, 100 * float(rows[name]["ap@0.5"]))
+                  for mean, name in [(m, f"{row}-exponential{m:g}") for m in SWEEP_MEANS] + [(5.0, f"{row}-exponential")]
+                  if name in rows]
+        if points:
+            ax.plot(*zip(*points), marker="o", label=row)
+    ax.set_xlabel("expected delay per message (ms; exponential, whole frames)")
+    ax.set_ylabel("AP@0.5 (%), latcoop stream")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return save_figure(fig, out / "ap_vs_delay.png")
 
 
 if __name__ == "__main__":
