@@ -119,3 +119,35 @@ def test_resume_true_picks_the_newest_run_of_the_same_command_never_a_debug_chec
     assert f"resuming {real.resolve()} from" in capsys.readouterr().err  # says which folder, before Hydra starts
     with pytest.raises(LatcoopError, match="started with these options .*3 other fit runs"):
         resume_overrides("fit", [f"runs_dir={tmp_path}", "data=default", "resume=true"], False)
+
+
+def test_ctrl_c_at_an_epoch_start_then_resume_keeps_every_lr_row(tmp_path, monkeypatch):
+    """Interrupted at the first step of epoch 2 (its lr row already logged), resumed: metrics.csv
+    holds the lr rows of an uninterrupted run, once each."""
+    import csv
+
+    from latcoop.model.detector import CollaborativeDetector
+
+    args = [*TINY, "trainer=cpu", "trainer.max_epochs=2", "trainer.limit_val_batches=1", "trainer.log_every_n_steps=1"]
+
+    def lr_steps(run: Path) -> list[str]:
+        with (run / "metrics.csv").open() as file:
+            return [r["step"] for r in csv.DictReader(file) if any(k.startswith("lr") and r[k] for k in r)]
+
+    monkeypatch.setenv("LATCOOP_RUNS", str(tmp_path / "whole"))
+    assert main(["fit", *args]) == 0
+    original = CollaborativeDetector.training_step
+
+    def interrupted(self, batch, batch_idx):
+        if self.global_step == STEPS_PER_EPOCH:
+            raise KeyboardInterrupt
+        return original(self, batch, batch_idx)
+
+    monkeypatch.setenv("LATCOOP_RUNS", str(tmp_path / "killed"))
+    monkeypatch.setattr(CollaborativeDetector, "training_step", interrupted)
+    assert main(["fit", *args]) == 130
+    monkeypatch.setattr(CollaborativeDetector, "training_step", original)
+    (run,) = (tmp_path / "killed").glob("fit/*")
+    assert main(["fit", *args, f"resume={run}"]) == 0
+    (whole,) = (tmp_path / "whole").glob("fit/*")
+    assert lr_steps(run) == lr_steps(whole) == ["0", str(STEPS_PER_EPOCH)]
