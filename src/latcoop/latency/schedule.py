@@ -35,7 +35,7 @@ def draw_schedule(channel: Channel, split: str, scene: int, ego: int, neighbours
     arrival = np.full((len(neighbours), frames), np.inf)
     delivered = np.zeros((len(neighbours), frames), dtype=bool)
     for c in range(frames):  # data preparation: one draw per capture frame
-        key = (scene * frames + c) * 64 + ego
+        key = (scene * frames + c) * 64 + ego  # one generator per (scene, capture, ego); scenes have < 64 agents
         tau, ok = channel.sample(channel.generator(split, key, STREAM_EPOCH), len(neighbours), Links(split, 0, scene, c, ego, neighbours))
         arrival[:, c] = np.where(ok, c + tau, np.inf)
         delivered[:, c] = ok

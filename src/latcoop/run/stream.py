@@ -7,8 +7,9 @@ per link, the k newest captures that have arrived, and the age of the newest is 
 message overtaken by a newer one is never used (late); a link that receives nothing new ages.
 Window-only compensators run unchanged; one that keeps state across ego frames declares it as
 ``memory`` (the received messages per link it keeps, reset at each stream's start: ``kalman``
-filters over its last ``memory`` received captures at their real intervals). With a fixed delay and no drops the stream's samples are
-the window test's, so its AP is the window AP (``tests/data/test_stream.py``).
+filters over its last ``memory`` received captures at their real intervals). With a fixed delay
+and no drops the stream's samples are the window test's, so its AP is the window AP
+(``tests/data/test_stream.py``).
 
 Beside AP it reports the model's wall time per ego frame (forward pass and decoding, one frame at
 a time, as deployed; the data's rendering excluded) against the frame period (the real-time
