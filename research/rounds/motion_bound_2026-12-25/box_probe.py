@@ -4,27 +4,14 @@ Overrides after the tau go to compose (e.g. compensator.min_speed=0).
 
     python research/rounds/motion_bound_2026-12-25/box_probe.py <DiscoNet checkpoint> <tau> [overrides]
 """
-import os
-import sys
 
 import torch
-from hydra import compose, initialize_config_dir
+from probe_setup import frozen_model
 
 from latcoop.core.records import Detections
-from latcoop.core.searchpath import conf_root, register_search_path
 from latcoop.geometry.boxes import transform_boxes
-from latcoop.run.build import build_datamodule, build_model
 
-register_search_path()
-ckpt, tau = sys.argv[1], sys.argv[2]
-N = int(os.environ.get("N", 10))
-with initialize_config_dir(config_dir=str(conf_root()), version_base=None):
-    cfg = compose("config", overrides=["method=disconet_box_flow", "data=default", "data.batch_size=8", "channel=fixed", f"channel.tau={tau}", *sys.argv[3:]])
-model = build_model(cfg).eval()
-missing = model.load_state_dict(torch.load(ckpt, map_location="cpu", weights_only=False)["state_dict"], strict=False)
-print("fresh tensors:", missing.missing_keys)
-dm = build_datamodule(cfg); dm.setup("validate")
-batches = [b for _, b in zip(range(N), dm.val_dataloader())]
+model, batches, tau = frozen_model(["method=disconet_box_flow", "data=default", "data.batch_size=8"])
 pipeline = model.pipeline
 detected = pipeline.sender_boxes
 

@@ -4,25 +4,12 @@ batches, fixed tau, frozen DiscoNet). Beside it the learnt and the truth's lengt
 
     python research/rounds/motion_bound_2026-12-25/pool_probe.py <bev_flow checkpoint> <tau> [overrides]
 """
-import os
-import sys
 
 import torch
 import torch.nn.functional as F
-from hydra import compose, initialize_config_dir
+from probe_setup import frozen_model
 
-from latcoop.core.searchpath import conf_root, register_search_path
-from latcoop.run.build import build_datamodule, build_model
-
-register_search_path()
-ckpt, tau = sys.argv[1], sys.argv[2]
-N = int(os.environ.get("N", 10))
-with initialize_config_dir(config_dir=str(conf_root()), version_base=None):
-    cfg = compose("config", overrides=["experiment=bev_flow", "model.init_from=null", "model.freeze=[]", "channel=fixed", f"channel.tau={tau}", *sys.argv[3:]])
-model = build_model(cfg).eval()
-model.load_state_dict(torch.load(ckpt, map_location="cpu", weights_only=False)["state_dict"])
-dm = build_datamodule(cfg); dm.setup("validate")
-batches = [b for _, b in zip(range(N), dm.val_dataloader())]
+model, batches, tau = frozen_model()
 original = model.compensator.displacement
 
 

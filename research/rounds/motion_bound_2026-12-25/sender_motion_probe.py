@@ -4,27 +4,16 @@ are resampled differently from its newest when warped to the ego's present; a pa
 
     python research/rounds/motion_bound_2026-12-25/sender_motion_probe.py <bev_flow checkpoint> <tau>
 """
-import os
-import sys
 
 import torch
-from hydra import compose, initialize_config_dir
+from probe_setup import frozen_model
 
-from latcoop.core.searchpath import conf_root, register_search_path
 from latcoop.geometry.warp import target_flow
-from latcoop.run.build import build_datamodule, build_model
 
-register_search_path()
-ckpt, tau = sys.argv[1], sys.argv[2]
-N = int(os.environ.get("N", 10))
-with initialize_config_dir(config_dir=str(conf_root()), version_base=None):
-    cfg = compose("config", overrides=["experiment=bev_flow", "model.init_from=null", "model.freeze=[]", "channel=fixed", f"channel.tau={tau}", *sys.argv[3:]])
-model = build_model(cfg).eval()
-model.load_state_dict(torch.load(ckpt, map_location="cpu", weights_only=False)["state_dict"])
-dm = build_datamodule(cfg); dm.setup("validate")
+model, batches, tau = frozen_model()
 rows = {True: [], False: []}
 with torch.no_grad():
-    for _, b in zip(range(N), dm.val_dataloader()):
+    for b in batches:
         m = b.neighbour_mask
         d = model(b)["estimate"].displacement
         truth, cover = target_flow(b.forward_motion[m], (32, 32), 32.0)
