@@ -77,3 +77,11 @@ def check_tau(value: int, what: str) -> int:
     if not (number and np.isfinite(value) and int(value) == value and value >= 0):  # nan, inf and text too
         raise ConfigError(f"{what}={value!r} must be a non-negative whole number of frames (one frame = 0.2 s).")
     return int(value)
+
+
+def check_tau_range(min_tau: int, max_tau: int) -> tuple[int, int]:
+    """(min_tau, max_tau) as whole frames, the first not above the second."""
+    low, high = check_tau(min_tau, "channel.min_tau"), check_tau(max_tau, "channel.max_tau")
+    if low > high:
+        raise ConfigError(f"channel.min_tau={min_tau} exceeds channel.max_tau={max_tau}.")
+    return low, high

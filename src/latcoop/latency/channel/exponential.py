@@ -6,7 +6,7 @@ import numpy as np
 
 from latcoop.core.errors import ConfigError
 from latcoop.core.registry import register
-from latcoop.latency.channel.base import Channel, check_tau
+from latcoop.latency.channel.base import Channel, check_tau_range
 from latcoop.latency.frames import MAX_TAU
 
 
@@ -22,17 +22,19 @@ class ExponentialChannel(Channel):
         if not mean > 0:
             raise ConfigError(f"channel.mean={mean} must be positive (frames).")
         self.mean = float(mean)
-        self._max = check_tau(max_tau, "channel.max_tau")
-        self.min_tau = check_tau(min_tau, "channel.min_tau")
-        if self.min_tau > self._max:
-            raise ConfigError(f"channel.min_tau={min_tau} exceeds channel.max_tau={max_tau}.")
+        self.min_tau, self._max = check_tau_range(min_tau, max_tau)
 
     @property
     def max_tau(self) -> int:
         return self._max
 
     def draw_tau(self, rng: np.random.Generator, num_links: int) -> np.ndarray:
-        return np.clip(np.rint(rng.exponential(self.mean, num_links)), self.min_tau, self._max).astype(np.int64)
+        return rounded_exponential(rng, np.full(num_links, self.mean), self.min_tau, self._max)
 
     def _args(self) -> str:
         return f"mean={self.mean}, max_tau={self._max}, min_tau={self.min_tau}"
+
+
+def rounded_exponential(rng: np.random.Generator, mean: np.ndarray, min_tau: int, max_tau: int) -> np.ndarray:
+    """Int64 latencies ``clip(round(Exponential(mean)), min_tau, max_tau)``, one per entry of ``mean``."""
+    return np.clip(np.rint(rng.exponential(mean)), min_tau, max_tau).astype(np.int64)

@@ -15,7 +15,8 @@ import numpy as np
 
 from latcoop.core.errors import ConfigError, DataError
 from latcoop.core.registry import register
-from latcoop.latency.channel.base import SPLIT_IDS, Channel, Links, check_tau
+from latcoop.latency.channel.base import SPLIT_IDS, Channel, Links, check_tau_range
+from latcoop.latency.channel.exponential import rounded_exponential
 from latcoop.latency.frames import MAX_TAU
 
 GOOD, BAD = 0, 1
@@ -59,10 +60,7 @@ class GilbertElliottChannel(Channel):
         self.p = (float(p_good_to_bad), float(p_bad_to_good))
         self.means = np.array([good_mean, bad_mean], dtype=np.float64)
         self.drops = np.array([good_drop, bad_drop], dtype=np.float64)
-        self._max = check_tau(max_tau, "channel.max_tau")
-        self.min_tau = check_tau(min_tau, "channel.min_tau")
-        if self.min_tau > self._max:
-            raise ConfigError(f"channel.min_tau={min_tau} exceeds channel.max_tau={max_tau}.")
+        self.min_tau, self._max = check_tau_range(min_tau, max_tau)
 
     @property
     def max_tau(self) -> int:
@@ -94,7 +92,7 @@ class GilbertElliottChannel(Channel):
                 "V2X-Sim, or choose an independent channel (e.g. channel=exponential)."
             )
         state = self.states(links)
-        tau = np.clip(np.rint(rng.exponential(self.means[state])), self.min_tau, self._max).astype(np.int64)
+        tau = rounded_exponential(rng, self.means[state], self.min_tau, self._max)
         delivered = rng.random(num_links) >= self.drops[state]
         return tau, delivered
 
