@@ -71,7 +71,7 @@ def test_doc_command_composes(command: DocCommand):
     assert verb in (*COMMANDS, "--help", "--version"), f"{command.where}: unknown command {verb!r}"
     if any(name in command.text for name in PLUGIN_ONLY):
         pytest.skip("a plugin example's component")
-    if verb in ("fit", "validate", "test", "predict", "config"):
+    if verb in ("fit", "validate", "test", "predict", "stream", "config"):
         _compose(_overrides(rest, multirun="-m" in rest or "--multirun" in rest))
     elif verb == "data":
         assert rest and rest[0] in DATA_ACTIONS, f"{command.where}: unknown data action in {command.text!r}"
