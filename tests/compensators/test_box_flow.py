@@ -92,15 +92,16 @@ def test_the_pipeline_hands_it_each_senders_detections(tmp_path):
     seen = {}
     original = model.compensator.forward
 
-    def spy(history, tau, ego, attention_fn=None, boxes=None):
-        seen["boxes"] = boxes
-        return original(history, tau, ego, boxes=boxes)
+    def spy(history, tau, ego, attention_fn=None, boxes=None, gaps=None):
+        seen["boxes"], seen["gaps"] = boxes, gaps
+        return original(history, tau, ego, boxes=boxes, gaps=gaps)
 
     model.compensator.forward = spy
     with torch.no_grad():
         model(batch)
     e = int(batch.neighbour_mask.sum())
     assert seen["boxes"].boxes.shape[:2] == (e, cfg.data.history) and seen["boxes"].boxes.shape[-1] == 5
+    assert torch.equal(seen["gaps"], torch.ones(e, cfg.data.history, dtype=seen["gaps"].dtype))  # a window: consecutive
 
 
 def test_its_boxes_are_counted_in_the_message(tmp_path):

@@ -80,6 +80,7 @@ CASES = {
     "channel with memory on data without links": (["fit", *QUICK, "channel=gilbert_elliott"], "needs each sample's scene, frame and agents"),
     "latency that is not a number": (["fit", *QUICK, "channel=per_link", "channel.taus=[1,nan]"],
                                      "channel.taus[1]=nan must be a non-negative whole number of frames"),
+    "streaming data without scenes": (["stream", *QUICK, "untrained=true"], "latcoop stream plays the scenes of a synthetic world"),
     "evaluating no batch": (["predict", *QUICK, "untrained=true", "trainer.limit_predict_batches=0"],
                             "trainer.limit_predict_batches=0 predicts no batch at all"),
     # the compensator-bypass switch is for evaluation only

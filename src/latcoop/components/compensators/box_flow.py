@@ -84,11 +84,11 @@ class BoxFlow(nn.Module):
 
     def forward(
         self, history: Tensor, tau: Tensor, ego: Tensor, attention_fn: Optional[AttentionFn] = None,
-        boxes: Optional[Detections] = None,
+        boxes: Optional[Detections] = None, gaps: Optional[Tensor] = None,
     ) -> Compensated:
         """history [E,k,C,h,w] (warped to the ego's now, oldest first), tau [E], ego [E,C,h,w];
         boxes: each sender's detections of its k frames in the ego's frame now ([E, k, D, 5], scores
-        and mask [E, k, D])."""
+        and mask [E, k, D]); gaps [E, k]: frames between the received frames (None: consecutive)."""
         check_feature_inputs("box_flow", history, tau, ego, self.channels, self.history)
         newest = history[:, -1]
         e, k = history.shape[:2]
@@ -101,8 +101,8 @@ class BoxFlow(nn.Module):
         if not e:
             return Compensated(feature=newest)
         keep = boxes.mask & (boxes.scores >= self.score_min)
-        now, _, alive = self.tracker(boxes.boxes, boxes.scores, keep, tau, self.frame_s)
-        there, _, _ = self.tracker(boxes.boxes, boxes.scores, keep, torch.zeros_like(tau), self.frame_s)
+        now, _, alive = self.tracker(boxes.boxes, boxes.scores, keep, tau, self.frame_s, gaps)
+        there, _, _ = self.tracker(boxes.boxes, boxes.scores, keep, torch.zeros_like(tau), self.frame_s, gaps)
         cell = 2 * self.range_m / newest.shape[-1]
         moved_m = (now[..., :2] - there[..., :2]).to(newest.dtype)
         displacement, _ = box_field(there.to(newest.dtype), moved_m / cell, alive, tuple(newest.shape[-2:]), self.range_m, self.margin)

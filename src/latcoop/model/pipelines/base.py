@@ -5,6 +5,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from typing import Any, Optional
 
+import torch
 from torch import Tensor
 
 from latcoop.core.contracts import Parts
@@ -42,3 +43,12 @@ class Pipeline(ABC):
     def targets(self, batch: CollabBatch, out: dict[str, Any]) -> dict[str, Optional[Tensor]]:
         """The supervision targets of the neighbours' features (the feature stage only)."""
         raise NotImplementedError(f"the '{self.stage}' fusion stage fuses no neighbour features, so it has no feature targets")
+
+
+def received_gaps(batch: CollabBatch, k: int) -> Tensor | None:
+    """Frames between each of the k received frames of every present link and the one before
+    ([E, k]; the first is 1), from their ages; None when the batch does not give them."""
+    if batch.history_age is None:
+        return None
+    age = batch.history_age[:, :, -k:][batch.neighbour_mask]  # [E, k], oldest first
+    return torch.cat([torch.ones_like(age[:, :1]), age[:, :-1] - age[:, 1:]], dim=1)

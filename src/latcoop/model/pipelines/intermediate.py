@@ -14,7 +14,7 @@ from latcoop.core.records import CollabBatch, Compensated, Detections
 from latcoop.core.tensors import put_rows
 from latcoop.geometry.boxes import transform_boxes
 from latcoop.geometry.warp import vectors_to_ego, warp_to_ego
-from latcoop.model.pipelines.base import Pipeline
+from latcoop.model.pipelines.base import Pipeline, received_gaps
 
 
 class IntermediatePipeline(Pipeline):
@@ -79,7 +79,7 @@ class IntermediatePipeline(Pipeline):
             return self.compensator(received, batch.tau[mask], link_ego, velocity=velocity), None
         if getattr(self.compensator, "reads_boxes", False):  # each sender's own detections of its frames
             boxes = self.sender_boxes(batch.history_bev[:, :, -received.shape[1]:][mask], poses)
-            return self.compensator(received, batch.tau[mask], link_ego, boxes=boxes), None
+            return self.compensator(received, batch.tau[mask], link_ego, boxes=boxes, gaps=received_gaps(batch, received.shape[1])), None
         attention_fn = self.fuser.attention if self.fuser.has_attention else None
         return self.compensator(received, batch.tau[mask], link_ego, attention_fn), None
 

@@ -11,7 +11,7 @@ from torch import Tensor
 from latcoop.core.records import CollabBatch, Detections
 from latcoop.geometry.boxes import transform_boxes
 from latcoop.latency.frames import FRAME_S
-from latcoop.model.pipelines.base import Pipeline
+from latcoop.model.pipelines.base import Pipeline, received_gaps
 
 # A neighbour's box centred this close to the ego's sensor is the ego car itself (no other car can
 # be there), which is never the ego's own ground truth.
@@ -76,7 +76,7 @@ class LatePipeline(Pipeline):
             in_ego = in_ego.view(e, k, dn, 5)
             s, m = own.scores.view(e, k, dn), own.mask.view(e, k, dn)
             if level == "detection":
-                in_ego, s, m = self.compensator(in_ego, s, m, batch.tau[mask], FRAME_S, _gaps(batch, k))
+                in_ego, s, m = self.compensator(in_ego, s, m, batch.tau[mask], FRAME_S, received_gaps(batch, k))
             else:
                 in_ego, s, m = in_ego[:, -1], s[:, -1], m[:, -1]
             d = max(d, in_ego.shape[1])
@@ -84,15 +84,6 @@ class LatePipeline(Pipeline):
             scores = pad_dim(scores, 2, d).index_put((mask,), pad_dim(s, 1, d))
             present = pad_dim(present, 2, d).index_put((mask,), pad_dim(m, 1, d))
         return self.fuser(ego, boxes, scores, in_ego_view(boxes, present, self.range_m))
-
-
-def _gaps(batch: CollabBatch, k: int) -> Tensor | None:
-    """Frames between each of the k received frames of every present link and the one before
-    ([E, k]; the first is 1), from their ages; None when the batch does not give them."""
-    if batch.history_age is None:
-        return None
-    age = batch.history_age[:, :, -k:][batch.neighbour_mask]  # [E, k], oldest first
-    return torch.cat([torch.ones_like(age[:, :1]), age[:, :-1] - age[:, 1:]], dim=1)
 
 
 def in_ego_view(boxes: Tensor, mask: Tensor, range_m: float) -> Tensor:
