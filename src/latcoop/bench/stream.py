@@ -27,10 +27,15 @@ STREAMS = {
     "single-exponential": ("single", ["channel=exponential"]),
     "disconet-exponential": ("disconet", ["channel=exponential"]),
     "disconet_bev_flow_e2e-exponential": ("bev_flow_e2e", ["channel=exponential"]),
+    # its twin: the same weights with the compensator bypassed (what the compensator itself adds)
+    "disconet_bev_flow_e2e_bypassed-exponential": ("bev_flow_e2e", ["channel=exponential", "model.bypass_compensator=true"]),
+    # every message exactly 5 frames late: the window test's samples, so its AP (the equivalence)
+    "disconet_bev_flow_e2e-fixed5": ("bev_flow_e2e", ["channel=fixed", "channel.tau=5"]),
     "late-exponential": ("single", ["method=late", "channel=exponential"]),
     "late_kalman_heading-exponential": ("single", ["method=late_kalman_heading", "channel=exponential"]),
     "late_kalman_heading_memory8-exponential": ("single", ["method=late_kalman_heading", "compensator.memory=8", "channel=exponential"]),
     "disconet_bev_flow_e2e-gilbert_elliott": ("bev_flow_e2e", ["channel=gilbert_elliott"]),
+    "disconet_bev_flow_e2e_bypassed-gilbert_elliott": ("bev_flow_e2e", ["channel=gilbert_elliott", "model.bypass_compensator=true"]),
     "disconet-gilbert_elliott": ("disconet", ["channel=gilbert_elliott"]),
 }
 # CoBEVFlow's expected delays, 100, 300 and 500 ms (exponential per message, mean 0.5 / 1.5 / 2.5

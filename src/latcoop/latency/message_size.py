@@ -94,8 +94,7 @@ def message_bytes(cfg: Any) -> Optional[int]:
         cls, args = REGISTRY.get("compensator", compensator.name), OmegaConf.to_container(compensator, resolve=True)
         sent = getattr(cls, "sent_channels", None)
         channels += sent(args) if sent is not None else 0
-        boxes = getattr(cls, "sends_boxes", None)
-        if boxes is not None and boxes(args):  # the sender's own detections beside its features
+        if getattr(cls, "sends_boxes", False):  # the sender's own detections beside its features
             if cfg.head.get("max_detections") is None:
                 return None
             extra = boxes_message_bytes(int(cfg.head.max_detections))

@@ -47,6 +47,7 @@ class BoxFlow(nn.Module):
     level = "feature"
     passthrough = False
     reads_boxes = True  # the pipeline hands forward() each sender's detections of its k frames
+    sends_boxes = True  # each message carries the sender's boxes beside its features (message_size counts them)
 
     def __init__(
         self,
@@ -77,11 +78,6 @@ class BoxFlow(nn.Module):
         self.score_min, self.margin, self.moving_weight = float(score_min), float(margin), float(moving_weight)
         self.tracker = KalmanCompensator(process_noise, measurement_noise, velocity_variance, gate, 0, min_speed, heading)
 
-    @staticmethod
-    def sends_boxes(args: dict) -> bool:
-        """Whether each message carries the sender's boxes beside its features (``message_size``)."""
-        return True
-
     def forward(
         self, history: Tensor, tau: Tensor, ego: Tensor, attention_fn: Optional[AttentionFn] = None,
         boxes: Optional[Detections] = None, gaps: Optional[Tensor] = None,
@@ -101,11 +97,9 @@ class BoxFlow(nn.Module):
         if not e:
             return Compensated(feature=newest)
         keep = boxes.mask & (boxes.scores >= self.score_min)
-        now, _, alive = self.tracker(boxes.boxes, boxes.scores, keep, tau, self.frame_s, gaps)
-        there, _, _ = self.tracker(boxes.boxes, boxes.scores, keep, torch.zeros_like(tau), self.frame_s, gaps)
-        cell = 2 * self.range_m / newest.shape[-1]
-        moved_m = (now[..., :2] - there[..., :2]).to(newest.dtype)
-        displacement, _ = box_field(there.to(newest.dtype), moved_m / cell, alive, tuple(newest.shape[-2:]), self.range_m, self.margin)
+        there, velocity, _, alive = self.tracker.track(boxes.boxes, boxes.scores, keep, self.frame_s, gaps)
+        cells = (velocity * (tau.to(velocity.dtype) * self.frame_s).view(-1, 1, 1) / (2 * self.range_m / newest.shape[-1]))
+        displacement, _ = box_field(there.to(newest.dtype), cells.to(newest.dtype), alive, tuple(newest.shape[-2:]), self.range_m, self.margin)
         size = displacement.norm(dim=1, keepdim=True).clamp(max=1.0)
         moved, _ = forward_splat(newest, displacement, 1.0 + (self.moving_weight - 1.0) * size)  # vacated cells: 0
         late = (tau > 0).view(-1, 1, 1, 1)

@@ -127,10 +127,23 @@ class KalmanCompensator(nn.Module):
         """boxes [E,k,D,5], scores [E,k,D], mask [E,k,D] bool, tau [E] frames, dt seconds per frame,
         ``gaps`` [E,k] frames between each received frame and the one before (None: 1, consecutive)
         -> (boxes [E,k*D,5], scores [E,k*D], mask [E,k*D]) predicted to the present."""
-        self._check(boxes, scores, mask, tau, dt)
+        self._check(boxes, scores, mask, dt)
+        self._check_tau(tau, boxes.shape[0])
+        newest, velocity, out_scores, out_mask = self.track(boxes, scores, mask, dt, gaps)
+        # constant velocity from the newest received frame: x + v * tau * dt
+        centre_now = newest[..., :2] + velocity * (tau.to(velocity.dtype) * dt).view(-1, 1, 1)
+        out_boxes = torch.cat([centre_now, newest[..., 2:]], dim=-1).to(boxes.dtype)
+        out_boxes = torch.where(out_mask[..., None], out_boxes, torch.zeros_like(out_boxes))
+        return out_boxes, out_scores.to(boxes.dtype), out_mask
+
+    def track(self, boxes: Tensor, scores: Tensor, mask: Tensor, dt: float, gaps: Tensor | None = None):
+        """The tracks of the k received frames (arguments as ``forward``'s) at the newest of them:
+        (boxes [E,k*D,5] with the filtered centre, velocity [E,k*D,2] m/s as predicted (the static
+        prior and the heading applied), scores [E,k*D], mask [E,k*D]: the tracks to output), float64."""
+        self._check(boxes, scores, mask, dt)
         E, k, D, _ = boxes.shape
         T = k * D
-        out_dtype, device, f64 = boxes.dtype, boxes.device, torch.float64
+        device, f64 = boxes.device, torch.float64
         boxes, scores = boxes.to(f64), scores.to(f64)
         steps = torch.ones(E, k, dtype=f64, device=device) if gaps is None else gaps.to(device=device, dtype=f64).clamp_min(1)
         transitions, noises = (m.to(device) for m in constant_velocity_model(steps * dt, self.process_noise))  # [E, k, 4, 4]
@@ -182,20 +195,15 @@ class KalmanCompensator(nn.Module):
             alive = alive | seen
             last_seen = torch.where(seen, torch.full_like(last_seen, q), last_seen)
 
-        # Predict tau frames past the newest received frame (constant velocity: x + v * tau * dt);
-        # the static prior keeps slow tracks (parked cars, within velocity noise) where they are.
-        horizon = (tau.to(f64) * dt).view(E, 1, 1)
+        # the static prior keeps slow tracks (parked cars, within velocity noise) where they are
         velocity = state[..., 2:]
         velocity = torch.where(velocity.norm(dim=-1, keepdim=True) < self.min_speed, torch.zeros_like(velocity), velocity)
         if self.heading:  # along the car's axis (either way: a box's yaw is defined up to pi)
             axis = torch.stack([torch.cos(carried[..., 2]), torch.sin(carried[..., 2])], dim=-1)
             velocity = (velocity * axis).sum(-1, keepdim=True) * axis
-        centre_now = state[..., :2] + velocity * horizon
-        out_boxes = torch.cat([centre_now, carried[..., :3]], dim=-1).to(out_dtype)
         out_mask = alive & (k - 1 - last_seen <= self.max_coast)
-        out_scores = torch.where(out_mask, carried[..., 3], torch.zeros_like(carried[..., 3])).to(out_dtype)
-        out_boxes = torch.where(out_mask[..., None], out_boxes, torch.zeros_like(out_boxes))
-        return out_boxes, out_scores, out_mask
+        out_scores = torch.where(out_mask, carried[..., 3], torch.zeros_like(carried[..., 3]))
+        return torch.cat([state[..., :2], carried[..., :3]], dim=-1), velocity, out_scores, out_mask
 
     @staticmethod
     def _update(state: Tensor, cov: Tensor, z: Tensor, R: Tensor, updated: Tensor) -> tuple[Tensor, Tensor]:
@@ -213,7 +221,7 @@ class KalmanCompensator(nn.Module):
         )
 
     @staticmethod
-    def _check(boxes: Tensor, scores: Tensor, mask: Tensor, tau: Tensor, dt: float) -> None:
+    def _check(boxes: Tensor, scores: Tensor, mask: Tensor, dt: float) -> None:
         if boxes.dim() != 4 or boxes.shape[-1] != 5:
             raise DataError(
                 "compensator 'kalman': boxes must be [E, k, D, 5] (links, received frames, detections, "
@@ -228,6 +236,13 @@ class KalmanCompensator(nn.Module):
                 )
         if mask.dtype != torch.bool:
             raise DataError(f"compensator 'kalman': mask must be a bool tensor, got dtype {mask.dtype}.")
+        if not dt > 0:
+            raise DataError(
+                f"compensator 'kalman': dt={dt} must be the positive frame period in seconds (0.2 at 5 Hz)."
+            )
+
+    @staticmethod
+    def _check_tau(tau: Tensor, E: int) -> None:
         if tuple(tau.shape) != (E,) or tau.dtype.is_floating_point:
             raise DataError(
                 f"compensator 'kalman': tau must be an integer tensor [E] = {(E,)} of frames, got shape "
@@ -235,7 +250,3 @@ class KalmanCompensator(nn.Module):
             )
         if E and int(tau.min()) < 0:
             raise DataError(f"compensator 'kalman': latencies must be >= 0 frames, got {int(tau.min())}.")
-        if not dt > 0:
-            raise DataError(
-                f"compensator 'kalman': dt={dt} must be the positive frame period in seconds (0.2 at 5 Hz)."
-            )
