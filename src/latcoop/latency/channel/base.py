@@ -38,9 +38,7 @@ class Channel:
     name = "channel"
 
     def __init__(self, drop: float = 0.0, seed: int = 0) -> None:
-        if not 0.0 <= float(drop) <= 1.0:
-            raise ConfigError(f"channel.drop={drop} must be a probability in [0, 1].")
-        self.drop = float(drop)
+        self.drop = check_probability(drop, "channel.drop")
         self.seed = int(seed)
 
     @property
@@ -85,3 +83,10 @@ def check_tau_range(min_tau: int, max_tau: int) -> tuple[int, int]:
     if low > high:
         raise ConfigError(f"channel.min_tau={min_tau} exceeds channel.max_tau={max_tau}.")
     return low, high
+
+
+def check_probability(value: float, key: str) -> float:
+    """A probability in [0, 1] (nan fails too), else one line naming ``key``."""
+    if not 0.0 <= float(value) <= 1.0:
+        raise ConfigError(f"{key}={value} must be a probability in [0, 1].")
+    return float(value)

@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from latcoop.core.errors import ConfigError
 from latcoop.core.registry import register
-from latcoop.latency.channel.base import Channel, check_tau
+from latcoop.latency.channel.base import Channel, check_probability, check_tau
 
 
 @register("channel", "binomial")
@@ -16,9 +15,7 @@ class BinomialChannel(Channel):
     def __init__(self, n: int = 10, p: float = 0.3, drop: float = 0.0, seed: int = 0) -> None:
         super().__init__(drop, seed)
         self.n = check_tau(n, "channel.n")
-        if not 0.0 <= float(p) <= 1.0:
-            raise ConfigError(f"channel.p={p} must be a probability in [0, 1].")
-        self.p = float(p)
+        self.p = check_probability(p, "channel.p")
 
     @property
     def max_tau(self) -> int:

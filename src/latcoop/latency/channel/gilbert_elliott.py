@@ -15,7 +15,7 @@ import numpy as np
 
 from latcoop.core.errors import ConfigError, DataError
 from latcoop.core.registry import register
-from latcoop.latency.channel.base import SPLIT_IDS, Channel, Links, check_tau_range
+from latcoop.latency.channel.base import SPLIT_IDS, Channel, Links, check_probability, check_tau_range
 from latcoop.latency.channel.exponential import rounded_exponential
 from latcoop.latency.frames import MAX_TAU
 
@@ -49,17 +49,14 @@ class GilbertElliottChannel(Channel):
         seed: int = 0,
     ) -> None:
         super().__init__(0.0, seed)
-        for key, value in (("p_good_to_bad", p_good_to_bad), ("p_bad_to_good", p_bad_to_good), ("good_drop", good_drop), ("bad_drop", bad_drop)):
-            if not 0.0 <= float(value) <= 1.0:  # nan fails too
-                raise ConfigError(f"channel.{key}={value} must be a probability in [0, 1].")
-        if float(p_good_to_bad) + float(p_bad_to_good) == 0:
+        self.p = (check_probability(p_good_to_bad, "channel.p_good_to_bad"), check_probability(p_bad_to_good, "channel.p_bad_to_good"))
+        self.drops = np.array([check_probability(good_drop, "channel.good_drop"), check_probability(bad_drop, "channel.bad_drop")])
+        if sum(self.p) == 0:
             raise ConfigError("channel.p_good_to_bad and channel.p_bad_to_good are both 0: the chain never moves; use channel=exponential instead.")
         for key, value in (("good_mean", good_mean), ("bad_mean", bad_mean)):
             if not float(value) > 0:
                 raise ConfigError(f"channel.{key}={value} must be a positive number of frames.")
-        self.p = (float(p_good_to_bad), float(p_bad_to_good))
         self.means = np.array([good_mean, bad_mean], dtype=np.float64)
-        self.drops = np.array([good_drop, bad_drop], dtype=np.float64)
         self.min_tau, self._max = check_tau_range(min_tau, max_tau)
 
     @property
