@@ -31,7 +31,7 @@ import sys
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Optional
+from typing import Any, Optional
 
 from latcoop.core.console import console_handler
 from latcoop.core.errors import LatcoopError
@@ -70,8 +70,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         if task:  # Lightning's DDP re-runs `latcoop <overrides> task=<task>` once per extra GPU process
             return run_hydra(task, [a for a in args if not a.startswith("task=")])
         if command == "config":
-            check_config(rest)
-            return run_hydra("fit", ["--cfg", "job", *rest])
+            cfg = check_config(rest)
+            if cfg is None or any(not ("=" in a or a.startswith("~")) for a in rest):  # Hydra's flags, or its own error
+                return run_hydra("fit", ["--cfg", "job", *rest])
+            from omegaconf import OmegaConf
+
+            print(OmegaConf.to_yaml(cfg), end="")  # what `--cfg job` prints, composed once
+            return 0
         if command == "plugins":
             from latcoop.cli.plugins_table import print_plugins
 
@@ -269,9 +274,10 @@ def _check_trained_key(override, parsed: list, choices: list[str], groups: dict[
     )
 
 
-def check_config(overrides: list[str]) -> None:
+def check_config(overrides: list[str]) -> Any:
     """`latcoop config` makes the checks `fit` makes before it prints: misspelt groups and keys,
-    and every value the composed config holds (latcoop.run.validate)."""
+    and every value the composed config holds (latcoop.run.validate). Returns the composed config
+    (None where Hydra cannot compose it: its own message then says why)."""
     from hydra.errors import HydraException
 
     from latcoop.run.compose import compose_config
@@ -281,8 +287,9 @@ def check_config(overrides: list[str]) -> None:
     try:
         cfg = compose_config(overrides)
     except HydraException:
-        return  # Hydra's own message follows, when it prints
+        return None
     validate_config(cfg)
+    return cfg
 
 
 def run_hydra(task: str, rest: list[str]) -> int:

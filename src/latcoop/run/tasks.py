@@ -151,10 +151,11 @@ def prepare(cfg: DictConfig, checkpoint: Optional[dict], warm_start: bool) -> Jo
         torch.use_deterministic_algorithms(True, warn_only=True)
     if rank_zero_only.rank == 0:  # under DDP every rank may run this job; one writes the folder
         atomic_write_text(run_dir / "config.yaml", OmegaConf.to_yaml(cfg, resolve=True))
+    if checkpoint is not None:  # before anything is built
+        _check_same_input(cfg, checkpoint)
     datamodule = build_datamodule(cfg)
     model = build_model(cfg, warm_start=warm_start)  # resuming needs init_lr_scale's groups
     if checkpoint is not None:
-        _check_same_input(cfg, checkpoint)
         check_fits(model, checkpoint["state_dict"], cfg.ckpt_path)
     quiet = not cfg.get("verbose", False)
     if quiet:
