@@ -243,3 +243,20 @@ def test_report_only_of_an_empty_folder_is_one_line_before_any_work(capsys, tmp_
     out = tmp_path / "out"
     assert benchmark(["--preset", "quick", "--report-only", "--runs", str(tmp_path / "none"), "--out", str(out)]) == 2
     assert "--report-only found no finished step" in capsys.readouterr().err and not out.exists()
+
+
+def test_data_progress_prints_once_after_a_hydra_job(capsys, isolated_runs, tmp_path, monkeypatch):
+    """A Hydra job leaves root logging handlers in the process (in a test session, bound to a
+    capture stream that is closed later); `latcoop data`'s progress goes to its own handler only,
+    so it prints once and never meets a stale stream."""
+    import itertools
+
+    from latcoop.data import progress
+
+    assert main(["fit", *QUICK]) == 0
+    monkeypatch.setattr(progress.time, "perf_counter", itertools.count(0, 5).__next__)  # every call "takes" 5 s
+    capsys.readouterr()
+    assert main(["data", "generate", "data=tiny", f"data.cache_dir={tmp_path / 'cache'}"]) == 0
+    captured = capsys.readouterr()
+    lines = [line for line in (captured.out + captured.err).splitlines() if "scenes world-" in line and "/4" in line]
+    assert lines and len(lines) == len({line.split("scenes", 1)[1] for line in lines}), lines

@@ -396,10 +396,12 @@ def data_command(rest: list[str]) -> int:
     except (HydraException, OmegaConfBaseException) as err:
         first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         raise LatcoopError(f"{first} Check the override's spelling (`latcoop config` prints every key).") from None
-    # outside a Hydra job nothing would print latcoop's progress lines: a console handler for this command
-    handler, level = console_handler(), log.level
+    # outside a Hydra job nothing would print latcoop's progress lines: a console handler for this
+    # command, and only it (a root handler an earlier job in this process left would print them twice)
+    handler, level, propagate = console_handler(), log.level, log.propagate
     log.addHandler(handler)
     log.setLevel(logging.INFO)
+    log.propagate = False
     try:
         return _data_action(action, cfg, options)
     except OSError as err:
@@ -407,6 +409,7 @@ def data_command(rest: list[str]) -> int:
     finally:
         log.removeHandler(handler)
         log.setLevel(level)
+        log.propagate = propagate
 
 
 def _data_action(action: str, cfg, options: dict) -> int:
