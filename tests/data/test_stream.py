@@ -72,14 +72,17 @@ def tiny_test_split(preset):
 
 
 def test_the_command_equals_the_window_test_and_records_the_stream(isolated_runs, tmp_path):
-    quick = ["data=tiny", "logger=none", "trainer=debug"]
-    assert main(["fit", *quick, f"hydra.run.dir={tmp_path / 'trained'}"]) == 0
+    # three steps score a little above 0 when every box is kept: the AP compared is a real ranking
+    short = ["data=tiny", "logger=none", "trainer.max_epochs=1", "trainer.limit_train_batches=3", "trainer.limit_val_batches=1",
+             "head.score_threshold=0.001", "test_after_fit=false"]
+    assert main(["fit", *short, f"hydra.run.dir={tmp_path / 'trained'}"]) == 0
     ckpt = tmp_path / "trained" / "checkpoints" / "last.ckpt"
     fixed = ["channel=fixed", "channel.tau=2", f"ckpt_path={ckpt}", "logger=none"]
     assert main(["test", *fixed, f"hydra.run.dir={tmp_path / 'window'}"]) == 0
     assert main(["stream", *fixed, f"hydra.run.dir={tmp_path / 'stream'}"]) == 0
     window = json.loads((tmp_path / "window" / "results.json").read_text())["metrics"]
     stream = json.loads((tmp_path / "stream" / "results.json").read_text())
+    assert window["test/ap@0.3"] > 0
     for key in ("test/ap@0.3", "test/ap@0.5", "test/ap@0.7", "test/frames"):
         assert stream["metrics"][key] == pytest.approx(window[key], abs=1e-6), key
     assert stream["task"] == "stream" and stream["metrics"]["stream/used_share"] == 1.0
