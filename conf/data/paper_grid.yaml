@@ -49,6 +49,9 @@ agents:
   vehicle_sensor_height: 2.0
   rsu_height: 5.0
   radius: 40.0   # vehicles: random moving cars staying on average this near the RSU
+timing:          # when each agent's LiDAR fires (docs/streaming.md, "Sensor phases")
+  phase: synchronised  # synchronised | random | [one fraction in [0, 1) per agent]
+  jitter: 0.0
 lidar:
   channels: 32
   fov_up: 10.0

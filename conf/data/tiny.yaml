@@ -54,6 +54,9 @@ data:
     vehicle_sensor_height: 2.0
     rsu_height: 5.0
     radius: 60.0
+  timing:          # when each agent's LiDAR fires (docs/streaming.md, "Sensor phases")
+    phase: synchronised  # synchronised | random | [one fraction in [0, 1) per agent]
+    jitter: 0.0
   lidar:
     channels: 16
     fov_up: 10.0

@@ -465,8 +465,13 @@ def test_bad_inputs_raise_clear_data_errors(name, make_inputs):
         module(history, TAU, ego[:2])
     with pytest.raises(DataError, match="one latency per link"):
         module(history, TAU[:2], ego)
-    with pytest.raises(DataError, match="integer"):
-        module(history, TAU.float(), ego)
+    if getattr(module, "real_age", False):  # real-valued ages (sensor phases) are its input; nan is not
+        module(history, TAU.float() + 0.4, ego)
+        with pytest.raises(DataError, match="finite"):
+            module(history, torch.full_like(TAU, float("nan"), dtype=torch.float32), ego)
+    else:
+        with pytest.raises(DataError, match="integer"):
+            module(history, TAU.float(), ego)
     with pytest.raises(DataError, match=">= 0"):
         module(history, -TAU - 1, ego)
 

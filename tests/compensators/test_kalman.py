@@ -188,8 +188,11 @@ def test_bad_inputs_and_config():
         compensator(boxes, scores[:, :2], mask, tau, DT)
     with pytest.raises(DataError, match="bool"):
         compensator(boxes, scores, mask.float(), tau, DT)
-    with pytest.raises(DataError, match="tau"):
-        compensator(boxes, scores, mask, tau.float(), DT)
+    compensator(boxes, scores, mask, tau.float() + 0.5, DT)  # real ages (sensor phases) are fine
+    with pytest.raises(DataError, match="finite"):
+        compensator(boxes, scores, mask, torch.tensor([1.0, float("nan")]), DT)
+    with pytest.raises(DataError, match="one latency per link"):
+        compensator(boxes, scores, mask, tau[:1], DT)
     with pytest.raises(DataError, match="dt"):
         compensator(boxes, scores, mask, tau, 0.0)
     with pytest.raises(ConfigError, match="gate"):

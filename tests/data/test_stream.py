@@ -12,24 +12,29 @@ import torch
 
 from latcoop.cli.main import main
 from latcoop.latency.channel import ExponentialChannel, FixedChannel
+from latcoop.data.world.timing import FRAME_US, capture_us
 from latcoop.latency.schedule import Schedule, draw_schedule, message_shares, received
+
+F = FRAME_US  # microseconds per frame: a synchronised world's capture instants are multiples of it
 
 
 def test_a_link_holds_the_newest_captures_that_have_arrived():
     # captures 0..5 on one link: delays 1, 4, 1, 1, dropped, 1 -> arrivals 1, 5, 3, 4, inf, 6
-    arrival = np.array([[1, 5, 3, 4, np.inf, 6]], dtype=float)
+    arrival = np.array([[1, 5, 3, 4, np.inf, 6]], dtype=float) * F
     schedule = Schedule(arrival, np.isfinite(arrival))
-    frames, present = received(schedule, 4, 3)
+    frames, present = received(schedule, 4, 4 * F, 3)
     assert present.tolist() == [True] and frames.tolist() == [[0, 2, 3]]  # capture 1 has not arrived yet
-    frames, _ = received(schedule, 5, 3)
+    frames, _ = received(schedule, 5, 5 * F, 3)
     assert frames.tolist() == [[1, 2, 3]]  # capture 1 arrives at 5, after 2 and 3: out of order
-    frames, present = received(Schedule(np.full((1, 6), np.inf), np.zeros((1, 6), bool)), 5, 3)
+    assert received(schedule, 5, 5 * F - 1, 3)[0].tolist() == [[0, 2, 3]]  # a microsecond early: not yet
+    frames, present = received(Schedule(np.full((1, 6), np.inf), np.zeros((1, 6), bool)), 5, 5 * F, 3)
     assert present.tolist() == [False]
     used = np.zeros((1, 6), dtype=bool)
     for t in range(1, 6):
-        f, p = received(schedule, t, 3)
+        f, p = received(schedule, t, t * F, 3)
         used[0, f[0, -1]] |= bool(p[0])
-    assert message_shares(schedule, used, first=1) == {"used": 3, "late": 1, "dropped": 1}  # 0, 2, 3 used; 1 late; 4 lost
+    shares = message_shares(schedule, used, first=1, span_us=(F, 6 * F))
+    assert shares == {"used": 3, "late": 1, "dropped": 1}  # 0, 2, 3 used; 1 late; 4 lost
 
 
 def test_fixed_delay_streams_are_the_window_samples(tiny_test_split):
@@ -38,8 +43,9 @@ def test_fixed_delay_streams_are_the_window_samples(tiny_test_split):
     first = data.reach + data.history - 1
     for i, (s, t, ego) in enumerate(data.index):
         neighbours = np.delete(np.arange(data.scenes[s]["bev"].shape[0]), ego)
-        schedule = draw_schedule(data.channel, data.split, int(s), int(ego), neighbours, data.scenes[s]["bev"].shape[1])
-        frames, present = received(schedule, int(t), data.history)
+        capture = capture_us(data.scenes[s])
+        schedule = draw_schedule(data.channel, data.split, int(s), int(ego), neighbours, capture[neighbours])
+        frames, present = received(schedule, int(t), int(capture[ego, t]), data.history)
         stream, window = data.sample(i, 0, frames, present), data[i]
         for key, value in window.items():
             if isinstance(value, torch.Tensor):
@@ -52,9 +58,9 @@ def test_random_delays_make_messages_late_and_links_age(tiny_test_split):
     s, ego = 0, int(data.index[0, 2])
     neighbours = np.delete(np.arange(data.scenes[s]["bev"].shape[0]), ego)
     frames_in_scene = data.scenes[s]["bev"].shape[1]
-    schedule = draw_schedule(data.channel, data.split, s, ego, neighbours, frames_in_scene)
+    schedule = draw_schedule(data.channel, data.split, s, ego, neighbours, capture_us(data.scenes[s])[neighbours])
     assert not schedule.delivered.all()
-    ages = [t - received(schedule, t, 3)[0][:, -1] for t in range(8, frames_in_scene)]
+    ages = [t - received(schedule, t, t * F, 3)[0][:, -1] for t in range(8, frames_in_scene)]
     assert len({int(a) for age in ages for a in age}) > 2  # ages vary along the stream
 
 
@@ -113,4 +119,5 @@ def test_a_compensator_with_memory_reads_more_received_messages(isolated_runs, t
     finally:
         LatePipeline.detect = original
     assert seen and all(k == 5 for k, _ in seen)
-    assert seen[0][1][0] == [5, 4, 3, 2, 1]  # the five newest captures, one frame apart, the newest 1 frame old
+    # the five newest captures, one frame (0.2 s) apart, the newest 1 frame old: ages in seconds
+    assert seen[0][1][0] == pytest.approx([1.0, 0.8, 0.6, 0.4, 0.2])

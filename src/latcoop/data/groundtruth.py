@@ -11,6 +11,7 @@ import numpy as np
 
 from latcoop.core.errors import ConfigError
 from latcoop.data.world.boxes import to_frame
+from latcoop.data.world.timing import cars_at_capture
 
 GT_RULES = ("all", "visible")
 
@@ -24,7 +25,9 @@ def check_rule(rule: str) -> str:
 def ground_truth(scene: dict[str, np.ndarray], agents: np.ndarray, frames: np.ndarray, range_m: float, rule: str):
     """Boxes [P, N, 5] (agent frames) and mask [P, N] for (agent, frame) pairs given as arrays [P]."""
     agents, frames = np.asarray(agents).reshape(-1), np.asarray(frames).reshape(-1)
-    boxes = to_frame(scene["car_boxes"][frames].astype(np.float64), scene["agent_pose"][agents, frames].astype(np.float64))
+    # the traffic at the agent's capture instant (the frame tick unless sensors have phases)
+    cars = cars_at_capture(scene, agents, frames).astype(np.float64)
+    boxes = to_frame(cars, scene["agent_pose"][agents, frames].astype(np.float64))
     n = boxes.shape[1]
     mask = (np.abs(boxes[..., 0]) <= range_m) & (np.abs(boxes[..., 1]) <= range_m)
     mask &= np.arange(n)[None, :] != scene["agent_car"][agents][:, None]

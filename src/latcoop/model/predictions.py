@@ -89,7 +89,11 @@ def write_predictions(run_dir: Path, batches: list[list[dict[str, Any]]], method
     """Write ``run_dir/predictions.pt`` (atomically): every batch's records in sample order, the
     method and the channel they were predicted under."""
     records = sorted((record for batch in batches for record in batch), key=lambda r: r["index"])
-    settings = ", ".join(f"{k}={v}" for k, v in channel.items() if k not in ("name", "seed") and v is not None)
+    # whole-frame delays (continuous false, the default) are not worth a word in the label
+    settings = ", ".join(
+        f"{k}={v}" for k, v in channel.items()
+        if k not in ("name", "seed") and v is not None and not (k == "continuous" and not v)
+    )
     label = f"{channel.get('name')}({settings})" if settings else str(channel.get("name"))
     path = atomic_torch_save(Path(run_dir) / "predictions.pt", {"format": FORMAT, "method": method, "channel": label, "frames": records})
     log.info("%d ego frames -> %s (draw them: latcoop show %s)", len(records), path, run_dir)

@@ -29,6 +29,7 @@ from latcoop.core.errors import DataError
 from latcoop.data.collate import collate
 from latcoop.data.progress import progress
 from latcoop.latency.frames import FRAME_S
+from latcoop.data.world.timing import FRAME_US, capture_us
 from latcoop.latency.schedule import draw_schedule, message_shares, received
 
 
@@ -52,22 +53,22 @@ def play(job: Any, checkpoint: dict | None) -> dict[str, float]:
     streams: dict[tuple[int, int], list[int]] = defaultdict(list)
     for i, (s, t, ego) in enumerate(dataset.index):  # (scene, ego) -> its samples in time order
         streams[(int(s), int(ego))].append(i)
-    first = dataset.reach + dataset.history - 1
+    first = dataset.first
     # a compensator's state across ego frames: the last `memory` messages per link it keeps
     # (``kalman``'s), else the window's k
     keep = max(dataset.history, int(getattr(model.compensator, "memory", 0) or 0))
     counts: dict[str, int] = defaultdict(int)
     walls, ages = [], []
     for (s, ego), rows in progress(list(streams.items()), "stream", total=len(streams)):
-        frames_in_scene = dataset.scenes[s]["bev"].shape[1]
-        neighbours = np.delete(np.arange(dataset.scenes[s]["bev"].shape[0]), ego)
-        schedule = draw_schedule(dataset.channel, dataset.split, s, ego, neighbours, frames_in_scene)
+        capture = capture_us(dataset.scenes[s])
+        neighbours = np.delete(np.arange(capture.shape[0]), ego)
+        schedule = draw_schedule(dataset.channel, dataset.split, s, ego, neighbours, capture[neighbours])
         used = np.zeros_like(schedule.delivered)
         for i in sorted(rows, key=lambda r: int(dataset.index[r, 1])):
             t = int(dataset.index[i, 1])
-            captures, present = received(schedule, t, keep)
+            captures, present = received(schedule, t, int(capture[ego, t]), keep)
             used[np.flatnonzero(present), captures[present, -1]] = True
-            ages.extend((t - captures[present, -1]).tolist())
+            ages.extend(((capture[ego, t] - capture[neighbours[present], captures[present, -1]]) / FRAME_US).tolist())
             batch = collate([dataset.sample(i, 0, captures, present)]).to(device)
             start = time.perf_counter()
             with torch.no_grad():
@@ -76,7 +77,8 @@ def play(job: Any, checkpoint: dict | None) -> dict[str, float]:
                 torch.cuda.synchronize()
             walls.append(time.perf_counter() - start)
             metric.update(detections, batch.gt_boxes, batch.gt_mask, torch.as_tensor(batch.meta["index"]), batch.meta["scene"])
-        for key, value in message_shares(schedule, used, first).items():
+        end = capture[ego, -1] + FRAME_US  # the ego's next capture after the scene's last frame
+        for key, value in message_shares(schedule, used, first, (int(capture[ego, first]), int(end))).items():
             counts[key] += value
     metrics = {f"test/{k}": float(v) for k, v in metric.compute().items()}
     metrics["test/frames"] = float(metric.frames())

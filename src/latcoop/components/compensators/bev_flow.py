@@ -60,6 +60,7 @@ class BEVFlow(nn.Module):
     """
 
     level = "feature"
+    real_age = True  # takes real-valued latencies (fractional frames: sensor phases, real delays)
     passthrough = False
 
     def __init__(
@@ -108,7 +109,7 @@ class BEVFlow(nn.Module):
     ) -> Compensated:
         """history [E,k,C,h,w] (warped to the ego's now, oldest first), tau [E], ego [E,C,h,w];
         ``source=grid``: velocity [E,2,h,w], the senders' own (``sender``), in the ego's frame."""
-        check_feature_inputs("bev_flow", history, tau, ego, self.channels, self.history)
+        check_feature_inputs("bev_flow", history, tau, ego, self.channels, self.history, real=True)
         newest = history[:, -1]
         if not history.shape[0]:
             return Compensated(feature=newest)

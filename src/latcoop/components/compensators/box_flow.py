@@ -45,6 +45,7 @@ class BoxFlow(nn.Module):
     """
 
     level = "feature"
+    real_age = True  # takes real-valued latencies (fractional frames: sensor phases, real delays)
     passthrough = False
     reads_boxes = True  # the pipeline hands forward() each sender's detections of its k frames
     sends_boxes = True  # each message carries the sender's boxes beside its features (message_size counts them)
@@ -85,7 +86,7 @@ class BoxFlow(nn.Module):
         """history [E,k,C,h,w] (warped to the ego's now, oldest first), tau [E], ego [E,C,h,w];
         boxes: each sender's detections of its k frames in the ego's frame now ([E, k, D, 5], scores
         and mask [E, k, D]); gaps [E, k]: frames between the received frames (None: consecutive)."""
-        check_feature_inputs("box_flow", history, tau, ego, self.channels, self.history)
+        check_feature_inputs("box_flow", history, tau, ego, self.channels, self.history, real=True)
         newest = history[:, -1]
         e, k = history.shape[:2]
         if boxes is None or boxes.boxes.dim() != 4 or tuple(boxes.boxes.shape[:2]) != (e, k):

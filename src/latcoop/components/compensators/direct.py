@@ -57,6 +57,7 @@ class DirectEstimation(nn.Module):
     """
 
     level = "feature"
+    real_age = True  # takes real-valued latencies (fractional frames: sensor phases, real delays)
     passthrough = False
     component_name = "direct"  # the registered name, for error messages
     symbiotic = False  # True (syncnet_direct): also reads the k received attention maps and estimates W
@@ -94,9 +95,9 @@ class DirectEstimation(nn.Module):
         self, history: Tensor, tau: Tensor, ego: Tensor, attention_fn: Optional[AttentionFn] = None
     ) -> Compensated:
         """history [E,k,C,h,w] (warped to the ego's now, oldest first), tau [E], ego [E,C,h,w]."""
-        check_feature_inputs(self.component_name, history, tau, ego, self.channels, self.history)
+        check_feature_inputs(self.component_name, history, tau, ego, self.channels, self.history, real=True)
         newest = history[:, -1]
-        if not history.shape[0] or int(tau.max()) == 0:
+        if not history.shape[0] or float(tau.max()) == 0:
             return Compensated(feature=newest)
         feature, _, flow = self._estimate(history, tau, ego)
         late = (tau > 0).view(-1, 1, 1, 1)

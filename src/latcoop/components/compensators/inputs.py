@@ -16,8 +16,9 @@ def frame_attention(attention_fn: AttentionFn, ego: Tensor, history: Tensor) -> 
     return attention_fn(ego_k, history.reshape(E * k, C, h, w)).reshape(E, k, 1, h, w)
 
 
-def check_feature_inputs(name: str, history: Tensor, tau: Tensor, ego: Tensor, channels: int, k: int) -> None:
-    """Raise DataError unless history [E,k,C,h,w], tau [E] integer >= 0 and ego [E,C,h,w] agree."""
+def check_feature_inputs(name: str, history: Tensor, tau: Tensor, ego: Tensor, channels: int, k: int, real: bool = False) -> None:
+    """Raise DataError unless history [E,k,C,h,w], tau [E] integer >= 0 (``real``: or real-valued,
+    finite) and ego [E,C,h,w] agree."""
     if history.dim() != 5:
         raise DataError(
             f"compensator '{name}': history must be [E, k, C, h, w] (links, history frames, channels, "
@@ -40,14 +41,22 @@ def check_feature_inputs(name: str, history: Tensor, tau: Tensor, ego: Tensor, c
             f"compensator '{name}': tau must hold one latency per link, shape {(E,)} to match history "
             f"{tuple(history.shape)}, got {tuple(tau.shape)}."
         )
-    if tau.dtype.is_floating_point or tau.dtype == torch.bool:
+    check_latency(name, tau, real)
+
+
+def check_latency(name: str, tau: Tensor, real: bool) -> None:
+    """tau [E]: whole frames (integer dtype), or for a compensator reading real ages (``real``)
+    finite real-valued frames; never negative."""
+    if tau.dtype == torch.bool or (tau.dtype.is_floating_point and not real):
         raise DataError(
             f"compensator '{name}': tau must be an integer tensor of frames (torch.long), got dtype "
             f"{tau.dtype}. Round latencies to whole frames before compensation."
         )
-    if E and int(tau.min()) < 0:
+    if tau.dtype.is_floating_point and not bool(torch.isfinite(tau).all()):
+        raise DataError(f"compensator '{name}': latencies must be finite frames, got {tau.tolist()}.")
+    if tau.numel() and float(tau.min()) < 0:
         raise DataError(
-            f"compensator '{name}': latencies must be >= 0 frames, got a minimum of {int(tau.min())}."
+            f"compensator '{name}': latencies must be >= 0 frames, got a minimum of {float(tau.min()):g}."
         )
 
 

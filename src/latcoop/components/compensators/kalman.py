@@ -15,6 +15,7 @@ import torch
 from torch import Tensor, nn
 
 from latcoop.core.errors import ConfigError, DataError
+from latcoop.components.compensators.inputs import check_latency
 from latcoop.core.registry import register
 
 
@@ -88,6 +89,7 @@ class KalmanCompensator(nn.Module):
     """
 
     level = "detection"
+    real_age = True  # takes real-valued latencies (fractional frames: sensor phases, real delays)
 
     def __init__(
         self,
@@ -243,10 +245,6 @@ class KalmanCompensator(nn.Module):
 
     @staticmethod
     def _check_tau(tau: Tensor, E: int) -> None:
-        if tuple(tau.shape) != (E,) or tau.dtype.is_floating_point:
-            raise DataError(
-                f"compensator 'kalman': tau must be an integer tensor [E] = {(E,)} of frames, got shape "
-                f"{tuple(tau.shape)} and dtype {tau.dtype}."
-            )
-        if E and int(tau.min()) < 0:
-            raise DataError(f"compensator 'kalman': latencies must be >= 0 frames, got {int(tau.min())}.")
+        if tuple(tau.shape) != (E,):
+            raise DataError(f"compensator 'kalman': tau must hold one latency per link, shape {(E,)}, got {tuple(tau.shape)}.")
+        check_latency("kalman", tau, real=True)

@@ -25,6 +25,7 @@ class NoCompensation(nn.Module):
     """
 
     level = "feature"
+    real_age = True  # takes real-valued latencies (fractional frames: sensor phases, real delays)
     passthrough = True
 
     def __init__(self, channels: int, history: int) -> None:
@@ -34,5 +35,5 @@ class NoCompensation(nn.Module):
     def forward(
         self, history: Tensor, tau: Tensor, ego: Tensor, attention_fn: Optional[AttentionFn] = None
     ) -> Compensated:
-        check_feature_inputs("none", history, tau, ego, self.channels, self.history)
+        check_feature_inputs("none", history, tau, ego, self.channels, self.history, real=True)
         return Compensated(feature=history[:, -1])

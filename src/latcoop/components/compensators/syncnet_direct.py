@@ -65,10 +65,10 @@ class SyncNetDirect(DirectEstimation):
 
         Beside a fuser without attention (``attention_fn`` None) the W inputs are zero and no W is
         returned, as FASE's."""
-        check_feature_inputs(self.component_name, history, tau, ego, self.channels, self.history)
+        check_feature_inputs(self.component_name, history, tau, ego, self.channels, self.history, real=True)
         newest = history[:, -1]
         with_attention = attention_fn is not None
-        if not history.shape[0] or int(tau.max()) == 0:
+        if not history.shape[0] or float(tau.max()) == 0:
             return Compensated(feature=newest, attention=attention_fn(ego, newest) if with_attention else None)
         E, k, _, h, w = history.shape
         received = (

@@ -60,6 +60,7 @@ class SyntheticDataModule(CollabDataModule):
         traffic: Optional[dict] = None,
         agents: Optional[dict] = None,
         lidar: Optional[dict] = None,
+        timing: Optional[dict] = None,
         shuffle_seed: int = 0,
         supervision: str = "current",
         pose_error: Optional[PoseError] = None,
@@ -71,7 +72,7 @@ class SyntheticDataModule(CollabDataModule):
         self.motion_flow = bool(motion_flow)  # batches carry the world's motion (latcoop.data.motion.motion_flow)
         self.forward_motion = bool(forward_motion)  # ... and the tracks' future (latcoop.data.motion.forward_motion)
         self.supervision = supervision
-        self.world: WorldConfig = world_config(frames=frames, town=town, traffic=traffic, agents=agents, lidar=lidar, grid=grid)
+        self.world: WorldConfig = world_config(frames=frames, town=town, traffic=traffic, agents=agents, lidar=lidar, grid=grid, timing=timing)
         self.plan = split_plan(scenes or {"train": 8, "val": 2, "test": 2}, seeds or {"train": 0, "val": 1, "test": 2})
         self.gt_rule = check_rule(gt_rule)
 

@@ -32,6 +32,7 @@ from latcoop.data.world.boxes import relative_pose
 from latcoop.data.world.config import WorldConfig
 from latcoop.data.world.extrapolate import extrapolate_boxes
 from latcoop.data.world.scene import moved_grid
+from latcoop.data.world.timing import FRAME_US, capture_us, cars_at_capture, check_capture_us
 from latcoop.data.world.voxels import unpack
 from latcoop.latency.channel.base import Channel, Links
 from latcoop.latency.pose_error.base import PoseError
@@ -71,9 +72,15 @@ class SyntheticCollabDataset(Dataset):
         if history < 1:
             raise ConfigError(f"data.history={history}: at least one received frame (k >= 1) is needed.")
         self.scenes, self.world, self.split, self.history = scenes, world, split, int(history)
-        self.reach = max(int(reach), channel.max_tau)
+        self.reach = max(int(reach), int(np.ceil(channel.max_tau)))
         self.channel, self.gt_rule = channel, check_rule(gt_rule)
-        first = self.reach + self.history - 1
+        for s, scene in enumerate(scenes):
+            if "capture_us" in scene:
+                check_capture_us(scene["capture_us"], f"{split} scene {s}")
+        # with sensor phases a message's age reaches past its delay by up to a frame and a half
+        # (the sender's phase and jitter): its k frames then start that much earlier
+        phased = any("capture_us" in scene for scene in scenes)
+        self.first = first = self.reach + self.history - 1 + 2 * phased
         rows = []
         for s, scene in enumerate(scenes):  # index building, not a forward pass
             egos = np.flatnonzero(scene["agent_car"] >= 0)
@@ -100,14 +107,22 @@ class SyntheticCollabDataset(Dataset):
         s, t, ego = (int(v) for v in self.index[i])
         neighbours = np.delete(np.arange(self.scenes[s]["bev"].shape[0]), ego)
         links = Links(self.split, epoch, s, t, ego, neighbours)
-        tau, delivered = self.channel.sample(self.channel.generator(self.split, i, epoch), len(neighbours), links)
-        if tau.max(initial=0) > self.reach:
+        delay, delivered = self.channel.sample(self.channel.generator(self.split, i, epoch), len(neighbours), links)
+        if delay.max(initial=0) > self.reach:
             raise DataError(
-                f"The channel drew tau={int(tau.max())} but the {self.split} samples only support latencies up "
-                f"to {self.reach} frames (data.max_tau). Raise data.max_tau to at least {int(tau.max())}."
+                f"The channel drew tau={float(delay.max()):g} but the {self.split} samples only support latencies up "
+                f"to {self.reach} frames (data.max_tau). Raise data.max_tau to at least {int(np.ceil(delay.max()))}."
             )
-        frames = t - tau[:, None] - np.arange(self.history - 1, -1, -1)[None, :]  # [J, k], oldest first
-        return self.sample(i, epoch, frames, delivered)
+        return self.sample(i, epoch, self.received_frames(s, t, ego, neighbours, delay), delivered)
+
+    def received_frames(self, s: int, t: int, ego: int, neighbours: np.ndarray, delay: np.ndarray) -> np.ndarray:
+        """[J, k] the frames (oldest first) of each link's k newest captures that have arrived by the
+        ego's capture of frame t, each message ``delay`` [J] frames (whole or real) after its capture.
+        Synchronised sensors and whole frames give t - tau - (k - 1) .. t - tau."""
+        capture = capture_us(self.scenes[s])
+        deadline = capture[ego, t] - np.rint(np.asarray(delay, dtype=np.float64) * FRAME_US).astype(np.int64)
+        newest = np.array([np.searchsorted(capture[n], d, side="right") - 1 for n, d in zip(neighbours, deadline)])
+        return newest[:, None] - np.arange(self.history - 1, -1, -1)[None, :]
 
     def sample(self, i: int, epoch: int, frames: np.ndarray, delivered: np.ndarray) -> dict:
         """Sample ``i``'s ego frame with the neighbours' messages captured at ``frames`` [J, k]
@@ -116,7 +131,16 @@ class SyntheticCollabDataset(Dataset):
         s, t, ego = (int(v) for v in self.index[i])
         scene, grid, k = self.scenes[s], self.world.grid, frames.shape[1]
         neighbours = np.delete(np.arange(scene["bev"].shape[0]), ego)
-        tau = t - frames[:, -1]
+        capture = capture_us(scene)
+        age_us = capture[ego, t] - capture[neighbours[:, None], frames]  # [J, k] capture to the ego's present
+        if (age_us[delivered] < 0).any():
+            j = int(np.argwhere(age_us < 0)[0, 0])
+            raise DataError(
+                f"{self.split} scene {s}: agent {int(neighbours[j])}'s capture of frame {int(frames[j, -1])} is after ego "
+                f"{ego}'s present (frame {t}, {capture[ego, t] / 1e6:.6f} s): a message cannot be received before it is "
+                "captured; check the capture times or the frames handed to sample()."
+            )
+        tau = np.rint(age_us[:, -1] / FRAME_US).astype(np.int64)  # whole frames, for what counts latency in frames
         ego_pose = scene["agent_pose"][ego, t].astype(np.float64)
         history_bev = unpack(scene["bev"][neighbours[:, None], frames], grid)
         history_bev[~delivered] = 0  # a dropped message carries nothing
@@ -136,7 +160,10 @@ class SyntheticCollabDataset(Dataset):
             # history predicts for t): it differs from the stale message only where cars moved
             late = np.flatnonzero(delivered & (tau > 0))
             for j in late:  # data loading, not a forward pass: one sweep per late link
-                cars = t if self.supervision == "motion" else extrapolate_boxes(scene["car_boxes"][frames[j]], int(tau[j]))
+                if self.supervision == "motion":
+                    cars = cars_at_capture(scene, ego, t)
+                else:
+                    cars = extrapolate_boxes(cars_at_capture(scene, neighbours[j], frames[j]), int(tau[j]))
                 current_bev[j] = moved_grid(scene, self.world, int(neighbours[j]), int(frames[j, -1]), cars)
             # supervision: the true pose of the newest received frame
             newest = scene["agent_pose"][neighbours[late], frames[late, -1]].astype(np.float64)
@@ -146,6 +173,11 @@ class SyntheticCollabDataset(Dataset):
         hist_gt, hist_mask = compact(hist_gt.reshape(len(neighbours), k, -1, 5), hist_mask.reshape(len(neighbours), k, -1))
         hist_mask &= delivered[:, None, None]
         hist_gt[~delivered] = 0.0
+        # the motion between each link's newest capture and the ego's present, as one timeline the
+        # motion functions index: its entry j holds the traffic link j saw, its last the traffic now
+        timeline = np.concatenate([cars_at_capture(scene, neighbours, frames[:, -1]), cars_at_capture(scene, ego, t)[None]])
+        steps = np.where(delivered, len(neighbours) - np.arange(len(neighbours)), 0)
+        now = len(neighbours)
         return {
             "ego_bev": _grid(unpack(scene["bev"][ego, t], grid)),
             "history_bev": _grid(history_bev),
@@ -155,20 +187,20 @@ class SyntheticCollabDataset(Dataset):
             "current_bev": _grid(current_bev),
             "current_pose": torch.from_numpy(current_pose.astype(np.float32)),
             "history_key": torch.from_numpy(first_key + neighbours[:, None] * num_frames + frames),
-            "history_age": torch.from_numpy((t - frames).astype(np.int64)),
+            "history_age": torch.from_numpy((age_us / 1e6).astype(np.float32)),
             "current_key": torch.from_numpy(current_key),
             "gt_boxes": torch.from_numpy(gt[0]),
             "gt_mask": torch.from_numpy(gt_mask[0]),
             "history_gt_boxes": torch.from_numpy(hist_gt),
             "history_gt_mask": torch.from_numpy(hist_mask),
             "motion_mask": torch.from_numpy(
-                motion_mask(scene["car_boxes"], t, np.where(delivered, tau, 0), ego_pose, grid)
+                motion_mask(timeline, now, steps, ego_pose, grid)
             ),
             "motion_flow": torch.from_numpy(
-                motion_flow(scene["car_boxes"], t, np.where(delivered, tau, 0), ego_pose, grid)
+                motion_flow(timeline, now, steps, ego_pose, grid)
             ) if self.with_motion_flow else None,
             "forward_motion": torch.from_numpy(
-                forward_motion(scene["car_boxes"], t, np.where(delivered, tau, 0), ego_pose, grid,
+                forward_motion(timeline, now, steps, ego_pose, grid,
                                seen=scene["counts"][neighbours, frames[:, -1]] >= 1)
             ) if self.with_forward_motion else None,
             "meta": {"scene": s, "t": t, "ego": ego, "neighbours": neighbours, "index": i, "split": self.split},

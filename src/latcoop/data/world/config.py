@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from latcoop.core.errors import ConfigError
+from latcoop.data.world.timing import TimingConfig
 
 # Bump whenever the generator or the file layout changes: old cache files are then regenerated.
 FORMAT_VERSION = 1
@@ -130,10 +131,15 @@ class WorldConfig:
     agents: AgentsConfig = field(default_factory=AgentsConfig)
     lidar: LidarConfig = field(default_factory=LidarConfig)
     grid: GridConfig = field(default_factory=GridConfig)
+    timing: TimingConfig = field(default_factory=TimingConfig)
 
     def key(self) -> str:
-        """A short hash of the full config plus the file format version (the cache key)."""
-        text = json.dumps({"format": FORMAT_VERSION, **dataclasses.asdict(self)}, sort_keys=True)
+        """A short hash of the full config plus the file format version (the cache key); a
+        synchronised world keeps the key it had before sensors had phases."""
+        content = dataclasses.asdict(self)
+        if self.timing.synchronised:
+            del content["timing"]
+        text = json.dumps({"format": FORMAT_VERSION, **content}, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -176,6 +182,7 @@ def world_config(
     agents: Mapping | None = None,
     lidar: Mapping | None = None,
     grid: Mapping | None = None,
+    timing: Mapping | None = None,
 ) -> WorldConfig:
     """Validated WorldConfig from the data YAML's sections (missing keys take defaults)."""
     grid = {k: v for k, v in dict(_plain(grid) or {}).items()}
@@ -186,6 +193,7 @@ def world_config(
         agents=_section(AgentsConfig, agents, "agents"),
         lidar=_section(LidarConfig, lidar, "lidar"),
         grid=_section(GridConfig, grid, "grid"),
+        timing=_section(TimingConfig, timing, "timing"),
     )
     _validate(cfg)
     return cfg
@@ -231,6 +239,11 @@ def _validate(cfg: WorldConfig) -> None:
     if li.channels < 1 or li.azimuth_step <= 0 or li.fov_up <= li.fov_down or li.max_range <= 0:
         raise ConfigError(
             f"data.lidar needs channels >= 1, azimuth_step > 0, fov_up > fov_down and max_range > 0; got {li}."
+        )
+    if isinstance(cfg.timing.phase, tuple) and len(cfg.timing.phase) != a.count:
+        raise ConfigError(
+            f"data.timing.phase lists {len(cfg.timing.phase)} phases for {a.count} agents (vehicles first, then the "
+            "RSU): give one per agent, or use 'random'."
         )
     if tr.substeps < 1 or tr.speed[0] <= 0:
         raise ConfigError(f"data.traffic needs substeps >= 1 and a positive speed range, got {tr.substeps}, {tr.speed}.")

@@ -9,6 +9,9 @@ A scene is a dict of numpy arrays (what the cache stores):
   (-1 for the RSU); agents are the connected vehicles first, then the RSU
 - ``counts`` [A, T, N] uint16 LiDAR points of each agent on each car (whole sensor range)
 - ``bev`` [A, T, Z*H*W/8] bit-packed occupancy in each agent's own frame (voxels.unpack)
+- only with sensor phases (``data.timing``, ``latcoop.data.world.timing``): ``capture_us`` [A, T]
+  int64 each capture's instant and ``agent_cars`` [A, T, N, 5] the traffic then; ``agent_pose``
+  and every sweep are then taken at those instants, ``car_boxes`` stays at the frame ticks
 
 Everything is a deterministic function of (world config, seed): each stage draws from its own
 numpy Generator seeded from the scene seed, never from global state.
@@ -21,6 +24,7 @@ import numpy as np
 from latcoop.data.world.agents import choose_agents
 from latcoop.data.world.config import WorldConfig
 from latcoop.data.world.lidar import Sweep, cast, point_counts
+from latcoop.data.world.timing import cars_at_capture, draw_capture_us, traffic_at
 from latcoop.data.world.town import Town
 from latcoop.data.world.traffic import simulate
 from latcoop.data.world.voxels import occupancy, pack, to_agent_frame
@@ -41,12 +45,16 @@ def sweep(
 ) -> Sweep:
     """Agent ``agent``'s sweep at frame ``t`` in world coordinates (hit ids index cars, then buildings).
 
-    The agent's own car is not cast against (the sensor sits on its roof). ``cars_at``: cast from
+    The agent's own car is not cast against (the sensor sits on its roof); the cars are where they
+    were at the agent's capture instant of frame ``t``. ``cars_at``: cast from
     the pose (and with the range noise) of frame ``t`` against the cars of frame ``cars_at``: what
     the agent would have seen had the traffic already moved on; or boxes [N, 5] of every car to cast
     against instead (e.g. extrapolated ones).
     """
-    boxes_now = scene["car_boxes"][t if cars_at is None else cars_at] if np.ndim(cars_at) == 0 else cars_at
+    if cars_at is None:
+        boxes_now = cars_at_capture(scene, agent, t)
+    else:
+        boxes_now = scene["car_boxes"][cars_at] if np.ndim(cars_at) == 0 else cars_at
     cars = np.column_stack([boxes_now, scene["car_height"]]).astype(np.float64)
     n_cars = len(cars)
     keep = np.flatnonzero(np.arange(n_cars) != scene["agent_car"][agent])
@@ -77,6 +85,8 @@ def generate_scene(cfg: WorldConfig, seed: int) -> dict[str, np.ndarray]:
         "agent_height": agents.height.astype(np.float32),
         "agent_car": agents.car.astype(np.int64),
     }
+    if not cfg.timing.synchronised:
+        _capture_at_phases(scene, cfg, traffic.boxes, agents.car, _stage_rng(seed, 4))
     counts = np.zeros((n_agents, cfg.frames, n_cars), dtype=np.uint16)
     bev = []
     for a in range(n_agents):  # a handful of agents x frames; each sweep is vectorised
@@ -87,6 +97,16 @@ def generate_scene(cfg: WorldConfig, seed: int) -> dict[str, np.ndarray]:
     scene["counts"] = counts
     scene["bev"] = np.stack(bev).reshape(n_agents, cfg.frames, -1)
     return scene
+
+
+def _capture_at_phases(scene: dict[str, np.ndarray], cfg: WorldConfig, car_boxes: np.ndarray, own_car: np.ndarray, rng) -> None:
+    """Each agent's capture instants, the traffic at them, and the vehicles' poses then (the RSU stands still)."""
+    capture = draw_capture_us(cfg.timing, len(own_car), cfg.frames, rng)
+    cars = traffic_at(car_boxes, capture)  # [A, T, N, 5]
+    pose = scene["agent_pose"].copy()
+    vehicles = np.flatnonzero(own_car >= 0)
+    pose[vehicles] = cars[vehicles, :, own_car[vehicles]][..., [0, 1, 4]]
+    scene.update(capture_us=capture, agent_cars=cars.astype(np.float32), agent_pose=pose.astype(np.float32))
 
 
 def _grid(scene: dict[str, np.ndarray], cfg: WorldConfig, agent: int, t: int, result: Sweep) -> np.ndarray:

@@ -36,6 +36,7 @@ class Channel:
     """
 
     name = "channel"
+    continuous = False  # True: real-valued delays (frames of 0.2 s, e.g. 0.5 = 100 ms), else whole frames
 
     def __init__(self, drop: float = 0.0, seed: int = 0) -> None:
         self.drop = check_probability(drop, "channel.drop")
@@ -50,9 +51,10 @@ class Channel:
         raise NotImplementedError
 
     def sample(self, rng: np.random.Generator, num_links: int, links: Links | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """(tau int64 [num_links], delivered bool [num_links]) for one sample's links. ``links``
-        says who and when they are; the independent channels here ignore it."""
-        tau = np.asarray(self.draw_tau(rng, num_links), dtype=np.int64).reshape(num_links)
+        """(tau [num_links], delivered bool [num_links]) for one sample's links: int64 frames, or
+        float64 frames for a ``continuous`` channel. ``links`` says who and when they are; the
+        independent channels here ignore it."""
+        tau = np.asarray(self.draw_tau(rng, num_links), dtype=np.float64 if self.continuous else np.int64).reshape(num_links)
         delivered = rng.random(num_links) >= self.drop
         return tau, delivered
 
@@ -75,6 +77,14 @@ def check_tau(value: int, what: str) -> int:
     if not (number and np.isfinite(value) and int(value) == value and value >= 0):  # nan, inf and text too
         raise ConfigError(f"{what}={value!r} must be a non-negative whole number of frames (one frame = 0.2 s).")
     return int(value)
+
+
+def check_delay(value: float, what: str) -> float:
+    """A real-valued delay: a finite, non-negative number of frames (nan, inf and text fail)."""
+    number = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+    if not (number and np.isfinite(value) and value >= 0):
+        raise ConfigError(f"{what}={value!r} must be a finite, non-negative delay in frames of 0.2 s (0.5 = 100 ms).")
+    return float(value)
 
 
 def check_tau_range(min_tau: int, max_tau: int) -> tuple[int, int]:

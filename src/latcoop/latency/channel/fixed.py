@@ -5,23 +5,24 @@ from __future__ import annotations
 import numpy as np
 
 from latcoop.core.registry import register
-from latcoop.latency.channel.base import Channel, check_tau
+from latcoop.latency.channel.base import Channel, check_delay, check_tau
 
 
 @register("channel", "fixed")
 class FixedChannel(Channel):
-    """tau frames on every link."""
+    """tau frames on every link; ``continuous``: a real-valued delay (``tau=0.5`` is 100 ms)."""
 
-    def __init__(self, tau: int = 5, drop: float = 0.0, seed: int = 0) -> None:
+    def __init__(self, tau: float = 5, drop: float = 0.0, seed: int = 0, continuous: bool = False) -> None:
         super().__init__(drop, seed)
-        self.tau = check_tau(tau, "channel.tau")
+        self.continuous = bool(continuous)
+        self.tau = check_delay(tau, "channel.tau") if self.continuous else check_tau(tau, "channel.tau")
 
     @property
-    def max_tau(self) -> int:
+    def max_tau(self) -> float:
         return self.tau
 
     def draw_tau(self, rng: np.random.Generator, num_links: int) -> np.ndarray:
-        return np.full(num_links, self.tau, dtype=np.int64)
+        return np.full(num_links, self.tau, dtype=np.float64 if self.continuous else np.int64)
 
     def _args(self) -> str:
         return f"tau={self.tau}"

@@ -10,6 +10,7 @@ from torch import Tensor
 
 from latcoop.core.contracts import Parts
 from latcoop.core.records import CollabBatch, Detections
+from latcoop.latency.frames import FRAME_S
 from latcoop.model.feature_cache import FeatureCache
 
 
@@ -45,10 +46,28 @@ class Pipeline(ABC):
         raise NotImplementedError(f"the '{self.stage}' fusion stage fuses no neighbour features, so it has no feature targets")
 
 
+def _in_frames(seconds: Tensor) -> Tensor:
+    """Seconds as frames of 0.2 s, float64; within 20 microseconds of a whole frame: that frame
+    (so a synchronised world's ages are exactly today's whole frames)."""
+    frames = seconds.double() / FRAME_S
+    whole = frames.round()
+    return torch.where((frames - whole).abs() < 1e-4, whole, frames)
+
+
 def received_gaps(batch: CollabBatch, k: int) -> Tensor | None:
-    """Frames between each of the k received frames of every present link and the one before
-    ([E, k]; the first is 1), from their ages; None when the batch does not give them."""
+    """Frames (real-valued) between each of the k received frames of every present link and the
+    one before ([E, k]; the first is 1), from their ages; None when the batch does not give them."""
     if batch.history_age is None:
         return None
-    age = batch.history_age[:, :, -k:][batch.neighbour_mask]  # [E, k], oldest first
+    age = _in_frames(batch.history_age[:, :, -k:][batch.neighbour_mask])  # [E, k], oldest first
     return torch.cat([torch.ones_like(age[:, :1]), age[:, :-1] - age[:, 1:]], dim=1)
+
+
+def link_tau(batch: CollabBatch, compensator) -> Tensor:
+    """Each present link's latency [E] for ``compensator``: its newest received frame's real age in
+    frames when the compensator declares ``real_age`` and the batch has ages (sensor phases and
+    real-valued delays make them fractional), else the whole frames of ``batch.tau``."""
+    mask = batch.neighbour_mask
+    if getattr(compensator, "real_age", False) and batch.history_age is not None:
+        return _in_frames(batch.history_age[..., -1][mask]).to(torch.float32)
+    return batch.tau[mask]

@@ -14,7 +14,7 @@ from latcoop.core.records import CollabBatch, Compensated, Detections
 from latcoop.core.tensors import put_rows
 from latcoop.geometry.boxes import transform_boxes
 from latcoop.geometry.warp import vectors_to_ego, warp_to_ego
-from latcoop.model.pipelines.base import Pipeline, received_gaps
+from latcoop.model.pipelines.base import Pipeline, link_tau, received_gaps
 
 
 class IntermediatePipeline(Pipeline):
@@ -76,12 +76,12 @@ class IntermediatePipeline(Pipeline):
             grid_poses = poses.view(-1, k, 3)
             sent_velocity = self.compensator.sender(batch.history_bev[:, :, -k:][mask], grid_poses, self.range_m)
             velocity = vectors_to_ego(sent_velocity, grid_poses[:, -1], self.range_m)
-            return self.compensator(received, batch.tau[mask], link_ego, velocity=velocity), None
+            return self.compensator(received, link_tau(batch, self.compensator), link_ego, velocity=velocity), None
         if getattr(self.compensator, "reads_boxes", False):  # each sender's own detections of its frames
             boxes = self.sender_boxes(batch.history_bev[:, :, -received.shape[1]:][mask], poses)
-            return self.compensator(received, batch.tau[mask], link_ego, boxes=boxes, gaps=received_gaps(batch, received.shape[1])), None
+            return self.compensator(received, link_tau(batch, self.compensator), link_ego, boxes=boxes, gaps=received_gaps(batch, received.shape[1])), None
         attention_fn = self.fuser.attention if self.fuser.has_attention else None
-        return self.compensator(received, batch.tau[mask], link_ego, attention_fn), None
+        return self.compensator(received, link_tau(batch, self.compensator), link_ego, attention_fn), None
 
     def sender_boxes(self, grids: Tensor, poses: Tensor) -> Detections:
         """What each sender detects alone in each of its k frames ``grids`` [E, k, Z, H, W] (this

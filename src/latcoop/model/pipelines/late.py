@@ -11,7 +11,7 @@ from torch import Tensor
 from latcoop.core.records import CollabBatch, Detections
 from latcoop.geometry.boxes import transform_boxes
 from latcoop.latency.frames import FRAME_S
-from latcoop.model.pipelines.base import Pipeline, received_gaps
+from latcoop.model.pipelines.base import Pipeline, link_tau, received_gaps
 
 # A neighbour's box centred this close to the ego's sensor is the ego car itself (no other car can
 # be there), which is never the ego's own ground truth.
@@ -76,7 +76,7 @@ class LatePipeline(Pipeline):
             in_ego = in_ego.view(e, k, dn, 5)
             s, m = own.scores.view(e, k, dn), own.mask.view(e, k, dn)
             if level == "detection":
-                in_ego, s, m = self.compensator(in_ego, s, m, batch.tau[mask], FRAME_S, received_gaps(batch, k))
+                in_ego, s, m = self.compensator(in_ego, s, m, link_tau(batch, self.compensator), FRAME_S, received_gaps(batch, k))
             else:
                 in_ego, s, m = in_ego[:, -1], s[:, -1], m[:, -1]
             d = max(d, in_ego.shape[1])
