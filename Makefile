@@ -16,7 +16,7 @@ TEST_JOBS ?= 2
 BENCH_JOBS ?= 2
 
 .DEFAULT_GOAL := help
-.PHONY: help install demo tour test test-slow docs lint benchmark benchmark-objects benchmark-quick benchmark-fusers benchmark-coarse benchmark-long benchmark-robustness benchmark-bandwidth benchmark-e2e benchmark-stream bench-cost world-stats clean
+.PHONY: help install demo tour test test-slow docs lint benchmark benchmark-objects benchmark-quick benchmark-fusers benchmark-coarse benchmark-long benchmark-robustness benchmark-bandwidth benchmark-e2e benchmark-stream benchmark-timing bench-cost world-stats clean
 
 help: ## List the targets
 	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-12s %s\n", $$1, $$2}'
@@ -81,6 +81,9 @@ benchmark-e2e: $(COMPILED) ## SyncNet end to end (experiment=syncnet_e2e, the re
 
 benchmark-stream: $(COMPILED) ## latcoop stream of the benchmark's models under random and bursty latency, one at a time (their ms per ego frame), reusing make benchmark's and benchmark-objects' runs -> docs/results/stream/
 	$(BIN)/python -m latcoop.bench.stream --runs $(RUNS)/benchmark --out docs/results/stream
+
+benchmark-timing: $(COMPILED) ## Window tests on the default world with random sensor phases and real delays of 0-500 ms (and synchronised at 0), reusing make benchmark's and benchmark-objects' runs -> docs/results/timing/
+	$(BIN)/python -m latcoop.bench.timing --runs $(RUNS)/benchmark --out docs/results/timing
 
 bench-cost: $(COMPILED) ## Parameters and forward time per ego frame (1 thread) of every compensator -> docs/results/benchmark/compensator_cost.txt
 	@mkdir -p docs/results/benchmark

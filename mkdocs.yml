@@ -13,6 +13,7 @@ nav:
       - Python API: api.md
       - Experiments and benchmarks: experiments.md
       - Streaming: streaming.md
+      - Time on the road: timing.md
       - Pictures: pictures.md
       - Scaling out: scaling.md
       - Datasets: datasets.md

@@ -11,8 +11,8 @@ import pytest
 import torch
 
 from latcoop.cli.main import main
-from latcoop.latency.channel import ExponentialChannel, FixedChannel
 from latcoop.data.world.timing import FRAME_US, capture_us
+from latcoop.latency.channel import ExponentialChannel, FixedChannel
 from latcoop.latency.schedule import Schedule, draw_schedule, message_shares, received
 
 F = FRAME_US  # microseconds per frame: a synchronised world's capture instants are multiples of it

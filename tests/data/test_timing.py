@@ -12,8 +12,7 @@ from latcoop.core.errors import ConfigError, DataError
 from latcoop.data.groundtruth import ground_truth
 from latcoop.data.world.boxes import to_frame, wrap
 from latcoop.data.world.config import world_config
-from latcoop.data.world.timing import TimingConfig
-from latcoop.data.world.timing import FRAME_US, check_capture_us, draw_capture_us, traffic_at
+from latcoop.data.world.timing import FRAME_US, TimingConfig, check_capture_us, draw_capture_us, traffic_at
 from latcoop.latency.channel import ExponentialChannel, FixedChannel
 from latcoop.model.pipelines.base import link_tau, received_gaps
 

@@ -13,6 +13,7 @@ from helpers import compose_config
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from latcoop.core.errors import ConfigError
+from latcoop.core.fingerprint import world_fingerprint
 from latcoop.core.presets import preset
 from latcoop.core.searchpath import conf_root
 from latcoop.data.synthetic import SyntheticDataModule
@@ -21,7 +22,6 @@ from latcoop.data.world import traffic
 from latcoop.latency import frames as latency
 from latcoop.latency.channel import IdealChannel
 from latcoop.run.build import build_datamodule, plain
-from latcoop.core.fingerprint import world_fingerprint
 
 SRC = Path(__file__).resolve().parents[2] / "src" / "latcoop"
 # Keys that state a latency horizon or a frame period, wherever they sit (curriculum, channels, ...).

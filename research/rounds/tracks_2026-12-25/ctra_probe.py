@@ -18,14 +18,9 @@ from latcoop.data.world.extrapolate import extrapolate_boxes  # noqa: E402
 from latcoop.geometry.warp import target_flow  # noqa: E402
 
 model, batches, tau = frozen_model()
-from latcoop.run.build import build_datamodule  # noqa: E402
-from hydra import compose, initialize_config_dir  # noqa: E402
-from latcoop.core.searchpath import conf_root  # noqa: E402
+from world import val_scenes  # noqa: E402
 
-with initialize_config_dir(config_dir=str(conf_root()), version_base=None):
-    cfg = compose("config", overrides=["data=default"])
-_dm = build_datamodule(cfg)
-scenes, grid = _dm.load_split("val"), _dm.world.grid
+scenes, grid = val_scenes()
 original = model.compensator.displacement
 
 

@@ -20,13 +20,9 @@ from probe_setup import frozen_model  # noqa: E402
 from latcoop.data.world.boxes import to_frame  # noqa: E402
 
 model, batches, tau = frozen_model(["method=disconet_box_flow", "data=default", "data.batch_size=8", f"data.history={H}"])
-scenes = model._scenes if hasattr(model, "_scenes") else None
-from hydra import compose, initialize_config_dir  # noqa: E402
-from latcoop.core.searchpath import conf_root  # noqa: E402
-from latcoop.run.build import build_datamodule  # noqa: E402
+from world import val_scenes  # noqa: E402
 
-with initialize_config_dir(config_dir=str(conf_root()), version_base=None):
-    scenes = build_datamodule(compose("config", overrides=["data=default"])).load_split("val")
+scenes, _ = val_scenes()
 
 
 def fit(times, xy, at, degree):

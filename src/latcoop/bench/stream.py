@@ -3,7 +3,9 @@ on an otherwise idle machine (the wall times per ego frame are the point), then 
 
 Every message is delayed by the paper's random latency (``channel=exponential``, mean 5 frames =
 1 s, drawn per message) or by bursty links (``channel=gilbert_elliott``), and the main rows again
-at CoBEVFlow's expected delays of 100, 300 and 500 ms (``ap_vs_delay.png``). It reuses `make
+in the manner of CoBEVFlow's benchmark: every agent's sensor at its own random phase
+(``data.timing.phase=random``), real-valued delays (``channel.continuous=true``) of 100, 300, 500 ms
+and 1 s expected, so messages arrive at irregular intervals (``ap_vs_delay.png``). It reuses `make
 benchmark`'s single-agent, DiscoNet and `make benchmark-objects`' ``bev_flow`` end-to-end runs.
 
     python -m latcoop.bench.stream [--runs runs/benchmark] [--out docs/results/stream] [--print]
@@ -38,19 +40,24 @@ STREAMS = {
     "disconet_bev_flow_e2e_bypassed-gilbert_elliott": ("bev_flow_e2e", ["channel=gilbert_elliott", "model.bypass_compensator=true"]),
     "disconet-gilbert_elliott": ("disconet", ["channel=gilbert_elliott"]),
 }
-# CoBEVFlow's expected delays, 100, 300 and 500 ms (exponential per message, mean 0.5 / 1.5 / 2.5
-# frames, rounded to whole frames), beside the 1 s above: AP against the expected delay
-SWEEP_MEANS = (0.5, 1.5, 2.5)
+# CoBEVFlow's expected delays, 100, 300 and 500 ms, and 1 s (exponential per message, mean 0.5 /
+# 1.5 / 2.5 / 5 frames, real-valued), with random sensor phases: AP against the expected delay
+SWEEP_MEANS = (0.5, 1.5, 2.5, 5.0)
+SWEEP_WORLD = ["data.timing.phase=random", "channel=exponential", "channel.continuous=true"]
 # swept row -> (its training run, its method overrides)
 SWEPT = {
     "single": ("single", []),
     "disconet": ("disconet", []),
     "disconet_bev_flow_e2e": ("bev_flow_e2e", []),
+    "disconet_bev_flow": ("bev_flow", []),  # two-stage: the frozen DiscoNet's fuser and head
+    "disconet_syncnet_direct_e2e": ("syncnet_e2e", []),
     "late": ("single", ["method=late"]),
     "late_kalman_heading": ("single", ["method=late_kalman_heading"]),
+    # the stateful one against its window-only self above
+    "late_kalman_heading_memory8": ("single", ["method=late_kalman_heading", "compensator.memory=8"]),
 }
 STREAMS.update({
-    f"{row}-exponential{mean:g}": (source, [*method, "channel=exponential", f"channel.mean={mean}"])
+    f"{row}-phases-exponential{mean:g}": (source, [*method, *SWEEP_WORLD, f"channel.mean={mean}"])
     for row, (source, method) in SWEPT.items() for mean in SWEEP_MEANS
 })
 
@@ -101,11 +108,10 @@ def plot_against_delay(out: Path) -> Path:
     fig, ax = plt.subplots(figsize=(6, 4))
     for row in SWEPT:
         points = [(1000 * FRAME_S * mean, 100 * float(rows[name]["ap@0.5"]))
-                  for mean, name in [(m, f"{row}-exponential{m:g}") for m in SWEEP_MEANS] + [(5.0, f"{row}-exponential")]
-                  if name in rows]
+                  for mean, name in [(m, f"{row}-phases-exponential{m:g}") for m in SWEEP_MEANS] if name in rows]
         if points:
-            ax.plot(*zip(*points), marker="o", label=row)
-    ax.set_xlabel("expected delay per message (ms; exponential, whole frames)")
+            ax.plot(*zip(*points, strict=True), marker="o", label=row)
+    ax.set_xlabel("expected delay per message (ms; exponential, real-valued, random sensor phases)")
     ax.set_ylabel("AP@0.5 (%), latcoop stream")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)

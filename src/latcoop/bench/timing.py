@@ -34,6 +34,8 @@ SYNCHRONISED = [f"data.max_tau={MAX_TAU + 2}"]
 ROWS = {
     "single": ("single", [], (0,)),
     "disconet": ("disconet", [], DELAYS_MS),
+    # two-stage: the frozen DiscoNet's fuser and head, so "disconet" is its bypassed twin
+    "disconet_bev_flow": ("bev_flow", [], DELAYS_MS),
     "disconet_bev_flow_e2e": ("bev_flow_e2e", [], DELAYS_MS),
     "disconet_bev_flow_e2e_bypassed": ("bev_flow_e2e", ["model.bypass_compensator=true"], DELAYS_MS),
     "late": ("single", ["method=late"], (0, 200)),
@@ -71,7 +73,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     run_plan(lambda: plan, args.out / "logs", jobs=1)
     for log in (args.out / "logs").glob("*.log"):  # committed with the page: no path of this machine in them
         atomic_write_text(log, portable(log.read_text(errors="replace"), runs=args.runs))
-    return report_main([str(args.runs / "timing"), f"out={args.out}"])
+    # two worlds (phased and synchronised) in one table: each row names its world
+    return report_main([str(args.runs / "timing"), f"out={args.out}", "mixed=true"])
 
 
 if __name__ == "__main__":

@@ -2,8 +2,10 @@
 
 Each test scene is played once per ego, frame after frame at the world's frame rate. Every message
 (one sender, one capture) gets its own delay from the channel at its capture frame and arrives that
-many frames later unless dropped (``latcoop.latency.schedule``); at each ego frame the model sees,
-per link, the k newest captures that have arrived, and the age of the newest is that link's tau. A
+long after its capture instant unless dropped (``latcoop.latency.schedule``; whole or real-valued
+delays, capture instants at the frame ticks or at each agent's sensor phase, ``data.timing``); at
+each ego frame the model sees, per link, the k newest captures that have arrived by the ego's
+capture instant, and the age of the newest is that link's latency. A
 message overtaken by a newer one is never used (late); a link that receives nothing new ages.
 Window-only compensators run unchanged; one that keeps state across ego frames declares it as
 ``memory`` (the received messages per link it keeps, reset at each stream's start: ``kalman``
@@ -28,8 +30,8 @@ import torch
 from latcoop.core.errors import DataError
 from latcoop.data.collate import collate
 from latcoop.data.progress import progress
-from latcoop.latency.frames import FRAME_S
 from latcoop.data.world.timing import FRAME_US, capture_us
+from latcoop.latency.frames import FRAME_S
 from latcoop.latency.schedule import draw_schedule, message_shares, received
 
 
@@ -51,7 +53,7 @@ def play(job: Any, checkpoint: dict | None) -> dict[str, float]:
     metric = model.metrics["test"]
     metric.reset()
     streams: dict[tuple[int, int], list[int]] = defaultdict(list)
-    for i, (s, t, ego) in enumerate(dataset.index):  # (scene, ego) -> its samples in time order
+    for i, (s, _t, ego) in enumerate(dataset.index):  # (scene, ego) -> its samples in time order
         streams[(int(s), int(ego))].append(i)
     first = dataset.first
     # a compensator's state across ego frames: the last `memory` messages per link it keeps

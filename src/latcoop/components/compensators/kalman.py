@@ -14,8 +14,8 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from latcoop.core.errors import ConfigError, DataError
 from latcoop.components.compensators.inputs import check_latency
+from latcoop.core.errors import ConfigError, DataError
 from latcoop.core.registry import register
 
 

@@ -121,7 +121,7 @@ class SyntheticCollabDataset(Dataset):
         Synchronised sensors and whole frames give t - tau - (k - 1) .. t - tau."""
         capture = capture_us(self.scenes[s])
         deadline = capture[ego, t] - np.rint(np.asarray(delay, dtype=np.float64) * FRAME_US).astype(np.int64)
-        newest = np.array([np.searchsorted(capture[n], d, side="right") - 1 for n, d in zip(neighbours, deadline)])
+        newest = np.array([np.searchsorted(capture[n], d, side="right") - 1 for n, d in zip(neighbours, deadline, strict=True)])
         return newest[:, None] - np.arange(self.history - 1, -1, -1)[None, :]
 
     def sample(self, i: int, epoch: int, frames: np.ndarray, delivered: np.ndarray) -> dict:
