@@ -53,6 +53,7 @@ ckpt_path: null
 untrained: false
 # After fit, evaluate the best checkpoint on the test split.
 test_after_fit: true
+stream_split: test  # the split latcoop stream plays: test, or val (to choose a design on)
 # Where run folders go (env LATCOOP_RUNS overrides).
 runs_dir: ${oc.env:LATCOOP_RUNS,runs}
 

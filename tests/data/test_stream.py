@@ -97,6 +97,19 @@ def test_the_command_equals_the_window_test_and_records_the_stream(isolated_runs
                  f"hydra.run.dir={tmp_path / 'bursty'}"]) == 0
     bursty = json.loads((tmp_path / "bursty" / "results.json").read_text())["metrics"]
     assert bursty["stream/dropped_share"] > 0 and bursty["stream/mean_age_frames"] > 0
+    # the validation split, to choose a design on: the same equivalence with `latcoop validate`
+    assert main(["validate", *fixed, f"hydra.run.dir={tmp_path / 'val_window'}"]) == 0
+    assert main(["stream", *fixed, "stream_split=val", f"hydra.run.dir={tmp_path / 'val_stream'}"]) == 0
+    val_window = json.loads((tmp_path / "val_window" / "results.json").read_text())["metrics"]
+    val_stream = json.loads((tmp_path / "val_stream" / "results.json").read_text())["metrics"]
+    for key in ("val/ap@0.5", "val/frames"):
+        assert val_stream[key] == pytest.approx(val_window[key], abs=1e-6), key
+    assert main(["stream", *fixed, "stream_split=train", f"hydra.run.dir={tmp_path / 'bad'}"]) == 2
+    # sensor phases and real-valued delays: ages are no longer whole frames
+    assert main(["stream", f"ckpt_path={ckpt}", "logger=none", "data.timing.phase=random", "channel=exponential",
+                 "channel.continuous=true", "channel.mean=1.5", "channel.max_tau=6", f"hydra.run.dir={tmp_path / 'phased'}"]) == 0
+    phased = json.loads((tmp_path / "phased" / "results.json").read_text())["metrics"]
+    assert phased["stream/mean_age_frames"] != round(phased["stream/mean_age_frames"], 2)
 
 
 def test_a_compensator_with_memory_reads_more_received_messages(isolated_runs, tmp_path):

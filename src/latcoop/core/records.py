@@ -50,9 +50,10 @@ class CollabBatch:
         history_key: optional [B, J, k] int64, an id of each received grid (one per agent-frame of
             the split): equal keys are equal grids, so a frozen encoder's features can be cached.
         current_key: optional [B, J] int64, the id of each neighbour's grid at time t.
-        history_age: optional [B, J, k] int64, frames from each received grid's capture to the
-            ego's present (its last entry is ``tau``; consecutive captures differ by 1, a stream's
-            irregular ones by more).
+        history_age: optional [B, J, k] float32, seconds from each received grid's capture to the
+            ego's present (its last entry is ``tau`` x 0.2 s on synchronised sensors with whole-frame
+            delays; consecutive captures differ by 0.2 s, a stream's irregular ones by more, sensor
+            phases and real delays make them any real number: docs/timing.md).
         meta: free-form per-sample info (scene id, t, ego index), not used by the model.
     """
 

@@ -27,20 +27,26 @@ from typing import Any
 import numpy as np
 import torch
 
-from latcoop.core.errors import DataError
+from latcoop.core.errors import ConfigError, DataError
 from latcoop.data.collate import collate
 from latcoop.data.progress import progress
 from latcoop.data.world.timing import FRAME_US, capture_us
 from latcoop.latency.frames import FRAME_S
 from latcoop.latency.schedule import draw_schedule, message_shares, received
 
+SPLITS = {"test": "test", "val": "validate"}  # stream_split -> the data module's stage
+
 
 def play(job: Any, checkpoint: dict | None) -> dict[str, float]:
-    """Play the test split as a stream through ``job``'s model; its metrics (``test/`` AP and
-    ``stream/`` timing and message shares)."""
+    """Play the test split (or, ``stream_split=val``, the validation split: to choose a design) as a
+    stream through ``job``'s model; its metrics (``test/`` or ``val/`` AP and ``stream/`` timing and
+    message shares)."""
     datamodule, model = job.datamodule, job.model
-    datamodule.setup("test")
-    dataset = getattr(datamodule, "datasets", {}).get("test")
+    split = job.cfg.get("stream_split", "test")
+    if split not in SPLITS:
+        raise ConfigError(f"stream_split={split!r}: latcoop stream plays {' or '.join(SPLITS)}.")
+    datamodule.setup(SPLITS[split])
+    dataset = getattr(datamodule, "datasets", {}).get(split)
     if dataset is None or not hasattr(dataset, "sample"):
         raise DataError(
             f"latcoop stream plays the scenes of a synthetic world in time order; data={job.cfg.data.name} "
@@ -50,7 +56,7 @@ def play(job: Any, checkpoint: dict | None) -> dict[str, float]:
         model.load_state_dict(checkpoint["state_dict"])
     device = torch.device("cuda" if torch.cuda.is_available() and job.cfg.trainer.get("accelerator") in ("auto", "gpu", "cuda") else "cpu")
     model.to(device).eval()
-    metric = model.metrics["test"]
+    metric = model.metrics[split]
     metric.reset()
     streams: dict[tuple[int, int], list[int]] = defaultdict(list)
     for i, (s, _t, ego) in enumerate(dataset.index):  # (scene, ego) -> its samples in time order
@@ -82,8 +88,8 @@ def play(job: Any, checkpoint: dict | None) -> dict[str, float]:
         end = capture[ego, -1] + FRAME_US  # the ego's next capture after the scene's last frame
         for key, value in message_shares(schedule, used, first, (int(capture[ego, first]), int(end))).items():
             counts[key] += value
-    metrics = {f"test/{k}": float(v) for k, v in metric.compute().items()}
-    metrics["test/frames"] = float(metric.frames())
+    metrics = {f"{split}/{k}": float(v) for k, v in metric.compute().items()}
+    metrics[f"{split}/frames"] = float(metric.frames())
     messages = max(1, sum(counts.values()))
     wall = np.asarray(walls)
     metrics.update({

@@ -77,8 +77,9 @@ class SyntheticCollabDataset(Dataset):
         for s, scene in enumerate(scenes):
             if "capture_us" in scene:
                 check_capture_us(scene["capture_us"], f"{split} scene {s}")
-        # with sensor phases a message's age reaches past its delay by up to a frame and a half
-        # (the sender's phase and jitter): its k frames then start that much earlier
+        # with sensor phases a message's age reaches past its delay by up to two frames (the
+        # sender's phase below one, the two jitters below half a frame each): its k frames then
+        # start that much earlier
         phased = any("capture_us" in scene for scene in scenes)
         self.first = first = self.reach + self.history - 1 + 2 * phased
         rows = []
@@ -133,8 +134,9 @@ class SyntheticCollabDataset(Dataset):
         neighbours = np.delete(np.arange(scene["bev"].shape[0]), ego)
         capture = capture_us(scene)
         age_us = capture[ego, t] - capture[neighbours[:, None], frames]  # [J, k] capture to the ego's present
-        if (age_us[delivered] < 0).any():
-            j = int(np.argwhere(age_us < 0)[0, 0])
+        early = (age_us < 0) & delivered[:, None]
+        if early.any():
+            j = int(np.argwhere(early)[0, 0])
             raise DataError(
                 f"{self.split} scene {s}: agent {int(neighbours[j])}'s capture of frame {int(frames[j, -1])} is after ego "
                 f"{ego}'s present (frame {t}, {capture[ego, t] / 1e6:.6f} s): a message cannot be received before it is "
