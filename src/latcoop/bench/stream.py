@@ -50,7 +50,6 @@ SWEPT = {
     "disconet": ("disconet", []),
     "disconet_bev_flow_e2e": ("bev_flow_e2e", []),
     "disconet_bev_flow": ("bev_flow", []),  # two-stage: the frozen DiscoNet's fuser and head
-    "disconet_syncnet_direct_e2e": ("syncnet_e2e", []),
     "late": ("single", ["method=late"]),
     "late_kalman_heading": ("single", ["method=late_kalman_heading"]),
     # the stateful one against its window-only self above
