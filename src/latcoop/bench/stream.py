@@ -36,6 +36,10 @@ STREAMS = {
     "late-exponential": ("single", ["method=late", "channel=exponential"]),
     "late_kalman_heading-exponential": ("single", ["method=late_kalman_heading", "channel=exponential"]),
     "late_kalman_heading_memory8-exponential": ("single", ["method=late_kalman_heading", "compensator.memory=8", "channel=exponential"]),
+    # the stateful design chosen on validation (stream_split=val): a filter that forgets fast
+    # (process noise 64), over the last 8 received messages, beside its window-only self
+    "late_kalman_heading_q64-exponential": ("single", ["method=late_kalman_heading", "compensator.process_noise=64", "channel=exponential"]),
+    "late_kalman_heading_q64_memory8-exponential": ("single", ["method=late_kalman_heading", "compensator.process_noise=64", "compensator.memory=8", "channel=exponential"]),
     "disconet_bev_flow_e2e-gilbert_elliott": ("bev_flow_e2e", ["channel=gilbert_elliott"]),
     "disconet_bev_flow_e2e_bypassed-gilbert_elliott": ("bev_flow_e2e", ["channel=gilbert_elliott", "model.bypass_compensator=true"]),
     "disconet-gilbert_elliott": ("disconet", ["channel=gilbert_elliott"]),
@@ -52,8 +56,6 @@ SWEPT = {
     "disconet_bev_flow": ("bev_flow", []),  # two-stage: the frozen DiscoNet's fuser and head
     "late": ("single", ["method=late"]),
     "late_kalman_heading": ("single", ["method=late_kalman_heading"]),
-    # the stateful one against its window-only self above
-    "late_kalman_heading_memory8": ("single", ["method=late_kalman_heading", "compensator.memory=8"]),
 }
 STREAMS.update({
     f"{row}-phases-exponential{mean:g}": (source, [*method, *SWEEP_WORLD, f"channel.mean={mean}"])
