@@ -87,7 +87,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     run_plan(lambda: plan, args.out / "logs", jobs=1)
     for log in (args.out / "logs").glob("*.log"):  # committed with the page: no path of this machine in them
         atomic_write_text(log, portable(log.read_text(errors="replace"), runs=args.runs))
-    code = report_main([str(args.runs / "stream"), f"out={args.out}"])
+    # the sweep's world has sensor phases, the other rows' not: one table, each row names its world
+    code = report_main([str(args.runs / "stream"), f"out={args.out}", "mixed=true"])
     if code == 0:
         print(f"plot: {plot_against_delay(args.out)}")
     return code
