@@ -3,7 +3,7 @@
 
 from pathlib import Path
 
-from latcoop.bench import stream
+from latcoop.bench import serial, stream
 
 
 def test_every_step_streams_a_training_run_into_its_own_folder(tmp_path):
@@ -16,6 +16,6 @@ def test_every_step_streams_a_training_run_into_its_own_folder(tmp_path):
 
 
 def test_print_runs_nothing(tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr(stream, "run_plan", lambda *a, **k: (_ for _ in ()).throw(AssertionError("ran")))
+    monkeypatch.setattr(serial, "run_plan", lambda *a, **k: (_ for _ in ()).throw(AssertionError("ran")))
     assert stream.main(["--runs", str(tmp_path), "--print"]) == 0
     assert len(capsys.readouterr().out.splitlines()) == len(stream.STREAMS)

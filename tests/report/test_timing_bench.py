@@ -4,7 +4,7 @@ frames; --print runs nothing."""
 
 from pathlib import Path
 
-from latcoop.bench import timing
+from latcoop.bench import serial, timing
 
 
 def test_every_row_is_tested_at_its_delays_and_synchronised(tmp_path):
@@ -23,6 +23,6 @@ def test_every_row_is_tested_at_its_delays_and_synchronised(tmp_path):
 
 
 def test_print_runs_nothing(tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr(timing, "run_plan", lambda *a, **k: (_ for _ in ()).throw(AssertionError("ran")))
+    monkeypatch.setattr(serial, "run_plan", lambda *a, **k: (_ for _ in ()).throw(AssertionError("ran")))
     assert timing.main(["--runs", str(tmp_path), "--print"]) == 0
     assert len(capsys.readouterr().out.splitlines()) == len(timing.steps(tmp_path))

@@ -13,16 +13,12 @@ benchmark`'s single-agent, DiscoNet and `make benchmark-objects`' ``bev_flow`` e
 
 from __future__ import annotations
 
-import argparse
-import shlex
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Optional
 
-from latcoop.bench.runner import run_plan
-from latcoop.core.files import atomic_write_text, portable
-from latcoop.reporting.report import report_main
+from latcoop.bench.serial import serial_main
 
 # run name -> (the training run whose checkpoint it streams, overrides)
 STREAMS = {
@@ -73,26 +69,10 @@ def steps(runs: Path) -> list[list[str]]:
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m latcoop.bench.stream", description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=Path, default=Path("runs/benchmark"), help="make benchmark's runs folder")
-    parser.add_argument("--out", type=Path, default=Path("docs/results/stream"), help="where the report goes")
-    parser.add_argument("--print", action="store_true", help="print the steps as latcoop commands and exit")
-    args = parser.parse_args(argv)
-    plan = [(Path(step[-1].split("=", 1)[1]).name, step) for step in steps(args.runs)]
-    if args.print:
-        for _, step in plan:
-            print("latcoop " + shlex.join(step))
-        return 0
-    # one step at a time, each in its own process: the wall times per ego frame are the point
-    run_plan(lambda: plan, args.out / "logs", jobs=1)
-    for log in (args.out / "logs").glob("*.log"):  # committed with the page: no path of this machine in them
-        atomic_write_text(log, portable(log.read_text(errors="replace"), runs=args.runs))
-    # the sweep's world has sensor phases, the other rows' not: one table, each row names its world
-    code = report_main([str(args.runs / "stream"), f"out={args.out}", "mixed=true"])
-    if code == 0:
+    args, code = serial_main(argv, "python -m latcoop.bench.stream", __doc__.splitlines()[0], "docs/results/stream", "stream", steps)
+    if code == 0 and not args.print:
         print(f"plot: {plot_against_delay(args.out)}")
     return code
-
 
 def plot_against_delay(out: Path) -> Path:
     """AP@0.5 of each swept row against the expected delay per message (ms), from report.csv."""

@@ -15,17 +15,13 @@ is 2 frames later).
 
 from __future__ import annotations
 
-import argparse
-import shlex
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Optional
 
-from latcoop.bench.runner import run_plan
-from latcoop.core.files import atomic_write_text, portable
+from latcoop.bench.serial import serial_main
 from latcoop.latency.frames import FRAME_S, MAX_TAU
-from latcoop.reporting.report import report_main
 
 DELAYS_MS = (0, 100, 200, 300, 500)
 PHASES = ["data.timing.phase=random"]
@@ -60,22 +56,7 @@ def steps(runs: Path) -> list[list[str]]:
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m latcoop.bench.timing", description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=Path, default=Path("runs/benchmark"), help="make benchmark's runs folder")
-    parser.add_argument("--out", type=Path, default=Path("docs/results/timing"), help="where the report goes")
-    parser.add_argument("--print", action="store_true", help="print the steps as latcoop commands and exit")
-    args = parser.parse_args(argv)
-    plan = [(Path(step[-1].split("=", 1)[1]).name, step) for step in steps(args.runs)]
-    if args.print:
-        for _, step in plan:
-            print("latcoop " + shlex.join(step))
-        return 0
-    run_plan(lambda: plan, args.out / "logs", jobs=1)
-    for log in (args.out / "logs").glob("*.log"):  # committed with the page: no path of this machine in them
-        atomic_write_text(log, portable(log.read_text(errors="replace"), runs=args.runs))
-    # two worlds (phased and synchronised) in one table: each row names its world
-    return report_main([str(args.runs / "timing"), f"out={args.out}", "mixed=true"])
-
+    return serial_main(argv, "python -m latcoop.bench.timing", __doc__.splitlines()[0], "docs/results/timing", "timing", steps)[1]
 
 if __name__ == "__main__":
     sys.exit(main())
