@@ -63,7 +63,6 @@ class TimingConfig:
         return self == TimingConfig()
 
 
-
 def draw_capture_us(cfg: TimingConfig, agents: int, frames: int, rng: np.random.Generator) -> np.ndarray:
     """Int64 [A, T]: each agent's capture instant of each frame, microseconds from frame 0's tick."""
     if cfg.phase == "synchronised":
