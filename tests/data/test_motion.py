@@ -23,7 +23,7 @@ def test_mask_matches_shapely_footprints_of_cars_that_moved():
     boxes = _cars()
     ego_pose = np.array([1.0, -1.0, 0.4])
     t, tau = 5, np.array([0, 1, 4])
-    mask = motion_mask(boxes, t, tau, ego_pose, GRID)
+    mask = motion_mask(boxes[t - tau], boxes[t], ego_pose, GRID)
     assert mask.shape == (3, 32, 32) and not mask[0].any()  # tau = 0: nothing moved
     centres = (np.arange(32) + 0.5) * GRID.cell - GRID.range
     for j, lag in enumerate(tau):
@@ -51,7 +51,7 @@ def test_flow_moves_each_covered_cell_rigidly_into_the_earlier_footprint():
     boxes[:, 0, 4] = 0.3 + 0.1 * np.arange(6)
     ego_pose = np.array([1.0, -1.0, 0.4])
     t, tau = 5, np.array([0, 3])
-    flow = motion_flow(boxes, t, tau, ego_pose, GRID)
+    flow = motion_flow(boxes[t - tau], boxes[t], ego_pose, GRID)
     assert flow.shape == (2, 3, 32, 32) and flow.dtype == np.float32
     assert (flow[0, :2] == 0).all() and (flow[0, 2] == 1).all()  # tau = 0: nothing moved, all known
     centres = (np.arange(32) + 0.5) * GRID.cell - GRID.range
@@ -80,7 +80,7 @@ def test_forward_motion_sends_each_covered_cell_rigidly_into_the_later_footprint
     boxes[:, 0, 4] = 0.3 + 0.1 * np.arange(6)  # the driving car turns as well
     ego_pose = np.array([1.0, -1.0, 0.4])
     t, tau = 5, np.array([0, 3])
-    future = forward_motion(boxes, t, tau, ego_pose, GRID)
+    future = forward_motion(boxes[t - tau], boxes[t], ego_pose, GRID)
     assert future.shape == (2, 3, 32, 32) and future.dtype == np.float32
     assert np.allclose(future[0, :2], 0, atol=1e-5) and future[0, 2].sum() > 0  # tau = 0: cars covered, none moves
     centres = (np.arange(32) + 0.5) * GRID.cell - GRID.range
@@ -112,9 +112,9 @@ def test_forward_motion_sends_each_covered_cell_rigidly_into_the_later_footprint
 def test_forward_motion_leaves_out_the_cars_a_sender_did_not_see():
     boxes = _cars()
     ego_pose = np.array([1.0, -1.0, 0.4])
-    both = forward_motion(boxes, 5, np.array([3, 3]), ego_pose, GRID)
+    both = forward_motion(boxes[[2, 2]], boxes[5], ego_pose, GRID)
     seen = np.array([[True, True, True], [False, True, True]])  # the second sender missed the driving car
-    partial = forward_motion(boxes, 5, np.array([3, 3]), ego_pose, GRID, seen=seen)
+    partial = forward_motion(boxes[[2, 2]], boxes[5], ego_pose, GRID, seen=seen)
     assert np.array_equal(partial[0], both[0])
     driving = both[0, 2].astype(bool) & (np.hypot(both[0, 0], both[0, 1]) > 1)
     assert driving.sum() >= 6 and (partial[1][:, driving] == 0).all()

@@ -11,6 +11,7 @@ import pytest
 import torch
 
 from latcoop.cli.main import main
+from latcoop.data.synthetic.dataset import SyntheticCollabDataset
 from latcoop.data.world.timing import FRAME_US, capture_us
 from latcoop.latency.channel import ExponentialChannel, FixedChannel
 from latcoop.latency.schedule import Schedule, draw_schedule, message_shares, received
@@ -105,11 +106,23 @@ def test_the_command_equals_the_window_test_and_records_the_stream(isolated_runs
     for key in ("val/ap@0.5", "val/frames"):
         assert val_stream[key] == pytest.approx(val_window[key], abs=1e-6), key
     assert main(["stream", *fixed, "stream_split=train", f"hydra.run.dir={tmp_path / 'bad'}"]) == 2
-    # sensor phases and real-valued delays: ages are no longer whole frames
-    assert main(["stream", f"ckpt_path={ckpt}", "logger=none", "data.timing.phase=random", "channel=exponential",
-                 "channel.continuous=true", "channel.mean=1.5", "channel.max_tau=6", f"hydra.run.dir={tmp_path / 'phased'}"]) == 0
-    phased = json.loads((tmp_path / "phased" / "results.json").read_text())["metrics"]
-    assert phased["stream/mean_age_frames"] != round(phased["stream/mean_age_frames"], 2)
+    # sensor phases and real-valued delays: the stream's samples carry ages that are not whole frames
+    ages = []
+    original = SyntheticCollabDataset.sample
+
+    def spy(self, *args):
+        item = original(self, *args)
+        ages.append(item["history_age"][item["neighbour_mask"]])
+        return item
+
+    SyntheticCollabDataset.sample = spy
+    try:
+        assert main(["stream", f"ckpt_path={ckpt}", "logger=none", "data.timing.phase=random", "channel=exponential",
+                     "channel.continuous=true", "channel.mean=1.5", "channel.max_tau=6", f"hydra.run.dir={tmp_path / 'phased'}"]) == 0
+    finally:
+        SyntheticCollabDataset.sample = original
+    frames = torch.cat(ages).double() / 0.2
+    assert ((frames - frames.round()).abs() > 1e-3).float().mean() > 0.5  # most ages fall between frame ticks
 
 
 def test_a_compensator_with_memory_reads_more_received_messages(isolated_runs, tmp_path):

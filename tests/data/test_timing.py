@@ -78,6 +78,12 @@ def test_negative_or_nan_delays_are_one_line(delay):
     assert "\n" not in str(err.value)
 
 
+def test_a_fractional_delay_in_whole_frames_names_the_switch():
+    with pytest.raises(ConfigError, match="channel.continuous=true") as err:
+        FixedChannel(tau=0.5)
+    assert "\n" not in str(err.value)
+
+
 @pytest.fixture
 def split(preset):
     from latcoop.data.synthetic.datamodule import SyntheticDataModule

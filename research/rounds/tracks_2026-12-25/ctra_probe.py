@@ -37,10 +37,9 @@ def modelled(b, k):
             tj = int(b.tau[i, j])
             if not b.neighbour_mask[i, j] or tj == 0:
                 continue
-            fake = boxes.copy()
-            fake[t] = extrapolate_boxes(boxes[t - tj - k + 1 : t - tj + 1], tj)
+            predicted = extrapolate_boxes(boxes[t - tj - k + 1 : t - tj + 1], tj)
             seen = scene["counts"][[sender], t - tj] >= 1
-            out[i, j] = torch.from_numpy(forward_motion(fake, t, np.array([tj]), pose, grid, seen=seen)[0])
+            out[i, j] = torch.from_numpy(forward_motion(boxes[[t - tj]], predicted, pose, grid, seen=seen)[0])
     return out[b.neighbour_mask]
 
 

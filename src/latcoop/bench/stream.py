@@ -49,7 +49,8 @@ SWEPT = {
     "single": ("single", []),
     "disconet": ("disconet", []),
     "disconet_bev_flow_e2e": ("bev_flow_e2e", []),
-    "disconet_bev_flow": ("bev_flow", []),  # two-stage: the frozen DiscoNet's fuser and head
+    "disconet_bev_flow_e2e_bypassed": ("bev_flow_e2e", ["model.bypass_compensator=true"]),  # its twin
+    "disconet_bev_flow": ("bev_flow", []),  # two-stage: the frozen DiscoNet's fuser and head ("disconet" is its twin)
     "late": ("single", ["method=late"]),
     "late_kalman_heading": ("single", ["method=late_kalman_heading"]),
 }

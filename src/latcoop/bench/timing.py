@@ -21,11 +21,12 @@ from pathlib import Path
 from typing import Optional
 
 from latcoop.bench.serial import serial_main
+from latcoop.data.synthetic.dataset import PHASE_FRAMES
 from latcoop.latency.frames import FRAME_S, MAX_TAU
 
 DELAYS_MS = (0, 100, 200, 300, 500)
 PHASES = ["data.timing.phase=random"]
-SYNCHRONISED = [f"data.max_tau={MAX_TAU + 2}"]
+SYNCHRONISED = [f"data.max_tau={MAX_TAU + PHASE_FRAMES}"]  # the same ego frames as the phased rows
 # row -> (its training run, its method overrides, the delays it is tested at)
 ROWS = {
     "single": ("single", [], (0,)),

@@ -1,9 +1,12 @@
 """Where the world moved: per-link masks of the cells a moving car covers, for motion-aware losses
 and the compensators' skill metric.
 
-For a link with latency tau, a car *moved* when its centre travelled at least ``MIN_MOVE`` metres
-between t - tau and t. Its footprint at both times (dilated by ``MARGIN``) is where the stale and
-the true current message differ because of motion; everything else differs only through the
+Each function takes ``then`` [J, N, 5], the world boxes of every car when link j's newest received
+frame was captured, and ``now`` [N, 5], every car at the ego's present (the same on a link without
+latency; with sensor phases the instants are the agents' own, ``latcoop.data.world.timing``). A
+car *moved* on a link when its centre travelled at least ``MIN_MOVE`` metres between the two. Its
+footprint at both times (dilated by ``MARGIN``) is where the stale and the true current message
+differ because of motion; everything else differs only through the
 sender's change of viewpoint and resampling, which no compensator can predict.
 """
 
@@ -16,7 +19,7 @@ import numpy as np
 from latcoop.data.world.boxes import to_frame
 from latcoop.data.world.config import GridConfig
 
-MIN_MOVE = 0.5  # metres between t - tau and t
+MIN_MOVE = 0.5  # metres between then and now
 MARGIN = 0.5  # metres added around each footprint
 # metres added around each footprint of forward_motion: a car spans 2-3 feature cells of 2 m whose
 # edges mix car and road; labelling the edges with the car's motion keeps an estimate from hedging
@@ -24,19 +27,17 @@ MARGIN = 0.5  # metres added around each footprint
 FORWARD_MARGIN = 1.0
 
 
-def motion_mask(
-    car_boxes: np.ndarray, t: int, tau: np.ndarray, ego_pose: np.ndarray, grid: GridConfig
-) -> np.ndarray:
-    """Bool [J, H, W] in the ego's grid at t: cells covered at t or t - tau_j by a car that moved.
+def motion_mask(then: np.ndarray, now: np.ndarray, ego_pose: np.ndarray, grid: GridConfig) -> np.ndarray:
+    """Bool [J, H, W] in the ego's grid now: cells covered now or then by a car that moved.
 
     Args:
-        car_boxes: [T, N, 5] world boxes (x, y, length, width, yaw) of every car of the scene.
-        t: the ego's frame; tau: [J] latency of each link (0: nothing moved, an empty mask).
-        ego_pose: (x, y, yaw) of the ego at t, in the world.
+        then: [J, N, 5] world boxes (x, y, length, width, yaw) of every car at each link's newest
+            capture; now: [N, 5] every car at the ego's present (then == now: an empty mask).
+        ego_pose: (x, y, yaw) of the ego now, in the world.
         grid: the BEV grid (cell centres: column = x, row = y, as ``voxels.occupancy``).
     """
-    moved = _moved_boxes(car_boxes, t, tau, ego_pose, grid)
-    mask = np.zeros((len(np.asarray(tau)), grid.cells, grid.cells), dtype=bool)
+    moved = _moved_boxes(then, now, ego_pose, grid)
+    mask = np.zeros((len(then), grid.cells, grid.cells), dtype=bool)
     if moved is None:
         return mask
     now, then, link = moved
@@ -46,9 +47,7 @@ def motion_mask(
     return mask
 
 
-def motion_flow(
-    car_boxes: np.ndarray, t: int, tau: np.ndarray, ego_pose: np.ndarray, grid: GridConfig
-) -> np.ndarray:
+def motion_flow(then: np.ndarray, now: np.ndarray, ego_pose: np.ndarray, grid: GridConfig) -> np.ndarray:
     """Float32 [J, 3, H, W]: the backward motion of every cell between t and t - tau_j, and where it is known.
 
     Channels 0, 1: where the content of the cell at t was at t - tau_j (x, y, metres, the ego's
@@ -57,9 +56,9 @@ def motion_flow(
     footprint *at t - tau* covers (what appears there is whatever the car hid). Same arguments as
     :func:`motion_mask`. A compensator's flow can be trained on it directly.
     """
-    flow = np.zeros((len(np.asarray(tau)), 3, grid.cells, grid.cells), dtype=np.float32)
+    flow = np.zeros((len(then), 3, grid.cells, grid.cells), dtype=np.float32)
     flow[:, 2] = 1.0
-    moved = _moved_boxes(car_boxes, t, tau, ego_pose, grid)
+    moved = _moved_boxes(then, now, ego_pose, grid)
     if moved is None:
         return flow
     now, then, link = moved
@@ -70,8 +69,7 @@ def motion_flow(
 
 
 def forward_motion(
-    car_boxes: np.ndarray, t: int, tau: np.ndarray, ego_pose: np.ndarray, grid: GridConfig,
-    seen: Optional[np.ndarray] = None,
+    then: np.ndarray, now: np.ndarray, ego_pose: np.ndarray, grid: GridConfig, seen: Optional[np.ndarray] = None,
 ) -> np.ndarray:
     """Float32 [J, 3, H, W]: where the content of each cell at t - tau_j goes by t (the tracks' future).
 
@@ -82,18 +80,17 @@ def forward_motion(
     turn), 0 elsewhere; channel 2: 1 where a car (moving or parked) covers the cell at t - tau_j, 0
     elsewhere (footprints grown by ``FORWARD_MARGIN``). Same arguments as :func:`motion_mask`, and ``seen`` [J, N] bool: the cars each sender
     saw in its newest received frame (the others are not in its message, so nothing of them can
-    move: their cells count as empty); None counts every car. A link with tau 0 has zero
+    move: their cells count as empty); None counts every car. A link whose ``then`` is ``now`` has zero
     displacement.
     """
-    tau = np.asarray(tau, dtype=np.int64)
-    out = np.zeros((len(tau), 3, grid.cells, grid.cells), dtype=np.float32)
-    if len(tau) == 0 or car_boxes.shape[1] == 0:
+    links, cars = then.shape[:2]
+    out = np.zeros((links, 3, grid.cells, grid.cells), dtype=np.float32)
+    if links == 0 or cars == 0:
         return out
     pose = np.asarray(ego_pose, dtype=np.float64)
-    cars = car_boxes.shape[1]
-    link = np.repeat(np.arange(len(tau)), cars)
-    then = to_frame(car_boxes[t - tau].astype(np.float64).reshape(-1, 5), pose)  # [J*N, 5]
-    now = to_frame(car_boxes[np.full(len(tau), t)].astype(np.float64).reshape(-1, 5), pose)
+    link = np.repeat(np.arange(links), cars)
+    then = to_frame(np.asarray(then, dtype=np.float64).reshape(-1, 5), pose)  # [J*N, 5]
+    now = to_frame(np.broadcast_to(np.asarray(now, dtype=np.float64), (links, cars, 5)).reshape(-1, 5), pose)
     near = _reaches(then, grid)
     if seen is not None:
         near &= np.asarray(seen, dtype=bool).reshape(-1)
@@ -118,12 +115,11 @@ def _rigid_motion(out: np.ndarray, link: np.ndarray, cells: tuple, other: np.nda
     out[owner, 2, rows, cols] = 1.0
 
 
-def _moved_boxes(car_boxes: np.ndarray, t: int, tau: np.ndarray, ego_pose: np.ndarray, grid: GridConfig):
-    """(boxes at t, boxes at t - tau, link) in the ego's frame, of every (link, car) that moved and can
+def _moved_boxes(then: np.ndarray, now: np.ndarray, ego_pose: np.ndarray, grid: GridConfig):
+    """(boxes now, boxes then, link) in the ego's frame, of every (link, car) that moved and can
     reach the grid; None if none did."""
-    tau = np.asarray(tau, dtype=np.int64)
-    now = car_boxes[t].astype(np.float64)  # [N, 5]
-    then = car_boxes[t - tau].astype(np.float64)  # [J, N, 5]
+    now = np.asarray(now, dtype=np.float64)  # [N, 5]
+    then = np.asarray(then, dtype=np.float64)  # [J, N, 5]
     moved = np.linalg.norm(then[..., :2] - now[None, :, :2], axis=-1) >= MIN_MOVE  # [J, N]
     links, cars = np.nonzero(moved)
     if len(links) == 0:

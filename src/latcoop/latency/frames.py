@@ -22,3 +22,5 @@ def _block() -> tuple[float, int]:
 #: seconds between frames (V2X-Sim's 5 Hz, which the synthetic world's physics copies)
 #: and the default largest latency, in frames
 FRAME_S, MAX_TAU = _block()
+#: microseconds per frame: capture instants and arrivals are whole microseconds, exact for whole frames
+FRAME_US = int(round(FRAME_S * 1e6))

@@ -16,9 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from latcoop.latency.channel.base import Channel, Links
-from latcoop.latency.frames import FRAME_S
-
-FRAME_US = int(round(FRAME_S * 1e6))  # microseconds per frame (as latcoop.data.world.timing)
+from latcoop.latency.frames import FRAME_US
 
 # the epoch of the messages' generators: apart from every training epoch's sample draws
 STREAM_EPOCH = 1_000_003

@@ -129,8 +129,7 @@ class KalmanCompensator(nn.Module):
         """boxes [E,k,D,5], scores [E,k,D], mask [E,k,D] bool, tau [E] frames, dt seconds per frame,
         ``gaps`` [E,k] frames between each received frame and the one before (None: 1, consecutive)
         -> (boxes [E,k*D,5], scores [E,k*D], mask [E,k*D]) predicted to the present."""
-        self._check(boxes, scores, mask, dt)
-        self._check_tau(tau, boxes.shape[0])
+        self._check_tau(tau, boxes.shape[0])  # track() checks the rest
         newest, velocity, out_scores, out_mask = self.track(boxes, scores, mask, dt, gaps)
         # constant velocity from the newest received frame: x + v * tau * dt
         centre_now = newest[..., :2] + velocity * (tau.to(velocity.dtype) * dt).view(-1, 1, 1)

@@ -44,6 +44,9 @@ from latcoop.latency.pose_error.none import NoPoseError
 # ``extrapolated``, the same against the traffic each car's motion in the k received frames predicts
 # for t (data/world/extrapolate.py): a bound on what any compensator can know, for ``model.oracle``.
 SUPERVISION = ("current", "motion", "extrapolated")
+# With sensor phases a message's age reaches past its delay by up to two frames (the sender's phase
+# below one, the two jitters below half a frame each): a phased split's first sample is that much later.
+PHASE_FRAMES = 2
 
 
 class SyntheticCollabDataset(Dataset):
@@ -77,11 +80,8 @@ class SyntheticCollabDataset(Dataset):
         for s, scene in enumerate(scenes):
             if "capture_us" in scene:
                 check_capture_us(scene["capture_us"], f"{split} scene {s}")
-        # with sensor phases a message's age reaches past its delay by up to two frames (the
-        # sender's phase below one, the two jitters below half a frame each): its k frames then
-        # start that much earlier
         phased = any("capture_us" in scene for scene in scenes)
-        self.first = first = self.reach + self.history - 1 + 2 * phased
+        self.first = first = self.reach + self.history - 1 + PHASE_FRAMES * phased
         rows = []
         for s, scene in enumerate(scenes):  # index building, not a forward pass
             egos = np.flatnonzero(scene["agent_car"] >= 0)
@@ -175,11 +175,9 @@ class SyntheticCollabDataset(Dataset):
         hist_gt, hist_mask = compact(hist_gt.reshape(len(neighbours), k, -1, 5), hist_mask.reshape(len(neighbours), k, -1))
         hist_mask &= delivered[:, None, None]
         hist_gt[~delivered] = 0.0
-        # the motion between each link's newest capture and the ego's present, as one timeline the
-        # motion functions index: its entry j holds the traffic link j saw, its last the traffic now
-        timeline = np.concatenate([cars_at_capture(scene, neighbours, frames[:, -1]), cars_at_capture(scene, ego, t)[None]])
-        steps = np.where(delivered, len(neighbours) - np.arange(len(neighbours)), 0)
-        now = len(neighbours)
+        # the traffic each link's newest capture saw (a dropped link: none, so nothing moved) and now
+        now = cars_at_capture(scene, ego, t)
+        then = np.where(delivered[:, None, None], cars_at_capture(scene, neighbours, frames[:, -1]), now[None])
         return {
             "ego_bev": _grid(unpack(scene["bev"][ego, t], grid)),
             "history_bev": _grid(history_bev),
@@ -196,13 +194,13 @@ class SyntheticCollabDataset(Dataset):
             "history_gt_boxes": torch.from_numpy(hist_gt),
             "history_gt_mask": torch.from_numpy(hist_mask),
             "motion_mask": torch.from_numpy(
-                motion_mask(timeline, now, steps, ego_pose, grid)
+                motion_mask(then, now, ego_pose, grid)
             ),
             "motion_flow": torch.from_numpy(
-                motion_flow(timeline, now, steps, ego_pose, grid)
+                motion_flow(then, now, ego_pose, grid)
             ) if self.with_motion_flow else None,
             "forward_motion": torch.from_numpy(
-                forward_motion(timeline, now, steps, ego_pose, grid,
+                forward_motion(then, now, ego_pose, grid,
                                seen=scene["counts"][neighbours, frames[:, -1]] >= 1)
             ) if self.with_forward_motion else None,
             "meta": {"scene": s, "t": t, "ego": ego, "neighbours": neighbours, "index": i, "split": self.split},

@@ -17,9 +17,7 @@ import numpy as np
 
 from latcoop.core.errors import ConfigError, DataError
 from latcoop.data.world.boxes import wrap
-from latcoop.latency.frames import FRAME_S
-
-FRAME_US = int(round(FRAME_S * 1e6))  # microseconds per frame
+from latcoop.latency.frames import FRAME_US
 
 TIMING_PHASES = ("synchronised", "random")
 

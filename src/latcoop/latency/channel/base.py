@@ -71,18 +71,22 @@ class Channel:
         return f"{type(self).__name__}({extra + ', ' if extra else ''}drop={self.drop}, seed={self.seed})"
 
 
+def is_delay(value) -> bool:
+    """A finite, non-negative number (nan, inf, bools and text are not)."""
+    number = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+    return bool(number and np.isfinite(value) and value >= 0)
+
+
 def check_tau(value: int, what: str) -> int:
     """A latency must be a non-negative whole number of frames."""
-    number = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
-    if not (number and np.isfinite(value) and int(value) == value and value >= 0):  # nan, inf and text too
+    if not (is_delay(value) and int(value) == value):
         raise ConfigError(f"{what}={value!r} must be a non-negative whole number of frames (one frame = 0.2 s).")
     return int(value)
 
 
 def check_delay(value: float, what: str) -> float:
     """A real-valued delay: a finite, non-negative number of frames (nan, inf and text fail)."""
-    number = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
-    if not (number and np.isfinite(value) and value >= 0):
+    if not is_delay(value):
         raise ConfigError(f"{what}={value!r} must be a finite, non-negative delay in frames of 0.2 s (0.5 = 100 ms).")
     return float(value)
 

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from latcoop.core.errors import ConfigError
 from latcoop.core.registry import register
-from latcoop.latency.channel.base import Channel, check_delay, check_tau
+from latcoop.latency.channel.base import Channel, check_delay, check_tau, is_delay
 
 
 @register("channel", "fixed")
@@ -15,7 +16,12 @@ class FixedChannel(Channel):
     def __init__(self, tau: float = 5, drop: float = 0.0, seed: int = 0, continuous: bool = False) -> None:
         super().__init__(drop, seed)
         self.continuous = bool(continuous)
-        self.tau = check_delay(tau, "channel.tau") if self.continuous else check_tau(tau, "channel.tau")
+        if self.continuous:
+            self.tau = check_delay(tau, "channel.tau")
+        else:
+            if is_delay(tau) and int(tau) != tau:  # a valid real delay, asked for in whole frames
+                raise ConfigError(f"channel.tau={tau!r} is not a whole number of frames: set channel.continuous=true for a real-valued delay.")
+            self.tau = check_tau(tau, "channel.tau")
 
     @property
     def max_tau(self) -> float:
